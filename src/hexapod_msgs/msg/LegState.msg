@@ -1,0 +1,8 @@
+# What the target PC's DAQ cards read from the six legs (measured, possibly filtered).
+std_msgs/Header header
+uint64 sequence                 # plant step index k (t = k * control period)
+float64[6] stroke_m             # piston displacement x_L from the position transducer, 0 = retracted
+float64[6] cap_pressure_pa      # P1, bore side
+float64[6] rod_pressure_pa      # P2, rod side
+float64[6] load_force_n         # load cell between rod and platform, positive = rod pushes the platform
+float64 supply_pressure_pa      # P_s

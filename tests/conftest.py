@@ -1,0 +1,63 @@
+"""Shared fixtures of the system tests: a ROS domain of their own, process helpers."""
+from __future__ import annotations
+
+import fcntl
+import os
+import pathlib
+import tempfile
+
+import pytest
+
+
+_LOCK_DIR = pathlib.Path(tempfile.gettempdir()) / 'hexapod-ros-domains'
+
+
+def _claim_domain_id() -> tuple[int, object]:
+    """Claim a ROS_DOMAIN_ID no other cooperating test run on this machine holds.
+
+    FastDDS maps domain ids 0..101 to UDP ports on Linux; 0 is the users' default, so
+    tests use 1..101. The claim is an flock held for the whole pytest session.
+    """
+    _LOCK_DIR.mkdir(exist_ok=True)
+    start = os.getpid() % 101
+    for k in range(101):
+        domain = 1 + (start + k) % 101
+        fh = open(_LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        return domain, fh
+    raise RuntimeError('no free ROS_DOMAIN_ID in 1..101 on this machine')
+
+
+@pytest.fixture(scope='session')
+def ros_domain_id() -> int:
+    domain, fh = _claim_domain_id()
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    yield domain
+    fh.close()
+
+
+@pytest.fixture(scope='session')
+def ros_env(ros_domain_id) -> dict[str, str]:
+    """Environment for child processes: same domain, localhost discovery."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(ros_domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+@pytest.fixture
+def rclpy_context(ros_domain_id):
+    """An initialised rclpy context in the test's domain, shut down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    yield ctx
+    ctx.try_shutdown()

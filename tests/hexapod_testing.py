@@ -1,0 +1,37 @@
+"""Process helpers for the system tests (importable: pytest.ini puts tests/ on sys.path)."""
+from __future__ import annotations
+
+import pathlib
+import signal
+import subprocess
+import sys
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+PYTHON = sys.executable
+
+
+def installed_executable(package: str, name: str) -> pathlib.Path:
+    """Path of a console script as `ros2 run` would find it: install/PKG/lib/PKG/NAME."""
+    exe = REPO / 'install' / package / 'lib' / package / name
+    if not exe.exists():
+        raise FileNotFoundError(f'{exe} not built: run scripts/setup.sh')
+    return exe
+
+
+def start_process(args: list[str], env: dict[str, str], log_path: pathlib.Path) -> subprocess.Popen:
+    """Start a child with its output in a log file (read it when a test fails)."""
+    log = open(log_path, 'w')
+    return subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """SIGINT, then SIGKILL after the timeout; return the exit code."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
