@@ -1,0 +1,48 @@
+"""A small ``/diagnostics`` reporter: counters and a status level, published at 1 Hz."""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from .topics import DIAGNOSTICS
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+
+
+class DiagnosticsReporter:
+    """Collects named values and publishes them as one DiagnosticStatus.
+
+    The timer runs on the node's clock, so under ``use_sim_time`` it follows /clock.
+    """
+
+    def __init__(self, node, name: str, period_s: float = 1.0):
+        self._node = node
+        self._name = f'{node.get_name()}: {name}'
+        self._values: dict[str, object] = {}
+        self._level = OK
+        self._message = 'ok'
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self._timer = node.create_timer(period_s, self.publish)
+
+    def set(self, key: str, value) -> None:
+        self._values[key] = value
+
+    def increment(self, key: str, by: int = 1) -> int:
+        self._values[key] = int(self._values.get(key, 0)) + by
+        return self._values[key]
+
+    def get(self, key: str, default=None):
+        return self._values.get(key, default)
+
+    def status(self, level, message: str) -> None:
+        self._level, self._message = level, message
+
+    def publish(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        st = DiagnosticStatus(level=self._level, name=self._name, message=self._message,
+                              hardware_id='hexapod')
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in self._values.items()]
+        msg.status = [st]
+        self._pub.publish(msg)

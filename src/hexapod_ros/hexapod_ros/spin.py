@@ -1,0 +1,71 @@
+"""The node ``main()`` skeleton shared by every console script.
+
+Jazzy's ``rclpy.init()`` is not a context manager (that arrived in Kilted), so this is
+the try/finally form of ros2/examples' minimal nodes: init, build, spin, and on
+Ctrl-C (KeyboardInterrupt), SIGTERM or an external shutdown (ExternalShutdownException)
+destroy the node and shut down cleanly. rclpy's own signal handlers (the default,
+SignalHandlerOptions.ALL) cover both SIGINT and SIGTERM: they shut the context down,
+the executor returns, and the ``finally`` below runs, so ``kill`` and process
+supervisors end nodes gracefully.
+
+The executor is rclpy.experimental.EventsExecutor: measured on this machine kind it
+keeps a 500 Hz timer tighter than SingleThreadedExecutor (scripts/bench.sh graph).
+"""
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+
+def make_executor(kind: str = 'events'):
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind == 'single':
+        return SingleThreadedExecutor()
+    raise ValueError(f'executor {kind!r}: must be events or single')
+
+
+def spin_until_shutdown(ex, context=None) -> None:
+    """Spin until the context shuts down.
+
+    ``EventsExecutor.spin()`` of rclpy 7.1 does not return when a signal shuts the
+    context down (it keeps a core busy instead; seen here with SIGINT and SIGTERM),
+    while ``spin_once`` does raise ExternalShutdownException then; so loop on it.
+    The timeout only bounds how long a shutdown goes unnoticed, not the latency of
+    callbacks, which run as soon as their events arrive.
+    """
+    while rclpy.ok(context=context):
+        ex.spin_once(timeout_sec=0.1)
+
+
+def run(node_factory, args=None, executor: str = 'events') -> int:
+    """Init rclpy, build the node with ``node_factory()``, spin until shut down.
+
+    Returns the process exit code: 0 on a clean stop, 1 if the node could not be built
+    (its error is printed, not a traceback: bad parameters are a user error).
+    """
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        try:
+            node = node_factory()
+        except ValueError as exc:
+            print(f'[hexapod] cannot start: {exc}', file=sys.stderr)
+            return 1
+        ex = make_executor(executor)
+        ex.add_node(node)
+        spin_until_shutdown(ex)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
