@@ -1,0 +1,140 @@
+"""kinematics_node: Cartesian setpoints -> leg references; leg states -> pose estimate.
+
+Target side of the graph. Wiring only; the math is in :mod:`.reference`.
+
+Subscribes ``/hexapod/setpoint`` (CartesianSetpoint) and ``/hexapod/leg_state``
+(LegState); publishes ``/hexapod/leg_reference`` (LegReference, same sequence as the
+setpoint) and ``/hexapod/pose_estimate`` (geometry_msgs/PoseStamped, only when forward
+kinematics converged). Refused setpoints (NaN/Inf, unreachable) are logged with a
+throttled error and the last valid reference is held; FK failures are counted and
+logged, and no pose is published for them. Counters go to ``/diagnostics``.
+
+Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic),
+``fk.tol_m``, ``fk.max_iter``, ``publish_pose_estimate``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+
+from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
+from hexapod_ros import diagnostics, topics
+from hexapod_ros.params import accept, declare, declare_group, reject
+from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.spin import run
+
+from .geometry import DEFAULT_PARAMS, Geometry
+from .kinematics import rotation_matrix
+from .reference import LegReferenceGenerator, PoseEstimator
+
+
+def _quaternion_from_rotation(R: np.ndarray) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation matrix (Shepperd's method, numerically safe)."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0.0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s)
+    i = int(np.argmax(np.diag(R)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+    q = [0.0, 0.0, 0.0]
+    q[i] = 0.25 * s
+    q[j] = (R[j, i] + R[i, j]) / s
+    q[k] = (R[k, i] + R[i, k]) / s
+    return (q[0], q[1], q[2], (R[k, j] - R[j, k]) / s)
+
+
+class KinematicsNode(Node):
+    def __init__(self):
+        super().__init__('kinematics_node')
+        self.geom = Geometry.from_params(declare_group(
+            self, 'geometry', DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
+        margin = declare(self, 'stroke_margin_m', 0.01,
+                         'Setpoints putting a leg within this distance of an end stop are refused (m).',
+                         min_value=0.0, max_value=0.5 * self.geom.stroke_m)
+        tol = declare(self, 'fk.tol_m', 1e-10, 'Forward-kinematics tolerance on leg lengths (m).',
+                      read_only=True, min_value=1e-14, max_value=1e-3)
+        max_iter = declare(self, 'fk.max_iter', 20, 'Forward-kinematics Newton iteration cap.',
+                           read_only=True, min_value=1, max_value=1000)
+        self.publish_pose = declare(self, 'publish_pose_estimate', True,
+                                    'Publish the forward-kinematics pose of each LegState.',
+                                    read_only=True)
+        self.refgen = LegReferenceGenerator(self.geom, margin)
+        self.fk = PoseEstimator(self.geom, tol, max_iter)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+
+        self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
+        for key in ('setpoints', 'setpoints_refused', 'fk_solves', 'fk_failures'):
+            self.diag.set(key, 0)
+        self.ref_pub = self.create_publisher(LegReference, topics.LEG_REFERENCE, STEP_QOS)
+        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, STEP_QOS)
+        if self.publish_pose:
+            self.pose_pub = self.create_publisher(PoseStamped, topics.POSE_ESTIMATE, STEP_QOS)
+            self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, STEP_QOS)
+        self.get_logger().info(
+            f'q0 = {self.geom.q0_m:.4f} m, stroke {self.geom.stroke_m} m, margin {margin} m')
+
+    def _validate(self, params):
+        for p in params:
+            if p.name == 'stroke_margin_m':
+                v = p.value
+                if not isinstance(v, float) or not math.isfinite(v):
+                    return reject('stroke_margin_m must be a finite float (m)')
+                if not 0.0 <= v < 0.5 * self.geom.stroke_m:
+                    return reject(f'stroke_margin_m must be in [0, {0.5 * self.geom.stroke_m}) m')
+        return accept()
+
+    def _apply(self, params):
+        for p in params:
+            if p.name == 'stroke_margin_m':
+                self.refgen.set_margin(p.value)
+
+    def _on_setpoint(self, msg: CartesianSetpoint):
+        self.diag.increment('setpoints')
+        res = self.refgen.update(msg.pose, msg.velocity, msg.acceleration, msg.jerk)
+        if not res.accepted:
+            n = self.diag.increment('setpoints_refused')
+            self.diag.status(diagnostics.WARN, f'setpoint refused: {res.reason}')
+            self.get_logger().error(
+                f'setpoint {msg.sequence} refused ({n} so far), holding last valid reference: '
+                f'{res.reason}', throttle_duration_sec=1.0)
+        out = LegReference()
+        out.header = msg.header
+        out.sequence = msg.sequence
+        out.length_m = res.length_m
+        out.stroke_m = res.stroke_m
+        out.velocity_m_s = res.velocity_m_s
+        out.acceleration_m_s2 = res.acceleration_m_s2
+        out.jerk_m_s3 = res.jerk_m_s3
+        self.ref_pub.publish(out)
+
+    def _on_leg_state(self, msg: LegState):
+        self.diag.increment('fk_solves')
+        res = self.fk.update(msg.stroke_m)
+        if not res.success:
+            n = self.diag.increment('fk_failures')
+            self.diag.status(diagnostics.WARN, f'forward kinematics failed: {res.message}')
+            self.get_logger().error(f'FK failed for leg state {msg.sequence} ({n} so far): '
+                                    f'{res.message}', throttle_duration_sec=1.0)
+            return
+        X = res.pose
+        out = PoseStamped()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = 'base'
+        out.pose.position.x, out.pose.position.y, out.pose.position.z = (float(v) for v in X[:3])
+        qx, qy, qz, qw = _quaternion_from_rotation(rotation_matrix(X[3:]))
+        out.pose.orientation.x, out.pose.orientation.y = qx, qy
+        out.pose.orientation.z, out.pose.orientation.w = qz, qw
+        self.pose_pub.publish(out)
+
+
+def main(args=None):
+    return run(KinematicsNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

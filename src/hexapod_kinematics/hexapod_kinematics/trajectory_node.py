@@ -1,0 +1,129 @@
+"""trajectory_node: the host side's reference source, CartesianSetpoint at 500 Hz.
+
+Publishes ``/hexapod/setpoint`` with the pose and its first three derivatives of a
+reference trajectory (analytic, :mod:`.trajectories`), sequence k at t_k = k * period.
+
+Clock modes (read-only parameter ``clock_mode``):
+
+* ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks.
+* ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): on each clock
+  tick at t = k * period it publishes every setpoint up to ``k + preview_steps`` not
+  yet published. The reference does not depend on the plant, so running ahead keeps
+  the trajectory and kinematics hops off the plant-controller critical path.
+
+The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when set,
+else from ``trajectory.spec_yaml`` (a YAML mapping, e.g. a sum of sines), else from
+``trajectory.type`` and ``trajectory.ramp_s``. ``duration_s`` > 0 stops publishing
+after that time. The scenario (name and content) is published once, latched, on
+``/hexapod/run_info`` (std_msgs/String, JSON) for recorders and reports.
+"""
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import yaml
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from hexapod_msgs.msg import CartesianSetpoint
+from hexapod_ros import topics
+from hexapod_ros.params import declare
+from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
+from hexapod_ros.spin import run
+
+from .trajectories import make_trajectory
+
+CLOCK_MODES = ('realtime', 'lockstep')
+
+
+def load_trajectory_spec(scenario_file: str, spec_yaml: str, traj_type: str, ramp_s: float):
+    """The trajectory spec dict and the scenario dict it came from (or None)."""
+    if scenario_file:
+        path = pathlib.Path(scenario_file)
+        if not path.is_file():
+            raise ValueError(f'scenario_file {scenario_file!r} does not exist')
+        scenario = yaml.safe_load(path.read_text()) or {}
+        if 'trajectory' not in scenario:
+            raise ValueError(f'scenario_file {scenario_file!r} has no trajectory: section')
+        scenario.setdefault('name', path.stem)
+        return dict(scenario['trajectory']), scenario
+    if spec_yaml:
+        spec = yaml.safe_load(spec_yaml)
+        if not isinstance(spec, dict):
+            raise ValueError('trajectory.spec_yaml must be a YAML mapping')
+        return spec, None
+    return {'type': traj_type, 'ramp_s': ramp_s}, None
+
+
+class TrajectoryNode(Node):
+    def __init__(self):
+        super().__init__('trajectory_node')
+        self.period_s = declare(self, 'control_period_s', 0.002, 'Setpoint period (s).',
+                                read_only=True, min_value=1e-4, max_value=0.1)
+        self.mode = declare(self, 'clock_mode', 'realtime', 'How time advances.',
+                            read_only=True, choices=CLOCK_MODES)
+        self.preview = declare(self, 'preview_steps', 10,
+                               'Lockstep: setpoints published ahead of /clock.',
+                               read_only=True, min_value=1, max_value=500)
+        self.duration_s = declare(self, 'duration_s', 0.0,
+                                  'Stop publishing after this time; 0 = never (s).',
+                                  read_only=True, min_value=0.0)
+        scenario_file = declare(self, 'scenario_file', '', 'Scenario YAML (trajectory: section).',
+                                read_only=True)
+        spec_yaml = declare(self, 'trajectory.spec_yaml', '', 'Trajectory spec as YAML.',
+                            read_only=True)
+        traj_type = declare(self, 'trajectory.type', 'paper_sim', 'Trajectory type.',
+                            read_only=True)
+        ramp_s = declare(self, 'trajectory.ramp_s', 0.0, 'Smooth start-up ramp (s).',
+                         read_only=True, min_value=0.0)
+        spec, scenario = load_trajectory_spec(scenario_file, spec_yaml, traj_type, ramp_s)
+        self.trajectory = make_trajectory(spec)
+
+        self.pub = self.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
+        self.info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
+        self.info_pub.publish(String(data=json.dumps(
+            {'scenario': (scenario or {}).get('name', ''), 'trajectory': spec,
+             'scenario_content': scenario}, default=str)))
+        self.next_k = 0
+        self.last_k = (math.inf if self.duration_s <= 0.0
+                       else int(math.floor(self.duration_s / self.period_s + 1e-9)))
+        if self.mode == 'realtime':
+            self.create_timer(self.period_s, self._on_timer)
+        else:
+            if not self.get_parameter('use_sim_time').value:
+                self.get_logger().warn('lockstep without use_sim_time:=true: stamps are wall time')
+            self.create_subscription(Clock, topics.CLOCK, self._on_clock, STEP_QOS)
+        self.get_logger().info(f'{spec} in {self.mode} mode at {1.0 / self.period_s:.0f} Hz')
+
+    def _publish(self, k: int) -> None:
+        t = k * self.period_s
+        X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
+        msg = CartesianSetpoint()
+        msg.header.stamp.sec = int(t)
+        msg.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+        msg.header.frame_id = 'base'
+        msg.sequence = k
+        msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
+        self.pub.publish(msg)
+
+    def _on_timer(self) -> None:
+        if self.next_k <= self.last_k:
+            self._publish(self.next_k)
+            self.next_k += 1
+
+    def _on_clock(self, msg: Clock) -> None:
+        k_now = int(round((msg.clock.sec + 1e-9 * msg.clock.nanosec) / self.period_s))
+        while self.next_k <= min(k_now + self.preview, self.last_k):
+            self._publish(self.next_k)
+            self.next_k += 1
+
+
+def main(args=None):
+    return run(TrajectoryNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

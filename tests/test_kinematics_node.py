@@ -1,0 +1,140 @@
+"""kinematics_node over real DDS: references, refusals with hold, FK pose estimates."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from hexapod_testing import REPO, installed_executable, start_process, stop_process
+
+pytestmark = [pytest.mark.dds, pytest.mark.system]
+
+
+class _Harness:
+    """Test-side node: publishes setpoints/leg states, collects references/poses."""
+
+    def __init__(self, ctx):
+        import rclpy
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.executors import SingleThreadedExecutor
+
+        from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
+        from hexapod_ros import topics
+        from hexapod_ros.qos import STEP_QOS
+
+        self.node = rclpy.create_node('kinematics_node_test', context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.sp_pub = self.node.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
+        self.ls_pub = self.node.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
+        self.refs, self.poses = [], []
+        self.node.create_subscription(LegReference, topics.LEG_REFERENCE, self.refs.append, STEP_QOS)
+        self.node.create_subscription(PoseStamped, topics.POSE_ESTIMATE, self.poses.append, STEP_QOS)
+
+    def wait(self, cond, timeout_s=20.0, what=''):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if cond():
+                return
+            self.ex.spin_once(timeout_sec=0.02)
+        raise AssertionError(f'timed out waiting for {what}')
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def kin_node(rclpy_context, ros_env, tmp_path):
+    proc = start_process([str(installed_executable('hexapod_kinematics', 'kinematics_node')),
+                          '--ros-args', '--params-file', str(REPO / 'config' / 'geometry.yaml'),
+                          '-p', 'stroke_margin_m:=0.01'],
+                         ros_env, tmp_path / 'kinematics_node.log')
+    h = _Harness(rclpy_context)
+    try:
+        h.wait(lambda: h.sp_pub.get_subscription_count() > 0 and h.ls_pub.get_subscription_count() > 0
+               and h.node.count_publishers('/hexapod/leg_reference') > 0, what='kinematics_node')
+        time.sleep(0.3)
+        yield h, proc, tmp_path / 'kinematics_node.log'
+    finally:
+        h.close()
+        stop_process(proc)
+
+
+def _setpoint(k, X, Xd=None, Xdd=None, Xddd=None):
+    from hexapod_msgs.msg import CartesianSetpoint
+
+    m = CartesianSetpoint()
+    m.sequence = k
+    m.pose = np.asarray(X, float)
+    m.velocity = np.zeros(6) if Xd is None else np.asarray(Xd, float)
+    m.acceleration = np.zeros(6) if Xdd is None else np.asarray(Xdd, float)
+    m.jerk = np.zeros(6) if Xddd is None else np.asarray(Xddd, float)
+    return m
+
+
+def test_references_exact_refusals_held(kin_node):
+    from hexapod_kinematics import Geometry, leg_derivatives
+
+    h, proc, log = kin_node
+    geom = Geometry()
+    rng = np.random.default_rng(7)
+    good = []
+    for k in range(20):
+        X = geom.neutral_pose + rng.uniform(-1, 1, 6) * [0.05, 0.05, 0.05, 0.03, 0.03, 0.03]
+        good.append((X, rng.normal(size=6) * 0.1, rng.normal(size=6), rng.normal(size=6) * 10))
+        h.sp_pub.publish(_setpoint(k, *good[-1]))
+    # Refused: NaN, Inf, and a pose pushing the legs past the end stops.
+    h.sp_pub.publish(_setpoint(20, [math.nan, 0, 1.6, 0, 0, 0]))
+    h.sp_pub.publish(_setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0]))
+    h.sp_pub.publish(_setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0]))
+    h.wait(lambda: len(h.refs) == 23, what='23 references')
+    assert [r.sequence for r in h.refs] == list(range(23))
+    for r, (X, Xd, Xdd, Xddd) in zip(h.refs[:20], good):
+        q, qd, qdd, qddd = leg_derivatives(geom, X, Xd, Xdd, Xddd)
+        np.testing.assert_allclose(r.length_m, q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r.stroke_m, q - geom.q0_m, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r.velocity_m_s, qd, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r.acceleration_m_s2, qdd, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r.jerk_m_s3, qddd, rtol=0, atol=1e-12)
+    last_valid = h.refs[19]
+    for r in h.refs[20:]:
+        np.testing.assert_array_equal(r.stroke_m, last_valid.stroke_m)
+        np.testing.assert_array_equal(r.velocity_m_s, np.zeros(6))
+        np.testing.assert_array_equal(r.jerk_m_s3, np.zeros(6))
+        assert np.all(np.isfinite(r.length_m))
+    assert proc.poll() is None, 'node died on bad input'
+    text = log.read_text()
+    assert 'refused' in text and 'not finite' in text
+
+
+def test_pose_estimate_and_fk_failure_reported(kin_node):
+    from hexapod_kinematics import Geometry, inverse_kinematics, rotation_matrix
+    from hexapod_msgs.msg import LegState
+
+    h, proc, log = kin_node
+    geom = Geometry()
+    X = geom.neutral_pose + np.array([0.03, -0.02, 0.04, 0.02, -0.01, 0.03])
+    ok = LegState(sequence=1)
+    ok.stroke_m = inverse_kinematics(geom, X) - geom.q0_m
+    bad = LegState(sequence=2)
+    bad.stroke_m = np.array([math.nan, 0.25, 0.25, 0.25, 0.25, 0.25])
+    impossible = LegState(sequence=3)
+    impossible.stroke_m = np.array([-5.0, 0.25, 0.25, 0.25, 0.25, 9.0])
+    for m in (ok, bad, impossible, ok):
+        h.ls_pub.publish(m)
+    h.wait(lambda: len(h.poses) >= 2, what='two pose estimates')
+    time.sleep(0.3)
+    h.ex.spin_once(timeout_sec=0.05)
+    assert len(h.poses) == 2, 'a failed FK must not publish a pose'
+    p = h.poses[0].pose
+    np.testing.assert_allclose([p.position.x, p.position.y, p.position.z], X[:3], atol=1e-9)
+    qx, qy, qz, qw = p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w
+    R = np.array([[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+                  [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+                  [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)]])
+    np.testing.assert_allclose(R, rotation_matrix(X[3:]), atol=1e-9)
+    assert proc.poll() is None
+    assert 'FK failed' in log.read_text()

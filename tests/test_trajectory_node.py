@@ -1,0 +1,113 @@
+"""trajectory_node over real DDS: lockstep preview on /clock, realtime sequence, run_info."""
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from hexapod_testing import REPO, installed_executable, start_process, stop_process
+
+pytestmark = [pytest.mark.dds, pytest.mark.system]
+
+
+def _spin_until(ex, cond, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        ex.spin_once(timeout_sec=0.02)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+@pytest.fixture
+def harness(rclpy_context):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    from hexapod_msgs.msg import CartesianSetpoint
+    from hexapod_ros import topics
+    from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
+
+    node = rclpy.create_node('trajectory_node_test', context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    got, info = [], []
+    node.create_subscription(CartesianSetpoint, topics.SETPOINT, got.append, STEP_QOS)
+    node.create_subscription(String, topics.RUN_INFO, info.append, LATCHED_QOS)
+    clock_pub = node.create_publisher(Clock, topics.CLOCK, STEP_QOS)
+    yield node, ex, got, info, clock_pub
+    ex.shutdown()
+    node.destroy_node()
+
+
+def _clock(k, dt=0.002):
+    from rosgraph_msgs.msg import Clock
+
+    m = Clock()
+    t_ns = k * int(dt * 1e9)
+    m.clock.sec, m.clock.nanosec = divmod(t_ns, 10**9)
+    return m
+
+
+def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
+    from hexapod_kinematics import make_trajectory
+
+    node, ex, got, info, clock_pub = harness
+    scenario = tmp_path / 'scn.yaml'
+    scenario.write_text('name: test_circle\ntrajectory: {type: circle, ramp_s: 1.0}\n')
+    proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
+                          '--ros-args', '-p', 'clock_mode:=lockstep', '-p', 'use_sim_time:=true',
+                          '-p', 'preview_steps:=5', '-p', f'scenario_file:={scenario}'],
+                         ros_env, tmp_path / 'trajectory_node.log')
+    try:
+        _spin_until(ex, lambda: clock_pub.get_subscription_count() > 0 and
+                    node.count_publishers('/hexapod/setpoint') > 0, 20, 'trajectory_node')
+        time.sleep(0.5)
+        assert got == [], 'lockstep must not publish before the first /clock'
+        for k in range(0, 40):
+            clock_pub.publish(_clock(k))
+            _spin_until(ex, lambda: len(got) >= k + 6, 10, f'setpoints up to {k + 5}')
+        time.sleep(0.2)
+        ex.spin_once(timeout_sec=0.05)
+        assert [m.sequence for m in got] == list(range(45))
+        traj = make_trajectory({'type': 'circle', 'ramp_s': 1.0})
+        for m in got:
+            X, Xd, Xdd, Xddd = traj.evaluate(m.sequence * 0.002)
+            np.testing.assert_array_equal(m.pose, X)
+            np.testing.assert_array_equal(m.jerk, Xddd)
+        _spin_until(ex, lambda: len(info) > 0, 5, 'run_info')
+        assert json.loads(info[0].data)['scenario'] == 'test_circle'
+    finally:
+        stop_process(proc)
+
+
+def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env, tmp_path):
+    node, ex, got, info, clock_pub = harness
+    proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
+                          '--ros-args', '-p', 'duration_s:=0.5', '-p', 'trajectory.type:=paper_sim'],
+                         ros_env, tmp_path / 'trajectory_node.log')
+    try:
+        # Duration 0.5 s at 2 ms: sequences 0..250, then silence. The subscriber may
+        # match after the first few, so only require a consecutive run ending at 250.
+        _spin_until(ex, lambda: got and got[-1].sequence == 250, 30, 'sequence 250')
+        time.sleep(0.3)
+        ex.spin_once(timeout_sec=0.05)
+        seqs = [m.sequence for m in got]
+        assert seqs == list(range(seqs[0], 251))
+        assert proc.poll() is None
+    finally:
+        assert stop_process(proc) == 0
+
+
+def test_bad_trajectory_spec_refused_with_reason(ros_env, tmp_path):
+    import subprocess
+
+    out = subprocess.run([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
+                          '--ros-args', '-p', 'trajectory.spec_yaml:={type: spiral}'],
+                         env=ros_env, capture_output=True, text=True, timeout=30)
+    assert out.returncode == 1
+    assert 'spiral' in out.stderr or 'spiral' in out.stdout
