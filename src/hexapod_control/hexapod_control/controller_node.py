@@ -1,0 +1,380 @@
+"""controller_node: leg states + leg references -> valve commands at 500 Hz.
+
+Target side of the graph. Wiring only: the laws are the library's
+(:mod:`.sliding_mode`, :mod:`.pid`), supervised by :class:`.mode_switch.Supervisor`
+(mode switch with blend, safe state, gain updates), timed by :mod:`.loop_timing`.
+
+Subscribes ``/hexapod/leg_state`` (LegState) and ``/hexapod/leg_reference``
+(LegReference); publishes ``/hexapod/valve_command`` (ValveCommand) and
+``/hexapod/controller/status`` (ControllerStatus) once per step, ``/diagnostics`` at 1 Hz.
+
+Clock modes (``clock_mode``, read-only):
+
+* ``realtime``: a wall-clock timer of ``control_period_s`` (the node's clock,
+  ``use_sim_time`` must be false); each tick steps the controller with the newest
+  LegState and the newest LegReference.  Watchdog: if the newest LegState or the newest
+  LegReference was received more than ``watchdog_periods`` periods ago (steady clock),
+  the valves go to the safe state (``u = 0``, ``controller = 'safe'``,
+  ``status.safe_state`` with the reason), logged (throttled) and counted; fresh data
+  ends it by itself, the controller being re-initialised from the measurements (no
+  kick).  Nothing is published before the first LegState and LegReference arrive.
+* ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
+  LegState.  On LegState ``k`` the node waits for LegReference ``k`` (references are
+  buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
+  ``k``: exactly one command per LegState, in order.  A LegState whose sequence is
+  not above the last one answered is a duplicate and is ignored (counted).  If
+  reference ``k`` can no longer come (a newer one is buffered and the reliable
+  publisher delivers in order), command ``k`` is the safe output (counted), so the
+  plant never stalls.  No time watchdog (the node waits).
+
+In both modes, ``t_s = sequence * control_period_s`` (the LegState's step) and
+``dt_s = control_period_s``: the estimators run on the nominal sample time, which is
+what the plant integrates per command; the measured period is reported, not used.
+A NaN/Inf sample (or one the library refuses) gives the safe output with the
+library's reason, counted in ``rejected_inputs``; the node never raises on input.
+
+ValveCommand: ``header.stamp`` = the stamp of the LegState used (safe outputs of the
+watchdog: the node's time), ``sequence`` = that LegState's sequence, so the consumer can
+measure sensor-to-command latency; the node's own receive->publish latency is in
+``/diagnostics`` (``latency_*_ms``).
+
+Parameters (``ros2 param describe /controller_node <name>`` gives units and ranges):
+``control_period_s``, ``clock_mode``, ``controllers_file``, ``watchdog_periods``,
+``geometry.*`` (read-only); ``mode`` (ncfs | ncfo | pid), ``switch_blend_s`` and the
+gains ``ncfs.*``, ``ncfo.*``, ``pid.*`` (dynamic, validated as a whole by the params
+dataclasses, applied between steps); ``hydraulics.*``, ``estimators.*`` (read-only).
+The defaults of the controller sections come from ``controllers_file``; a params file
+or ``-p`` overrides them.
+
+Executor: ``hexapod_ros.spin.run`` with the EventsExecutor (measured: tighter 500 Hz
+periods than SingleThreadedExecutor); the environment variable ``HEXAPOD_EXECUTOR``
+(``events`` | ``single``) chooses another one for measurements.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, LegState, ValveCommand
+from hexapod_ros import diagnostics, topics
+from hexapod_ros.params import accept, declare, declare_group, reject
+from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.spin import run
+
+from .interface import LegReference, LegSensors
+from .loop_timing import LoopTimer, RollingStats
+from .mode_switch import MODES, ReferenceBuffer, Supervisor, build_controllers
+from .node_config import DYNAMIC_SECTIONS, SECTIONS, build_section, choices, flatten, parameter_range
+from .params import ControllerConfig, load_controller_config
+
+CLOCK_MODES = ('realtime', 'lockstep')
+
+
+def default_controllers_file() -> str:
+    """``config/controllers.yaml`` of the workspace (``$HEXAPOD_ROOT``, then the first
+    ancestor directory of this file that has one: source tree or ``install/`` inside
+    the workspace), else the package share directory; '' if none exists."""
+    candidates = []
+    root = os.environ.get('HEXAPOD_ROOT')
+    if root:
+        candidates.append(Path(root) / 'config' / 'controllers.yaml')
+    candidates += [p / 'config' / 'controllers.yaml' for p in Path(__file__).resolve().parents]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory('hexapod_control')) / 'config' / 'controllers.yaml')
+    except Exception:  # noqa: BLE001  (not installed / no ament index)
+        pass
+    for c in candidates:
+        if c.is_file():
+            return str(c)
+    return ''
+
+
+class _Diagnostics(diagnostics.DiagnosticsReporter):
+    """The shared reporter, refreshing the timing percentiles just before each publish."""
+
+    def __init__(self, node, name, refresh):
+        self._refresh = refresh
+        super().__init__(node, name)
+
+    def publish(self) -> None:
+        self._refresh()
+        super().publish()
+
+
+class ControllerNode(Node):
+    def __init__(self):
+        super().__init__('controller_node')
+        self.period_s = declare(self, 'control_period_s', 0.002, 'Control period (s), 500 Hz.',
+                                read_only=True, min_value=1e-4, max_value=1.0)
+        self.clock_mode = declare(self, 'clock_mode', 'realtime',
+                                  'realtime: wall-clock timer, newest samples; lockstep: one step per '
+                                  'LegState under /clock.', read_only=True, choices=CLOCK_MODES)
+        path = declare(self, 'controllers_file', default_controllers_file(),
+                       'controllers.yaml giving the defaults of hydraulics.*, estimators.*, ncfs.*, '
+                       'ncfo.*, pid.*.', read_only=True)
+        mode = declare(self, 'mode', 'ncfs', 'Active control law (switchable at run time, bumpless).',
+                       choices=MODES)
+        blend_s = declare(self, 'switch_blend_s', 0.05,
+                          'Blend from the last input to a sliding-mode law after a switch or a '
+                          'safe state (s); switches into pid are exact and need none.',
+                          min_value=0.0, max_value=1.0)
+        self.watchdog_periods = declare(self, 'watchdog_periods', 3,
+                                        'realtime: safe state when the newest LegState or LegReference '
+                                        'is older than this many periods.', read_only=True,
+                                        min_value=1, max_value=10000)
+        import hexapod_kinematics as hk
+        geom = hk.Geometry.from_params(declare_group(
+            self, 'geometry', hk.DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
+        if not path:
+            raise ValueError('controllers_file: no config/controllers.yaml found; set the parameter')
+        file_cfg = load_controller_config(path)
+
+        self._flat: dict[str, dict] = {}
+        for section in SECTIONS:
+            ro = section not in DYNAMIC_SECTIONS
+            values = {}
+            for key, default in flatten(getattr(file_cfg, section)).items():
+                name = f'{section}.{key}'
+                rng = parameter_range(key, default)
+                values[key] = declare(
+                    self, name, default,
+                    f'{section} parameter {key} ({"read-only" if ro else "dynamic"}); meaning and '
+                    f'units: hexapod_control.params / controllers.yaml.', read_only=ro,
+                    min_value=None if rng is None else rng[0], max_value=None if rng is None else rng[1],
+                    choices=choices(key))
+            self._flat[section] = values
+        self.config = ControllerConfig(**{s: build_section(s, v) for s, v in self._flat.items()})
+        if not math.isclose(self.config.estimators.sample_time_s, self.period_s, rel_tol=1e-9):
+            raise ValueError(f'estimators.sample_time_s = {self.config.estimators.sample_time_s} must equal '
+                             f'control_period_s = {self.period_s}')
+
+        use_sim_time = self.get_parameter('use_sim_time').value
+        if self.clock_mode == 'lockstep' and not use_sim_time:
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        elif self.clock_mode == 'realtime' and use_sim_time:
+            raise ValueError('clock_mode realtime runs on the wall clock: use_sim_time must be false')
+
+        self.sup = Supervisor(build_controllers(self.config, geom), mode, self.period_s, blend_s)
+        self.timer = LoopTimer(self.period_s, period_overruns=self.clock_mode == 'realtime')
+        self.latency = RollingStats()
+        self.diag = _Diagnostics(self, 'controller', self._refresh_diagnostics)
+        for key in ('steps', 'safe_steps', 'rejected_inputs', 'watchdog_trips', 'references_missing',
+                    'duplicate_leg_states', 'mode_switches', 'gain_updates'):
+            self.diag.set(key, 0)
+        self.diag.set('mode', mode)
+        self.diag.set('clock_mode', self.clock_mode)
+
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+
+        self.cmd_pub = self.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
+        self.status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STEP_QOS)
+        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, STEP_QOS)
+        self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, STEP_QOS)
+
+        self._state = None            # realtime: (msg, receive time)
+        self._ref = None
+        self._watchdog_reason = ''
+        self._safe_reason = ''
+        self._pending: deque = deque()  # lockstep: (LegState, receive time) awaiting a reference
+        self._refs = ReferenceBuffer()
+        self._last_seq = -1
+        if self.clock_mode == 'realtime':
+            self.create_timer(self.period_s, self._on_tick)
+        self.get_logger().info(
+            f'{mode} at {1.0 / self.period_s:.0f} Hz, {self.clock_mode}, gains from {path}')
+
+    # --- parameters -------------------------------------------------------------
+    def _validate(self, params):
+        changed: dict[str, dict] = {}
+        for p in params:
+            if p.name == 'mode':
+                if p.value not in MODES:
+                    return reject(f'mode {p.value!r} refused: must be one of {", ".join(MODES)}')
+            elif p.name == 'switch_blend_s':
+                if not (isinstance(p.value, float) and math.isfinite(p.value) and p.value >= 0.0):
+                    return reject('switch_blend_s must be a finite float >= 0 (s)')
+            elif p.name == 'use_sim_time':
+                if bool(p.value) != (self.clock_mode == 'lockstep'):
+                    return reject(f'use_sim_time must stay {self.clock_mode == "lockstep"} '
+                                  f'in clock_mode {self.clock_mode}')
+            else:
+                section, _, key = p.name.partition('.')
+                if section in DYNAMIC_SECTIONS and key in self._flat.get(section, {}):
+                    changed.setdefault(section, {})[key] = p.value
+        for section, values in changed.items():
+            try:
+                build_section(section, {**self._flat[section], **values})
+            except ValueError as exc:
+                return reject(str(exc))
+        return accept()
+
+    def _apply(self, params):
+        changed = set()
+        for p in params:
+            if p.name == 'mode':
+                if p.value != self.sup.target_mode:
+                    self.sup.request_mode(p.value)
+                    self.diag.increment('mode_switches')
+                    self.diag.set('mode', p.value)
+                    self.get_logger().info(f'mode -> {p.value} (bumpless, from the next step)')
+            elif p.name == 'switch_blend_s':
+                self.sup.set_blend(p.value)
+            else:
+                section, _, key = p.name.partition('.')
+                if section in DYNAMIC_SECTIONS and key in self._flat.get(section, {}):
+                    self._flat[section][key] = p.value
+                    changed.add(section)
+        for section in sorted(changed):
+            self.sup.update_params(section, build_section(section, self._flat[section]))
+            self.diag.increment('gain_updates')
+            self.get_logger().info(f'{section} gains updated (from the next step)')
+
+    # --- inputs -----------------------------------------------------------------
+    def _on_leg_state(self, msg: LegState):
+        now = time.perf_counter()
+        if self.clock_mode == 'realtime':
+            self._state = (msg, now)
+            return
+        last = self._pending[-1][0].sequence if self._pending else self._last_seq
+        if msg.sequence <= last:
+            n = self.diag.increment('duplicate_leg_states')
+            self.get_logger().warning(f'leg state {msg.sequence} not after {last}: ignored ({n} so far)',
+                                      throttle_duration_sec=1.0)
+            return
+        self._pending.append((msg, now))
+        self._drain()
+
+    def _on_reference(self, msg: LegReferenceMsg):
+        if self.clock_mode == 'realtime':
+            self._ref = (msg, time.perf_counter())
+            return
+        self._refs.put(msg.sequence, msg)
+        self._drain()
+
+    def _drain(self):
+        """lockstep: answer every pending LegState whose reference is there, in order."""
+        while self._pending:
+            state, t_recv = self._pending[0]
+            ref = self._refs.pop(state.sequence)
+            reason = ''
+            if ref is None:
+                if not self._refs.newer_than(state.sequence):
+                    return  # wait for it
+                n = self.diag.increment('references_missing')
+                reason = f'leg reference {state.sequence} missing'
+                self.get_logger().error(f'{reason} ({n} so far): safe output', throttle_duration_sec=1.0)
+            self._pending.popleft()
+            self._last_seq = state.sequence
+            self._step(state, t_recv, ref, reason)
+
+    def _on_tick(self):
+        if self._state is None or self._ref is None:
+            return
+        now = time.perf_counter()
+        state, t_state = self._state
+        ref, t_ref = self._ref
+        limit = self.watchdog_periods * self.period_s
+        reason = ''
+        if now - t_state > limit:
+            reason = f'watchdog: no fresh leg_state for {1e3 * (now - t_state):.1f} ms'
+        elif now - t_ref > limit:
+            reason = f'watchdog: no fresh leg_reference for {1e3 * (now - t_ref):.1f} ms'
+        if reason:
+            if not self._watchdog_reason:
+                n = self.diag.increment('watchdog_trips')
+                self.get_logger().warning(f'{reason}: valves to the safe state (trip {n})')
+            self._watchdog_reason = reason
+            self.get_logger().warning(reason, throttle_duration_sec=1.0)
+            self._step(state, t_state, None, reason, stale=True)
+            return
+        if self._watchdog_reason:
+            self.get_logger().info('fresh data again: controller re-initialised, resuming')
+            self._watchdog_reason = ''
+        self._step(state, t_state, ref, '')
+
+    # --- the step ---------------------------------------------------------------
+    def _step(self, state: LegState, t_recv: float, ref_msg, reason: str, stale: bool = False):
+        self.timer.start(time.perf_counter())
+        if reason:
+            so = self.sup.safe(reason)
+        else:
+            try:
+                sensors = LegSensors(state.stroke_m, state.cap_pressure_pa, state.rod_pressure_pa,
+                                     state.load_force_n, state.supply_pressure_pa)
+                ref = LegReference(ref_msg.stroke_m, ref_msg.velocity_m_s, ref_msg.acceleration_m_s2,
+                                   ref_msg.jerk_m_s3)
+                so = self.sup.step(state.sequence * self.period_s, self.period_s, sensors, ref)
+            except Exception as exc:  # noqa: BLE001  (never die on input; the reason is reported)
+                so = self.sup.safe(f'malformed input: {exc}', rejected=True)
+        if so.rejected:
+            n = self.diag.increment('rejected_inputs')
+            self.get_logger().error(f'leg state {state.sequence} refused ({n} so far): {so.reason}; '
+                                    'safe output', throttle_duration_sec=1.0)
+        if so.safe_state:
+            self.diag.increment('safe_steps')
+            if so.reason != self._safe_reason:
+                self.diag.status(diagnostics.WARN, f'safe state: {so.reason}')
+        elif self._safe_reason:
+            self.diag.status(diagnostics.OK, 'ok')
+        self._safe_reason = so.reason if so.safe_state else ''
+        self.diag.increment('steps')
+
+        cmd = ValveCommand()
+        cmd.header.stamp = self.get_clock().now().to_msg() if stale else state.header.stamp
+        cmd.sequence = state.sequence
+        cmd.input = so.u
+        cmd.controller = so.controller
+        self.cmd_pub.publish(cmd)
+        t_pub = time.perf_counter()
+        if not stale:
+            self.latency.add(t_pub - t_recv)
+        timing = self.timer.stop(t_pub)
+
+        out = so.output
+        st = ControllerStatus()
+        st.header.stamp = cmd.header.stamp
+        st.sequence = state.sequence
+        st.mode = so.mode
+        st.safe_state = so.safe_state
+        if so.safe_state:
+            st.message = so.reason
+        elif so.blend_weight < 1.0:
+            st.message = f'blending into {so.mode}: w = {so.blend_weight:.3f}'
+        else:
+            st.message = out.message
+        st.tracking_error_m = out.e
+        st.sliding_variable = out.s
+        st.parameter_estimates = np.ascontiguousarray(out.theta_hat, dtype=float).reshape(24)
+        st.load_force_used_n = out.load_force_used_n
+        st.period_s = 0.0 if math.isnan(timing.period_s) else timing.period_s
+        st.compute_time_s = timing.compute_time_s
+        st.overruns = self.timer.overruns
+        self.status_pub.publish(st)
+
+    def _refresh_diagnostics(self):
+        for k, v in self.timer.summary().items():
+            self.diag.set(k, v)
+        for k, v in self.latency.summary('latency', 1e3, '_ms').items():
+            self.diag.set(k, v)
+        self.diag.set('active_mode', self.sup.mode)
+        self.diag.set('safe_state', bool(self._safe_reason))
+        if self.clock_mode == 'lockstep':
+            self.diag.set('pending_leg_states', len(self._pending))
+            self.diag.set('buffered_references', len(self._refs))
+
+
+def main(args=None):
+    return run(ControllerNode, args, executor=os.environ.get('HEXAPOD_EXECUTOR', 'events'))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,235 @@
+"""The interface common to every leg controller (offline simulator and ROS node).
+
+Conventions: arrays are per leg, shape (6,), SI units.  ``e = x_L - x_Ld`` (m) in every
+:class:`ControlOutput` (the paper's eq. 23 and ``ControllerStatus.tracking_error_m``),
+whatever sign a controller uses internally.
+
+Bad input policy (NaN/Inf): a controller never raises on a bad sample in ``step``.  If
+any sensor or reference value, ``t_s`` or ``dt_s`` is non-finite (or ``dt_s <= 0``),
+``step`` returns :func:`safe_output`: ``u = 0`` (valves closed, the rig holds
+position), ``safe_state = True``, ``input_rejected = True`` and a message; its internal
+state (estimators, integrators, ``theta_hat``) is left untouched, so that the next
+good sample continues from the last good one.  This suits a 500 Hz loop that must emit
+a command every period.  Finite but absurd values are processed; every internal
+quantity stays finite (inputs clipped to +-1e9, estimator states to +-1e12) and ``u``
+saturates at ``u_max``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Protocol, runtime_checkable
+
+import numpy as np
+
+from . import _validation as _v
+
+
+def _arr(obj, name, optional=False):
+    value = getattr(obj, name)
+    if value is None and optional:
+        return
+    try:
+        object.__setattr__(obj, name, _v.legs(value))
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class LegSensors:
+    """One DAQ sample (what ``LegState`` carries).
+
+    Parameters
+    ----------
+    stroke_m : array_like, shape (6,)
+        Piston displacement ``x_L`` (m), 0 = retracted.
+    cap_pressure_pa, rod_pressure_pa : array_like, shape (6,)
+        ``P1``, ``P2`` (Pa).
+    load_force_n : array_like, shape (6,)
+        Load-cell force ``F_d`` (N), positive = rod pushes the platform.
+    supply_pressure_pa : float
+        Measured ``P_s`` (Pa).
+    stroke_velocity_m_s, stroke_acceleration_m_s2, load_force_rate_n_s : array_like (6,), optional
+        Ideal-sensing overrides for simulation and tests only (the rig supplies none):
+        when given, they replace the estimates of ``x_L'``, ``x_L''`` and ``F_d'``.
+
+    Notes
+    -----
+    Only shapes are checked here; finiteness is checked by the controllers so that a
+    bad sample produces the safe output instead of an exception.
+    """
+
+    stroke_m: np.ndarray
+    cap_pressure_pa: np.ndarray
+    rod_pressure_pa: np.ndarray
+    load_force_n: np.ndarray
+    supply_pressure_pa: float
+    stroke_velocity_m_s: Optional[np.ndarray] = None
+    stroke_acceleration_m_s2: Optional[np.ndarray] = None
+    load_force_rate_n_s: Optional[np.ndarray] = None
+
+    def __post_init__(self) -> None:
+        for name in ("stroke_m", "cap_pressure_pa", "rod_pressure_pa", "load_force_n"):
+            _arr(self, name)
+        for name in ("stroke_velocity_m_s", "stroke_acceleration_m_s2", "load_force_rate_n_s"):
+            _arr(self, name, optional=True)
+        try:
+            object.__setattr__(self, "supply_pressure_pa", float(self.supply_pressure_pa))
+        except (TypeError, ValueError):
+            raise ValueError(f"supply_pressure_pa must be a real number, got {self.supply_pressure_pa!r}") from None
+
+    def is_finite(self) -> bool:
+        """True iff every value present is finite."""
+        arrays = [self.stroke_m, self.cap_pressure_pa, self.rod_pressure_pa, self.load_force_n,
+                  self.stroke_velocity_m_s, self.stroke_acceleration_m_s2, self.load_force_rate_n_s]
+        return bool(np.isfinite(self.supply_pressure_pa)) and all(
+            a is None or bool(np.all(np.isfinite(a))) for a in arrays)
+
+
+@dataclass(frozen=True)
+class LegReference:
+    """Leg reference and its derivatives (what ``LegReference`` msg carries).
+
+    Parameters
+    ----------
+    stroke_m, velocity_m_s, acceleration_m_s2, jerk_m_s3 : array_like, shape (6,)
+        ``x_Ld`` (m), ``x_Ld'`` (m/s), ``x_Ld''`` (m/s^2), ``x_Ld'''`` (m/s^3).
+    """
+
+    stroke_m: np.ndarray
+    velocity_m_s: np.ndarray
+    acceleration_m_s2: np.ndarray
+    jerk_m_s3: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("stroke_m", "velocity_m_s", "acceleration_m_s2", "jerk_m_s3"):
+            _arr(self, name)
+
+    @classmethod
+    def hold(cls, x_L) -> "LegReference":
+        """Constant reference at ``x_L`` (m, (6,)): zero derivatives."""
+        z = np.zeros(6)
+        return cls(x_L, z, z, z)
+
+    def is_finite(self) -> bool:
+        return all(bool(np.all(np.isfinite(a))) for a in
+                   (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3))
+
+
+def _ro(a, shape, dtype=float):
+    a = np.array(a, dtype=dtype).reshape(shape)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one control step.
+
+    Attributes
+    ----------
+    u : ndarray, shape (6,)
+        Valve inputs (V), within ``[-u_max, u_max]``.
+    e : ndarray, shape (6,)
+        Tracking error ``x_L - x_Ld`` (m).
+    s : ndarray, shape (6,)
+        Sliding variable of (24) (m/s^2); zeros for the PID.
+    theta_hat : ndarray, shape (6, 4)
+        Parameter estimates after this step; zeros for the PID.
+    load_force_used_n : ndarray, shape (6,)
+        ``F_d`` the law used (load cell for NCFS, observer for NCFO, measured for PID).
+    saturated : ndarray of bool, shape (6,)
+        True where ``u`` was clipped at ``u_max``.
+    theta_at_bound : ndarray of bool, shape (6, 4)
+        True where an estimate sits on a projection bound.
+    adaptation_active : bool
+    safe_state : bool
+        True: ``u = 0`` was forced (rejected input).
+    input_rejected : bool
+    mode : str
+        ``"ncfs" | "ncfo" | "pid"``.
+    message : str
+        Empty unless something is flagged.
+    """
+
+    u: np.ndarray
+    e: np.ndarray
+    s: np.ndarray
+    theta_hat: np.ndarray
+    load_force_used_n: np.ndarray
+    saturated: np.ndarray
+    theta_at_bound: np.ndarray
+    adaptation_active: bool = False
+    safe_state: bool = False
+    input_rejected: bool = False
+    mode: str = ""
+    message: str = ""
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        for name in ("u", "e", "s", "load_force_used_n"):
+            s(self, name, _ro(getattr(self, name), (6,)))
+        s(self, "theta_hat", _ro(self.theta_hat, (6, 4)))
+        s(self, "saturated", _ro(self.saturated, (6,), bool))
+        s(self, "theta_at_bound", _ro(self.theta_at_bound, (6, 4), bool))
+        for name in ("u", "e", "s", "theta_hat", "load_force_used_n"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError(f"ControlOutput.{name} must be finite")
+
+
+def safe_output(mode: str, message: str, theta_hat=None) -> ControlOutput:
+    """The output for a rejected sample: ``u = 0``, flags set, last ``theta_hat`` kept."""
+    z = np.zeros(6)
+    th = np.zeros((6, 4)) if theta_hat is None else theta_hat
+    return ControlOutput(u=z, e=z, s=z, theta_hat=th, load_force_used_n=z,
+                         saturated=np.zeros(6, bool), theta_at_bound=np.zeros((6, 4), bool),
+                         safe_state=True, input_rejected=True, mode=mode, message=message)
+
+
+def check_inputs(t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> str:
+    """Return '' if the step inputs are usable, else the reason for rejecting them."""
+    try:
+        t, dt = float(t_s), float(dt_s)
+    except (TypeError, ValueError):
+        return "t_s/dt_s not real numbers"
+    if not np.isfinite(t):
+        return "non-finite t_s"
+    if not (np.isfinite(dt) and dt > 0.0):
+        return f"dt_s must be finite and > 0, got {dt_s!r}"
+    if not sensors.is_finite():
+        return "non-finite sensor value"
+    if not ref.is_finite():
+        return "non-finite reference value"
+    return ""
+
+
+@runtime_checkable
+class LegController(Protocol):
+    """What the simulator and the ROS node call, 500 Hz, lockstep.
+
+    ``mode`` is ``"ncfs" | "ncfo" | "pid"``.
+    """
+
+    mode: str
+
+    def reset(self, x_L0) -> None:
+        """Forget all history; legs at rest at ``x_L0`` (m, (6,))."""
+
+    def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
+        """One control period: ``t_s`` time (s), ``dt_s`` time since the last step (s)."""
+
+    def initialize_from(self, u_prev, sensors: LegSensors, ref: LegReference) -> None:
+        """Prepare to take over from another controller whose last input was ``u_prev``."""
+
+
+def bumpless_switch(new: LegController, last: ControlOutput, sensors: LegSensors,
+                    ref: LegReference) -> LegController:
+    """Hand over to ``new`` with the last output ``last`` of the active controller.
+
+    For the PID this sets the integrator so that its first output equals ``last.u``
+    (no jump).  The sliding-mode laws have no integrator that could absorb the
+    difference; for them the hand-over only re-initialises the estimators at the
+    current sample (their output is fixed by the state, so a switch to NCFS/NCFO is
+    not bumpless in general).
+    """
+    new.initialize_from(last.u, sensors, ref)
+    return new

@@ -1,0 +1,113 @@
+"""Loop-timing statistics of a fixed-rate control loop (pure Python, no rclpy).
+
+:class:`LoopTimer` is fed the steady-clock time at the start of every step and the
+compute time of the step; it keeps the measured period (time since the previous
+step), counts overruns and gives percentiles over a sliding window.  An *overrun* is
+a step whose period exceeds ``overrun_factor`` (1.5) times the nominal period, or
+whose compute time exceeds the nominal period (the step could not have finished in
+its slot).  ``period_overruns=False`` counts only the latter: in lockstep the period is
+set by the plant, not by this loop.  :class:`RollingStats` is the window itself (also used for latencies).
+
+Times are seconds; the caller supplies them (``time.perf_counter()`` or
+``time.monotonic()``), which keeps this module deterministic under test.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+
+class RollingStats:
+    """The last ``window`` samples of a quantity, with percentiles and the max."""
+
+    def __init__(self, window: int = 2500) -> None:
+        if window < 1:
+            raise ValueError(f'window must be >= 1, got {window}')
+        self._buf: deque[float] = deque(maxlen=int(window))
+        self.count = 0
+
+    def add(self, x: float) -> None:
+        self._buf.append(float(x))
+        self.count += 1
+
+    def __len__(self) -> int:
+        return len(self._buf)
+
+    def percentile(self, q: float) -> float:
+        """``q``-th percentile (0..100, nearest rank) of the window; NaN when empty."""
+        if not self._buf:
+            return math.nan
+        data = sorted(self._buf)
+        k = min(len(data) - 1, max(0, math.ceil(q / 100.0 * len(data)) - 1))
+        return data[k]
+
+    def max(self) -> float:
+        return max(self._buf) if self._buf else math.nan
+
+    def summary(self, prefix: str, scale: float = 1.0, unit: str = '') -> dict[str, str]:
+        """``{prefix_p50: .., prefix_p99: .., prefix_max: ..}`` formatted for diagnostics."""
+        def f(v):
+            return 'nan' if math.isnan(v) else f'{v * scale:.4g}'
+        return {f'{prefix}_p50{unit}': f(self.percentile(50)),
+                f'{prefix}_p99{unit}': f(self.percentile(99)),
+                f'{prefix}_max{unit}': f(self.max())}
+
+
+@dataclass
+class StepTiming:
+    """Timing of one step: ``period_s`` is NaN for the first step (no predecessor)."""
+
+    period_s: float
+    compute_time_s: float
+    overrun: bool
+
+
+class LoopTimer:
+    """Period, compute time and overruns of a loop with nominal period ``nominal_s``."""
+
+    def __init__(self, nominal_s: float, overrun_factor: float = 1.5, window: int = 2500,
+                 period_overruns: bool = True) -> None:
+        if not (nominal_s > 0.0 and math.isfinite(nominal_s)):
+            raise ValueError(f'nominal_s must be finite and > 0, got {nominal_s}')
+        self.nominal_s = float(nominal_s)
+        self.overrun_factor = float(overrun_factor)
+        self.period_overruns = bool(period_overruns)
+        self.period = RollingStats(window)
+        self.compute = RollingStats(window)
+        self.overruns = 0
+        self.steps = 0
+        self._last_start: float | None = None
+        self._start: float | None = None
+
+    def reset_period(self) -> None:
+        """Forget the previous step (after a pause on purpose, e.g. lockstep waiting)."""
+        self._last_start = None
+
+    def start(self, now_s: float) -> None:
+        """Call at the beginning of a step with the steady-clock time."""
+        self._start = float(now_s)
+
+    def stop(self, now_s: float) -> StepTiming:
+        """Call at the end of the step; returns its timing and updates the statistics."""
+        if self._start is None:
+            raise RuntimeError('LoopTimer.stop() without start()')
+        start, self._start = self._start, None
+        compute = max(0.0, float(now_s) - start)
+        period = math.nan if self._last_start is None else start - self._last_start
+        self._last_start = start
+        overrun = compute > self.nominal_s or (
+            self.period_overruns and not math.isnan(period)
+            and period > self.overrun_factor * self.nominal_s)
+        self.steps += 1
+        self.overruns += int(overrun)
+        if not math.isnan(period):
+            self.period.add(period)
+        self.compute.add(compute)
+        return StepTiming(period, compute, overrun)
+
+    def summary(self) -> dict[str, str]:
+        out = {'steps': str(self.steps), 'overruns': str(self.overruns)}
+        out.update(self.period.summary('period', 1e3, '_ms'))
+        out.update(self.compute.summary('compute', 1e3, '_ms'))
+        return out

@@ -1,0 +1,280 @@
+"""Supervision of the leg controllers for the 500 Hz node (pure numpy, no rclpy).
+
+:class:`Supervisor` owns one controller per mode (``ncfs``, ``ncfo``, ``pid``, built by
+:func:`build_controllers`), steps the active one and handles everything around it:
+
+* **Start.** The first usable sample resets the active controller at the measured
+  strokes (``reset(x_L)``) and steps it directly, exactly as the offline simulator
+  does, so a lockstep run of the node reproduces the library to rounding.
+* **Mode switch** (:meth:`Supervisor.request_mode`, applied at the start of the next
+  step with that step's sample).  The hand-over is
+  :func:`~hexapod_control.interface.bumpless_switch` with the *applied* last input:
+
+  - into ``pid`` it is exact: the integrator is set so that the PID's first output is
+    the last applied input, and later outputs continue from there (no blend needed);
+  - into ``ncfs``/``ncfo`` the law has no integrator (its output is fixed by the
+    state), so the supervisor **blends**: with ``N = round(blend_s / period)`` steps
+    and the new law's output ``u_law,k``, it applies
+    ``u_k = (1 - w_k) u_from + w_k u_law,k`` with ``w_k = min(1, k / N)``, ``k = 1..N``,
+    ``u_from`` the input applied just before the switch.  A gap ``D = u_law - u_from``
+    between the laws is thus spread over N steps (``D / N`` per step instead of ``D``
+    at once), a linear ramp being the blend of least peak slope.  ``blend_s = 0``
+    switches at once.  A switch during a blend starts a new blend from the input
+    applied last.
+* **Safe state.** :meth:`Supervisor.safe` (watchdog, missing reference) and any
+  rejected sample (NaN/Inf: :func:`~hexapod_control.interface.check_inputs`) give
+  ``u = 0`` with a reason; the controllers' states are not touched.  The first good
+  sample after a safe period is a hand-over from ``u = 0`` (a "safe controller"): the
+  active controller is re-initialised from the measurements (``initialize_from``) and,
+  for the sliding-mode laws, blended in from 0, so there is no kick.
+* **Gain updates** (:meth:`Supervisor.update_params`, validated dataclasses, applied at
+  the start of the next step, i.e. atomically between steps).  PID: a new
+  :class:`~hexapod_control.pid.PIDController` with the new gains takes over bumplessly
+  (exact, as a mode switch).  NCFS/NCFO: the new :class:`SlidingModeParams` replace
+  the old ones in the running controller (``set_params`` if the controller has it,
+  else its ``params`` attribute, which the law reads every step); ``theta_hat`` is
+  clipped into the new bounds; estimators and ``theta_hat`` are kept.
+
+``t_s`` and ``dt_s`` are the caller's: the node passes ``t_s = k * period`` (the
+LegState sequence) and ``dt_s = period``.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from .interface import ControlOutput, LegReference, LegSensors, bumpless_switch, check_inputs, safe_output
+from .params import ControllerConfig, PIDParams, SlidingModeParams
+
+MODES = ('ncfs', 'ncfo', 'pid')
+SAFE = 'safe'
+
+
+def build_controllers(config: ControllerConfig, geometry=None, inertia=None) -> dict:
+    """One controller per mode from ``config``; NCFO's observer needs the geometry.
+
+    ``geometry`` defaults to ``hexapod_kinematics.Geometry()``, ``inertia`` to
+    ``hexapod_kinematics.PlatformInertia()`` (paper Table 1).
+    """
+    from .force_observer import ForceObserver
+    from .pid import PIDController
+    from .sliding_mode import NCFOController, NCFSController
+
+    if geometry is None or inertia is None:
+        import hexapod_kinematics as hk
+        geometry = hk.Geometry() if geometry is None else geometry
+        inertia = hk.PlatformInertia() if inertia is None else inertia
+    return {
+        'ncfs': NCFSController(config.ncfs, config.hydraulics, config.estimators),
+        'ncfo': NCFOController(config.ncfo, config.hydraulics, config.estimators,
+                               ForceObserver(geometry, inertia, config.hydraulics)),
+        'pid': PIDController(config.pid),
+    }
+
+
+@dataclass(frozen=True)
+class SupervisedOutput:
+    """What the node publishes for one step.
+
+    ``u`` the applied input (V, (6,)); ``controller`` the ValveCommand.controller
+    (a mode or ``'safe'``); ``output`` the active law's ControlOutput (or the safe
+    output); ``safe_state``/``reason``; ``blend_weight`` w of the blend (1 = none);
+    ``rejected`` True when the sample itself was refused (NaN/Inf).
+    """
+
+    u: np.ndarray
+    controller: str
+    mode: str
+    output: ControlOutput
+    safe_state: bool
+    reason: str
+    blend_weight: float = 1.0
+    rejected: bool = False
+
+
+class ReferenceBuffer:
+    """LegReferences by sequence for lockstep (references arrive ahead of the states).
+
+    ``max_size`` bounds the memory if no state ever comes: the oldest are dropped.
+    """
+
+    def __init__(self, max_size: int = 10000) -> None:
+        self._refs: dict[int, object] = {}
+        self.max_size = int(max_size)
+        self.dropped = 0
+
+    def put(self, seq: int, ref) -> None:
+        self._refs[int(seq)] = ref
+        while len(self._refs) > self.max_size:
+            del self._refs[min(self._refs)]
+            self.dropped += 1
+
+    def pop(self, seq: int):
+        """The reference ``seq`` (removed) or None; drops every older one."""
+        ref = self._refs.pop(int(seq), None)
+        for k in [k for k in self._refs if k < seq]:
+            del self._refs[k]
+        return ref
+
+    def newer_than(self, seq: int) -> bool:
+        """True if a reference with a sequence above ``seq`` is buffered (so ``seq``
+        itself, delivered in order by a reliable publisher, will never come)."""
+        return any(k > seq for k in self._refs)
+
+    def __len__(self) -> int:
+        return len(self._refs)
+
+
+class Supervisor:
+    """Active-controller selection, bumpless hand-over, blend, safe state, gain updates.
+
+    Parameters
+    ----------
+    controllers : dict mode -> LegController (see :func:`build_controllers`)
+    mode : initial mode, one of :data:`MODES`
+    period_s : nominal control period (s), > 0
+    blend_s : blend duration into a sliding-mode law (s), >= 0
+    """
+
+    def __init__(self, controllers: dict, mode: str, period_s: float, blend_s: float) -> None:
+        if mode not in MODES:
+            raise ValueError(f'mode {mode!r}: must be one of {", ".join(MODES)}')
+        missing = [m for m in MODES if m not in controllers]
+        if missing:
+            raise ValueError(f'controllers missing for {missing}')
+        if not period_s > 0.0:
+            raise ValueError(f'period_s must be > 0, got {period_s}')
+        self.controllers = dict(controllers)
+        self.mode = mode
+        self.period_s = float(period_s)
+        self.blend_s = 0.0
+        self.set_blend(blend_s)
+        self.started = False
+        self.in_safe = False
+        self.u_applied = np.zeros(6)
+        self.last_output: Optional[ControlOutput] = None
+        self._blend_from: Optional[np.ndarray] = None
+        self._blend_k = 0
+        self._blend_n = 0
+        self._pending_mode: Optional[str] = None
+        self._pending_params: dict[str, object] = {}
+        self.switches = 0
+
+    # --- requests (applied at the start of the next step) ----------------------
+    def set_blend(self, blend_s: float) -> None:
+        if not (np.isfinite(blend_s) and blend_s >= 0.0):
+            raise ValueError(f'switch_blend_s must be finite and >= 0, got {blend_s}')
+        self.blend_s = float(blend_s)
+
+    @property
+    def blend_steps(self) -> int:
+        return int(round(self.blend_s / self.period_s))
+
+    def request_mode(self, mode: str) -> None:
+        if mode not in MODES:
+            raise ValueError(f'mode {mode!r}: must be one of {", ".join(MODES)}')
+        self._pending_mode = mode
+
+    def update_params(self, section: str, params) -> None:
+        """Queue new gains for ``section`` (``ncfs``/``ncfo``: SlidingModeParams,
+        ``pid``: PIDParams)."""
+        want = PIDParams if section == 'pid' else SlidingModeParams
+        if section not in MODES or not isinstance(params, want):
+            raise ValueError(f'update_params({section!r}): need a {want.__name__}')
+        self._pending_params[section] = params
+
+    @property
+    def target_mode(self) -> str:
+        """The mode in effect once pending requests are applied."""
+        return self._pending_mode or self.mode
+
+    # --- internals ---------------------------------------------------------------
+    def _handover(self, mode: str, sensors: LegSensors, ref: LegReference, from_u: np.ndarray) -> None:
+        """Hand the valves (last input ``from_u``) to ``mode``; start a blend if needed."""
+        ctl = self.controllers[mode]
+        base = self.last_output if self.last_output is not None else safe_output(mode, 'hand-over')
+        last = dataclasses.replace(base, u=np.asarray(from_u, float).copy())
+        bumpless_switch(ctl, last, sensors, ref)
+        if mode != 'pid' and self.blend_steps > 0:
+            self._blend_from = np.asarray(from_u, float).copy()
+            self._blend_k, self._blend_n = 0, self.blend_steps
+        else:
+            self._blend_from = None
+
+    def _apply_params(self, sensors: LegSensors, ref: LegReference) -> None:
+        from .pid import PIDController
+
+        for section, params in self._pending_params.items():
+            if section == 'pid':
+                new = PIDController(params)
+                self.controllers['pid'] = new
+                if self.started and not self.in_safe and self.mode == 'pid':
+                    # exact bumpless gain change (an inactive PID is handed over when activated)
+                    bumpless_switch(new, dataclasses.replace(self.last_output, u=self.u_applied.copy()),
+                                    sensors, ref)
+            else:
+                ctl = self.controllers[section]
+                setter = getattr(ctl, 'set_params', None)
+                if setter is not None:
+                    setter(params)
+                else:
+                    ctl.params = params
+                th = getattr(ctl, 'theta_hat', None)
+                if th is not None:
+                    ctl.theta_hat = np.clip(th, params.adaptation.theta_min, params.adaptation.theta_max)
+        self._pending_params.clear()
+
+    # --- the step ---------------------------------------------------------------
+    def safe(self, reason: str, rejected: bool = False) -> SupervisedOutput:
+        """``u = 0`` for this step; the next good sample re-initialises the controller."""
+        th = None
+        if self.started:
+            th = getattr(self.controllers[self.mode], 'theta_hat', None)
+        out = safe_output(self.target_mode, reason, th)
+        if self.started:
+            self.in_safe = True
+        self.u_applied = np.zeros(6)
+        self._blend_from = None
+        return SupervisedOutput(u=np.zeros(6), controller=SAFE, mode=self.target_mode, output=out,
+                                safe_state=True, reason=reason, rejected=rejected)
+
+    def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> SupervisedOutput:
+        why = check_inputs(t_s, dt_s, sensors, ref)
+        if why:
+            return self.safe(why, rejected=True)
+        pending_mode, self._pending_mode = self._pending_mode, None
+        switching = pending_mode is not None and pending_mode != self.mode
+        if switching:
+            self.mode = pending_mode
+            self.switches += 1
+        if self._pending_params:
+            self._apply_params(sensors, ref)
+        ctl = self.controllers[self.mode]
+        if not self.started:
+            ctl.reset(sensors.stroke_m)
+            self.started = True
+            self.in_safe = False
+            self._blend_from = None
+        elif self.in_safe:
+            self._handover(self.mode, sensors, ref, np.zeros(6))
+            self.in_safe = False
+        elif switching:
+            self._handover(self.mode, sensors, ref, self.u_applied)
+        out = ctl.step(t_s, dt_s, sensors, ref)
+        if out.safe_state:   # the controller refused the sample itself
+            return self.safe(out.message or 'controller refused the sample', rejected=out.input_rejected)
+        u = np.asarray(out.u, float)
+        w = 1.0
+        if self._blend_from is not None:
+            self._blend_k += 1
+            w = min(1.0, self._blend_k / self._blend_n)
+            u = (1.0 - w) * self._blend_from + w * u
+            if w >= 1.0:
+                self._blend_from = None
+        self.u_applied = u.copy()
+        self.last_output = out
+        return SupervisedOutput(u=u, controller=self.mode, mode=self.mode, output=out, safe_state=False,
+                                reason='', blend_weight=w)
