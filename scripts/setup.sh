@@ -89,7 +89,7 @@ fi
 # --- 3. colcon build ---------------------------------------------------------------
 # shellcheck source=env.sh
 HEXAPOD_SETUP_ONLY=1 source "$ROOT/scripts/env.sh"
-SRC_HASH="$MODE-$( (find src colcon.meta -type f -not -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum) | sha256sum | cut -c1-16)"
+SRC_HASH="$MODE-$( (find src config colcon.meta -type f -not -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum) | sha256sum | cut -c1-16)"
 BUILD_STAMP="$ROOT/install/.hexapod-build"
 if [[ $FORCE == 1 || ! -f "$BUILD_STAMP" || "$(cat "$BUILD_STAMP")" != "$SRC_HASH" ]]; then
   say "colcon build (log: log/latest_build)"

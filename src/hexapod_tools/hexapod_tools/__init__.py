@@ -1,0 +1,8 @@
+"""Recording (rosbag2/MCAP) and reporting tools of the hexapod ROS 2 graph.
+
+* ``typestore``    rosbags typestore: ROS2_JAZZY + hexapod_msgs from the .msg files (ROS-free)
+* ``bag_writer``   ``BagWriter``: CDR bytes -> rosbag2 v9 MCAP bag with embedded definitions (ROS-free)
+* ``recorder_node`` console script ``recorder_node``: raw subscriptions -> BagWriter
+* ``report``       console script ``report``: bags -> RunRecord -> metrics.json, figures, report.md
+* ``record_bag``   RunRecord -> bag of per-step messages, as the graph publishes them (ROS-free)
+"""

@@ -1,0 +1,384 @@
+"""report: turn bags of the hexapod graph into metrics.json, figures and a comparison report.
+
+Usage::
+
+    report BAG [BAG ...] --out DIR [--scenario NAME] [--controller NAME]
+           [--control-period S] [--disturbance-onset S|none]
+           [--theta-min A,B,C,D] [--theta-max A,B,C,D] [--wall-time S]
+
+Each BAG (a rosbag2 directory: our recorder's MCAP bags or ``ros2 bag record`` bags,
+MCAP or sqlite3) is read with ``rosbags.highlevel.AnyReader``; hexapod_msgs types are
+registered from the .msg files when the bag carries no definitions for them.  The six
+per-step topics (``STEP_TOPICS``) are joined on ``sequence`` into a
+:class:`hexapod_control.results.RunRecord`:
+
+==========================  ===================  =====================================
+RunRecord field             topic                field
+==========================  ===================  =====================================
+t_s                         (all)                sequence * control_period_s
+pose_desired                /hexapod/setpoint    pose
+stroke_desired_m            leg_reference        stroke_m
+stroke_measured_m           leg_state            stroke_m
+load_force_n                leg_state            load_force_n (load cells)
+pose_true, stroke_true_m    plant/truth          pose, stroke_m
+disturbance_n               plant/truth          disturbance_n
+valve_input                 valve_command        input
+sliding_variable            controller/status    sliding_variable
+theta_hat                   controller/status    parameter_estimates (6 x 4 row-major)
+==========================  ===================  =====================================
+
+Steps are taken over the range of sequences every topic covers (messages of a topic
+before the others start or after they stop are trimmed and counted); inside that range
+every topic must hold every sequence exactly once.  A missing topic, a gap or a
+duplicate is reported per topic with counts and the report fails (exit status 1)
+instead of producing a record with holes.
+
+Run metadata contract (``/hexapod/run_info``): a ``std_msgs/String`` whose ``data`` is a
+JSON object, published once by the graph with reliable, transient-local QoS (depth 1),
+so a recorder started later still receives it::
+
+    {"scenario": str, "controller": str, "control_period_s": float,
+     "disturbance_onset_s": float | null, "theta_min": [4 floats], "theta_max": [4 floats]}
+
+Other keys are ignored.  Command-line flags override it; without either,
+``control_period_s`` defaults to 0.002 s, ``controller`` to the ControllerStatus
+``mode``, ``scenario`` to the bag's name, and ``disturbance_onset_s`` to the first step
+whose true disturbance is non-zero (none if it stays zero).  ``theta_min``/``theta_max``
+have no default.
+
+``wall_time_s`` (for the real-time factor) is the bag-time span of the joined leg_state
+messages plus one period: the recorder stamps receive time, so a real-time graph gives
+a factor of ~1, and a graph under ``use_sim_time`` gives 1 by construction; pass
+``--wall-time`` to override.
+
+Outputs in DIR: ``metrics.json`` (``compute_metrics``, as the offline simulator writes),
+``record.npz`` (``save_npz``), the figures of ``write_figures``, and ``report.md``
+(``write_comparison_markdown``).  With several bags each gets a subdirectory named after
+the bag and ``report.md`` in DIR compares them.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from hexapod_control.results import RunRecord, compute_metrics, save_npz
+
+__all__ = ['STEP_TOPICS', 'RUN_INFO_TOPIC', 'ReportError', 'read_bag', 'record_from_bag', 'main']
+
+RUN_INFO_TOPIC = '/hexapod/run_info'
+STEP_TOPICS: dict[str, str] = {
+    '/hexapod/setpoint': 'hexapod_msgs/msg/CartesianSetpoint',
+    '/hexapod/leg_reference': 'hexapod_msgs/msg/LegReference',
+    '/hexapod/leg_state': 'hexapod_msgs/msg/LegState',
+    '/hexapod/plant/truth': 'hexapod_msgs/msg/PlantTruth',
+    '/hexapod/valve_command': 'hexapod_msgs/msg/ValveCommand',
+    '/hexapod/controller/status': 'hexapod_msgs/msg/ControllerStatus',
+}
+# topic -> [(record field, message field, trailing shape)]
+_FIELDS: dict[str, list[tuple[str, str, tuple[int, ...]]]] = {
+    '/hexapod/setpoint': [('pose_desired', 'pose', (6,))],
+    '/hexapod/leg_reference': [('stroke_desired_m', 'stroke_m', (6,))],
+    '/hexapod/leg_state': [('stroke_measured_m', 'stroke_m', (6,)),
+                           ('load_force_n', 'load_force_n', (6,))],
+    '/hexapod/plant/truth': [('pose_true', 'pose', (6,)), ('stroke_true_m', 'stroke_m', (6,)),
+                             ('disturbance_n', 'disturbance_n', (6,))],
+    '/hexapod/valve_command': [('valve_input', 'input', (6,))],
+    '/hexapod/controller/status': [('sliding_variable', 'sliding_variable', (6,)),
+                                   ('theta_hat', 'parameter_estimates', (6, 4))],
+}
+DEFAULT_CONTROL_PERIOD_S = 0.002
+
+
+class ReportError(RuntimeError):
+    """The bag cannot be turned into a RunRecord (missing topic, gaps, duplicates, ...)."""
+
+
+class BagData:
+    """What :func:`read_bag` extracts: per topic sequences, stamps, field arrays."""
+
+    def __init__(self) -> None:
+        self.seq: dict[str, np.ndarray] = {}
+        self.stamp_ns: dict[str, np.ndarray] = {}
+        self.fields: dict[str, np.ndarray] = {}  # record field -> (M, ...) in topic order
+        self.run_info: dict[str, Any] | None = None
+        self.modes: list[str] = []
+        self.topics_present: dict[str, str] = {}
+
+
+def _open_reader(path: pathlib.Path):
+    from rosbags.highlevel import AnyReader, AnyReaderError
+
+    from .typestore import hexapod_typestore
+
+    store = hexapod_typestore()
+    try:
+        reader = AnyReader([path], default_typestore=store)
+        reader.open()
+    except (AnyReaderError, FileNotFoundError) as exc:
+        raise ReportError(f'{path}: cannot open bag: {exc}') from None
+    # A bag may embed definitions for some types and not for ours: add what is missing.
+    missing = {k: v for k, v in store.fielddefs.items()
+               if k.startswith('hexapod_msgs/') and k not in reader.typestore.fielddefs}
+    if missing:
+        reader.typestore.register(missing)
+    return reader
+
+
+def read_bag(path: str | pathlib.Path) -> BagData:
+    """Read the per-step topics and run_info of one bag (no joining yet)."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise ReportError(f'{path}: no such bag')
+    reader = _open_reader(path)
+    data = BagData()
+    try:
+        data.topics_present = {c.topic: c.msgtype for c in reader.connections}
+        missing = [t for t in STEP_TOPICS if t not in data.topics_present]
+        if missing:
+            raise ReportError(
+                f'{path}: topic(s) missing from the bag: {", ".join(missing)} '
+                f'(bag has: {", ".join(sorted(data.topics_present)) or "nothing"})')
+        for topic, msgtype in STEP_TOPICS.items():
+            have = data.topics_present[topic]
+            if have != msgtype:
+                raise ReportError(f'{path}: topic {topic} has type {have}, expected {msgtype}')
+        conns = [c for c in reader.connections if c.topic in STEP_TOPICS or c.topic == RUN_INFO_TOPIC]
+        seqs: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
+        stamps: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
+        vals: dict[str, list[np.ndarray]] = {f: [] for fl in _FIELDS.values() for f, _, _ in fl}
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == RUN_INFO_TOPIC:
+                if data.run_info is None:
+                    try:
+                        info = json.loads(msg.data)
+                    except json.JSONDecodeError as exc:
+                        raise ReportError(f'{path}: {RUN_INFO_TOPIC} is not JSON: {exc}') from None
+                    if not isinstance(info, dict):
+                        raise ReportError(f'{path}: {RUN_INFO_TOPIC} must be a JSON object')
+                    data.run_info = info
+                continue
+            seqs[conn.topic].append(int(msg.sequence))
+            stamps[conn.topic].append(int(t_ns))
+            for field, attr, shape in _FIELDS[conn.topic]:
+                vals[field].append(np.asarray(getattr(msg, attr), dtype=float).reshape(shape))
+            if conn.topic == '/hexapod/controller/status' and len(data.modes) < 1:
+                data.modes.append(str(msg.mode))
+    finally:
+        reader.close()
+    for topic in STEP_TOPICS:
+        data.seq[topic] = np.array(seqs[topic], dtype=np.int64)
+        data.stamp_ns[topic] = np.array(stamps[topic], dtype=np.int64)
+        for field, _, shape in _FIELDS[topic]:
+            data.fields[field] = (np.stack(vals[field]) if vals[field]
+                                  else np.zeros((0, *shape)))
+    return data
+
+
+def _join(path: pathlib.Path, data: BagData) -> tuple[np.ndarray, dict[str, np.ndarray], list[str]]:
+    """Common sequence range and the per-topic index of each step in it; raises on holes."""
+    empty = [t for t in STEP_TOPICS if data.seq[t].size == 0]
+    if empty:
+        raise ReportError(f'{path}: topic(s) without messages: {", ".join(empty)}')
+    lo = max(int(data.seq[t].min()) for t in STEP_TOPICS)
+    hi = min(int(data.seq[t].max()) for t in STEP_TOPICS)
+    if lo > hi:
+        ranges = ', '.join(f'{t} [{data.seq[t].min()}, {data.seq[t].max()}]' for t in STEP_TOPICS)
+        raise ReportError(f'{path}: the topics share no sequence range: {ranges}')
+    n = hi - lo + 1
+    steps = np.arange(lo, hi + 1, dtype=np.int64)
+    notes: list[str] = []
+    problems: list[str] = []
+    index: dict[str, np.ndarray] = {}
+    for topic in STEP_TOPICS:
+        s = data.seq[topic]
+        inside = (s >= lo) & (s <= hi)
+        trimmed = int((~inside).sum())
+        if trimmed:
+            notes.append(f'{topic}: {trimmed} message(s) outside the common sequence range '
+                         f'[{lo}, {hi}] trimmed')
+        si = s[inside]
+        uniq, counts = np.unique(si, return_counts=True)
+        dups = int((counts - 1).sum())
+        gaps = n - uniq.size
+        if dups or gaps:
+            missing = np.setdiff1d(steps, uniq)
+            dup_seq = uniq[counts > 1]
+            detail = []
+            if gaps:
+                detail.append(f'{gaps} missing sequence(s), first {missing[:5].tolist()}')
+            if dups:
+                detail.append(f'{dups} duplicate(s), first at {dup_seq[:5].tolist()}')
+            problems.append(f'  {topic}: ' + '; '.join(detail))
+            continue
+        pos = np.flatnonzero(inside)
+        order = np.argsort(si, kind='stable')
+        index[topic] = pos[order]  # message index of step lo + j
+    if problems:
+        raise ReportError(f'{path}: sequences in [{lo}, {hi}] ({n} steps) are not complete:\n'
+                          + '\n'.join(problems))
+    return steps, index, notes
+
+
+def _vec4(name: str, value: Any) -> np.ndarray:
+    try:
+        a = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ReportError(f'{name} must be 4 numbers, got {value!r}') from None
+    if a.shape != (4,):
+        raise ReportError(f'{name} must be 4 numbers, got {value!r}')
+    return a
+
+
+def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None = None,
+                    notes: list[str] | None = None) -> tuple[RunRecord, float]:
+    """Build the RunRecord of a bag; returns ``(record, wall_time_s)``.
+
+    ``overrides`` (from the CLI) take precedence over ``/hexapod/run_info``; keys are
+    those of the run_info contract plus ``wall_time_s``.  ``notes`` collects remarks
+    (trimmed messages, inferred metadata).
+    """
+    path = pathlib.Path(path)
+    overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+    notes = notes if notes is not None else []
+    data = read_bag(path)
+    steps, index, join_notes = _join(path, data)
+    notes.extend(join_notes)
+    info = dict(data.run_info or {})
+    if data.run_info is None:
+        notes.append(f'no {RUN_INFO_TOPIC} message in the bag; metadata from flags/defaults')
+    info.update({k: v for k, v in overrides.items() if k != 'disturbance_onset_s'})
+
+    dt = float(info.get('control_period_s', DEFAULT_CONTROL_PERIOD_S))
+    arrays: dict[str, np.ndarray] = {'t_s': steps.astype(float) * dt}
+    for topic, fields in _FIELDS.items():
+        for field, _, _ in fields:
+            arrays[field] = data.fields[field][index[topic]]
+
+    if 'disturbance_onset_s' in overrides:
+        onset = overrides['disturbance_onset_s']
+        onset = None if onset == 'none' else float(onset)
+    elif 'disturbance_onset_s' in info:
+        onset = info['disturbance_onset_s']
+    else:
+        nz = np.flatnonzero(np.any(arrays['disturbance_n'] != 0.0, axis=1))
+        onset = float(arrays['t_s'][nz[0]]) if nz.size else None
+        notes.append(f'disturbance onset inferred from plant/truth disturbance_n: {onset}')
+    controller = info.get('controller') or (data.modes[0] if data.modes else '')
+    scenario = info.get('scenario') or path.name
+    if 'theta_min' not in info or 'theta_max' not in info:
+        raise ReportError(f'{path}: parameter bounds unknown: no theta_min/theta_max in '
+                          f'{RUN_INFO_TOPIC} and none given (--theta-min/--theta-max)')
+    try:
+        record = RunRecord(**arrays, scenario=str(scenario), controller=str(controller),
+                           control_period_s=dt, disturbance_onset_s=onset,
+                           theta_min=_vec4('theta_min', info['theta_min']),
+                           theta_max=_vec4('theta_max', info['theta_max']))
+    except ValueError as exc:
+        raise ReportError(f'{path}: invalid run record: {exc}') from None
+
+    if 'wall_time_s' in overrides:
+        wall = float(overrides['wall_time_s'])
+    else:
+        st = data.stamp_ns['/hexapod/leg_state'][index['/hexapod/leg_state']]
+        wall = float(st.max() - st.min()) * 1e-9 + dt
+    return record, wall
+
+
+def _unique_names(paths: Sequence[pathlib.Path]) -> list[str]:
+    names: list[str] = []
+    for p in paths:
+        base = p.resolve().name or 'bag'
+        name, i = base, 1
+        while name in names:
+            i += 1
+            name = f'{base}_{i}'
+        names.append(name)
+    return names
+
+
+def _floats4(text: str) -> list[float]:
+    parts = [p for p in text.replace(' ', ',').split(',') if p]
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f'expected 4 comma-separated numbers, got {text!r}')
+    try:
+        return [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected 4 comma-separated numbers, got {text!r}') from None
+
+
+def _onset(text: str) -> str | float:
+    if text.lower() in ('none', 'null'):
+        return 'none'
+    v = float(text)
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f'onset must be finite or "none", got {text!r}')
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='report', description='Metrics, figures and a comparison report from hexapod bags.')
+    p.add_argument('bags', nargs='+', type=pathlib.Path, metavar='BAG', help='rosbag2 directories')
+    p.add_argument('--out', required=True, type=pathlib.Path, metavar='DIR', help='output directory')
+    p.add_argument('--scenario', help='scenario name (overrides run_info)')
+    p.add_argument('--controller', help='controller name (overrides run_info)')
+    p.add_argument('--control-period', type=float, dest='control_period_s', metavar='S',
+                   help=f'control period, s (default run_info or {DEFAULT_CONTROL_PERIOD_S})')
+    p.add_argument('--disturbance-onset', type=_onset, dest='disturbance_onset_s', metavar='S|none',
+                   help='disturbance onset time, s, or "none"')
+    p.add_argument('--theta-min', type=_floats4, metavar='A,B,C,D', help='lower parameter bounds (write --theta-min=-1,... when the first is negative)')
+    p.add_argument('--theta-max', type=_floats4, metavar='A,B,C,D', help='upper parameter bounds')
+    p.add_argument('--wall-time', type=float, dest='wall_time_s', metavar='S',
+                   help='wall time of the run for the real-time factor (default: bag time span)')
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if len(args.bags) > 1 and (args.scenario or args.controller):
+        print('report: note: --scenario/--controller apply to every bag', file=sys.stderr)
+    overrides = {k: getattr(args, k) for k in ('scenario', 'controller', 'control_period_s',
+                                                'disturbance_onset_s', 'theta_min', 'theta_max',
+                                                'wall_time_s')}
+    from hexapod_control.figures import write_comparison_markdown, write_figures
+
+    out: pathlib.Path = args.out
+    names = _unique_names(args.bags)
+    metrics_list, figure_lists = [], []
+    failed = 0
+    for bag, name in zip(args.bags, names):
+        notes: list[str] = []
+        try:
+            record, wall = record_from_bag(bag, overrides, notes)
+        except ReportError as exc:
+            print(f'report: error: {exc}', file=sys.stderr)
+            failed += 1
+            continue
+        for n in notes:
+            print(f'report: {bag}: {n}', file=sys.stderr)
+        d = out if len(args.bags) == 1 else out / name
+        d.mkdir(parents=True, exist_ok=True)
+        metrics = compute_metrics(record, wall)
+        (d / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
+        save_npz(record, d / 'record.npz')
+        figs = write_figures(record, d)
+        metrics_list.append(metrics)
+        figure_lists.append(figs)
+        print(f'report: {bag}: {record.n_steps} steps, {record.controller}/{record.scenario} '
+              f'-> {d / "metrics.json"}')
+    if metrics_list:
+        path = write_comparison_markdown(metrics_list, figure_lists, out / 'report.md')
+        print(f'report: wrote {path}')
+    return 1 if failed else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

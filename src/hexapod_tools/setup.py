@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'hexapod_tools'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Hexapod maintainers',
+    maintainer_email='hexapod@example.com',
+    description='Recording and reporting tools of the hexapod graph: a rosbag2 (MCAP) recorder node and a report that turns bags into metrics and figures.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'recorder_node = hexapod_tools.recorder_node:main',
+            'report = hexapod_tools.report:main',
+        ],
+    },
+)

@@ -1,0 +1,109 @@
+"""report: a record serialised per step into a bag comes back with the same metrics."""
+from __future__ import annotations
+
+import json
+import numpy as np
+import pytest
+
+from hexapod_control.figures import FIGURE_NAMES
+from hexapod_control.results import compute_metrics, load_npz
+from hexapod_tools.record_bag import write_record_bag
+from hexapod_tools.report import main
+
+
+def test_report_reproduces_metrics(tmp_path, record_factory, metrics_close):
+    rec = record_factory(n=750, onset=0.8, seed=21, controller='ncfo', scenario='step_dist')
+    write_record_bag(rec, tmp_path / 'bag')
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--wall-time', '0.37']) == 0
+    got = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
+    want = compute_metrics(rec, 0.37)
+    assert got['pose_error']['x_m']['after'] is not None
+    metrics_close(want, got)
+    back = load_npz(tmp_path / 'out' / 'record.npz')
+    np.testing.assert_array_equal(back.theta_hat, rec.theta_hat)
+    np.testing.assert_array_equal(back.t_s, rec.t_s)
+    for name in FIGURE_NAMES:
+        assert (tmp_path / 'out' / name).stat().st_size > 0
+    assert (tmp_path / 'out' / 'report.md').exists()
+
+
+def test_report_default_wall_time_and_cli_metadata(tmp_path, record_factory, metrics_close):
+    """Without run_info, metadata comes from flags; wall time from the bag (real time)."""
+    rec = record_factory(n=400, onset=None, seed=4)
+    write_record_bag(rec, tmp_path / 'bag', run_info=False, seq0=1000)
+    rc = main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--scenario', 'sc',
+               '--controller', 'pid', '--disturbance-onset', 'none',
+               '--theta-min', ','.join(map(str, rec.theta_min)),
+               '--theta-max', ','.join(map(str, rec.theta_max))])
+    assert rc == 0
+    got = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
+    assert got['scenario'] == 'sc' and got['controller'] == 'pid'
+    assert got['real_time_factor'] == pytest.approx(1.0, abs=1e-9)
+    assert got['pose_error']['z_m']['after'] is None
+    want = compute_metrics(rec, got['wall_time_s'])
+    want['scenario'], want['controller'] = 'sc', 'pid'
+    metrics_close(want, got)
+
+
+def test_report_needs_theta_bounds(tmp_path, record_factory, capsys):
+    write_record_bag(record_factory(n=50), tmp_path / 'bag', run_info=False)
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out')]) == 1
+    assert 'parameter bounds unknown' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('kind', ['gap', 'duplicate', 'missing_topic'])
+def test_report_refuses_holes(tmp_path, record_factory, capsys, kind):
+    rec = record_factory(n=200, seed=8)
+    kwargs = {'gap': dict(skip=[('/hexapod/leg_state', 50), ('/hexapod/leg_state', 51),
+                                ('/hexapod/valve_command', 120)]),
+              'duplicate': dict(duplicate=[('/hexapod/controller/status', 10)]),
+              'missing_topic': dict(omit_topics=['/hexapod/plant/truth'])}[kind]
+    write_record_bag(rec, tmp_path / 'bag', **kwargs)
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out')]) == 1
+    err = capsys.readouterr().err
+    assert not (tmp_path / 'out' / 'metrics.json').exists()
+    if kind == 'gap':
+        assert '/hexapod/leg_state: 2 missing sequence(s), first [50, 51]' in err
+        assert '/hexapod/valve_command: 1 missing sequence(s), first [120]' in err
+    elif kind == 'duplicate':
+        assert '/hexapod/controller/status: 1 duplicate(s), first at [10]' in err
+    else:
+        assert 'missing from the bag: /hexapod/plant/truth' in err
+
+
+def test_report_trims_to_common_range(tmp_path, record_factory, capsys):
+    """A topic that starts early/ends late is trimmed (counted), not an error."""
+    rec = record_factory(n=100, seed=9)
+    skip = [(t, 0) for t in ('/hexapod/setpoint', '/hexapod/leg_reference')]
+    skip += [('/hexapod/valve_command', 99)]
+    write_record_bag(rec, tmp_path / 'bag', skip=skip)
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
+    err = capsys.readouterr().err
+    assert '/hexapod/leg_state: 2 message(s) outside the common sequence range [1, 98] trimmed' in err
+    back = load_npz(tmp_path / 'out' / 'record.npz')
+    np.testing.assert_array_equal(back.pose_true, rec.pose_true[1:99])
+
+
+def test_report_several_bags(tmp_path, record_factory, metrics_close):
+    a = record_factory(n=120, controller='ncfs', seed=1)
+    b = record_factory(n=120, controller='ncfo', seed=2)
+    write_record_bag(a, tmp_path / 'x' / 'run')
+    write_record_bag(b, tmp_path / 'y' / 'run')
+    assert main([str(tmp_path / 'x' / 'run'), str(tmp_path / 'y' / 'run'),
+                 '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
+    for sub, rec in (('run', a), ('run_2', b)):
+        got = json.loads((tmp_path / 'out' / sub / 'metrics.json').read_text())
+        metrics_close(compute_metrics(rec, 1.0), got)
+    text = (tmp_path / 'out' / 'report.md').read_text()
+    assert '| ncfs |' in text and '| ncfo |' in text
+    assert '](run_2/position_errors.png)' in text
+
+
+def test_report_reads_sqlite3_bags(tmp_path, record_factory, metrics_close):
+    from rosbags.rosbag2 import StoragePlugin
+    rec = record_factory(n=150, seed=12)
+    write_record_bag(rec, tmp_path / 'bag', storage=StoragePlugin.SQLITE3)
+    assert list((tmp_path / 'bag').glob('*.db3'))
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
+    metrics_close(compute_metrics(rec, 1.0),
+                  json.loads((tmp_path / 'out' / 'metrics.json').read_text()))
