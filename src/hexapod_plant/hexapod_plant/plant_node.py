@@ -1,0 +1,275 @@
+"""plant_node: the simulated rig (the paper's target-side DAQ and hydraulics).
+
+Wiring only; the physics is :class:`hexapod_plant.HexapodPlant`, built from the
+scenario by :func:`hexapod_plant.scenario.plant_from_scenario` exactly as the offline
+simulator builds it.
+
+Subscribes ``/hexapod/valve_command`` (ValveCommand). Publishes ``/hexapod/leg_state``
+(LegState: what the DAQ measures) and ``/hexapod/plant/truth`` (PlantTruth: ground
+truth), both with ``sequence`` = plant step k, t_k = k * control_period_s, and
+``/diagnostics``.
+
+Clock modes (read-only ``clock_mode``):
+
+* ``realtime``: a wall-clock timer steps the plant every period with the newest
+  command; a command older than ``command_timeout_periods`` periods is stale.
+* ``lockstep``: the plant is the clock. It publishes ``/clock`` = t_k with the state
+  of step k, then waits for the ValveCommand with sequence k, integrates exactly one
+  period with it and publishes step k + 1. Start: once the topics in
+  ``lockstep.required_subscribers`` (``topic:count``) have that many subscribers and a
+  ValveCommand publisher exists, plus ``lockstep.start_delay_s`` for the matching to
+  settle, it publishes step 0.
+
+Bad commands are never integrated: a NaN/Inf or out-of-range (|u| > u_max) input, or
+a stale one (realtime), makes that period run with the valves in their safe state
+(u = 0); an out-of-sequence command (lockstep) is dropped without stepping. Each is
+logged (throttled) with its reason and counted in ``/diagnostics``.
+"""
+from __future__ import annotations
+
+import math
+import pathlib
+import time
+
+import numpy as np
+import yaml
+from rclpy.clock import Clock as RclpyClock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from hexapod_kinematics import DEFAULT_PARAMS, Geometry
+from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
+from hexapod_ros import diagnostics, topics
+from hexapod_ros.params import declare, declare_group
+from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.spin import run
+
+from .scenario import plant_from_scenario
+
+CLOCK_MODES = ('realtime', 'lockstep')
+
+
+def _stamp(msg_stamp, t_s: float) -> None:
+    sec = int(math.floor(t_s))
+    msg_stamp.sec = sec
+    msg_stamp.nanosec = min(int(round((t_s - sec) * 1e9)), 999_999_999)
+
+
+def parse_requirements(items) -> list[tuple[str, int]]:
+    """['/topic:2', ...] -> [('/topic', 2), ...]; ValueError on a malformed entry."""
+    out = []
+    for item in items:
+        topic, sep, count = str(item).rpartition(':')
+        if not sep or not topic.startswith('/') or not count.isdigit():
+            raise ValueError(f'lockstep.required_subscribers entry {item!r}: expected "/topic:count"')
+        out.append((topic, int(count)))
+    return out
+
+
+class PlantNode(Node):
+    def __init__(self):
+        super().__init__('plant_node')
+        self.period_s = declare(self, 'control_period_s', 0.002, 'Control period (s).',
+                                read_only=True, min_value=1e-4, max_value=0.1)
+        self.mode = declare(self, 'clock_mode', 'realtime', 'How time advances.',
+                            read_only=True, choices=CLOCK_MODES)
+        scenario_file = declare(self, 'scenario_file', '',
+                                'Scenario YAML (plant:, disturbance:, seed:); overrides profile/disturbance/seed.',
+                                read_only=True)
+        profile = declare(self, 'profile', 'paper', 'Plant profile of config/plant.yaml.',
+                          read_only=True, choices=('paper', 'realistic'))
+        disturbance = declare(self, 'disturbance', 'none',
+                              'Disturbance name of config/plant.yaml (none, paper, payload_step, random).',
+                              read_only=True)
+        seed = declare(self, 'seed', 0, 'Sensor-noise seed.', read_only=True, min_value=0)
+        self.duration_s = declare(self, 'duration_s', 0.0, 'Stop stepping after this time; 0 = never (s).',
+                                  read_only=True, min_value=0.0)
+        self.timeout_periods = declare(self, 'command_timeout_periods', 3,
+                                       'Realtime: a command older than this many periods is stale.',
+                                       read_only=True, min_value=1, max_value=1000)
+        self.publish_truth = declare(self, 'publish_truth', True, 'Publish /hexapod/plant/truth.',
+                                     read_only=True)
+        self.requirements = parse_requirements(declare(
+            self, 'lockstep.required_subscribers', ['/hexapod/leg_state:1'],
+            'Lockstep start gate: "topic:count" subscribers that must exist.', read_only=True))
+        self.start_delay_s = declare(self, 'lockstep.start_delay_s', 0.5,
+                                     'Lockstep: wait this long after the gate opens (s).',
+                                     read_only=True, min_value=0.0, max_value=60.0)
+        geom = Geometry.from_params(declare_group(self, 'geometry', DEFAULT_PARAMS,
+                                                  'Joint geometry (read-only)', read_only=True))
+        if scenario_file:
+            path = pathlib.Path(scenario_file)
+            if not path.is_file():
+                raise ValueError(f'scenario_file {scenario_file!r} does not exist')
+            scenario = yaml.safe_load(path.read_text()) or {}
+        else:
+            scenario = {'plant': {'profile': profile}, 'disturbance': disturbance, 'seed': seed}
+        self.plant = plant_from_scenario(scenario, geometry=geom)
+        self.u_max = float(self.plant.params.u_max)
+        self.q0 = float(geom.q0_m)
+        self.last_k = (math.inf if self.duration_s <= 0.0
+                       else int(math.floor(self.duration_s / self.period_s + 1e-9)))
+        self.k = 0
+        self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+
+        self.diag = diagnostics.DiagnosticsReporter(self, 'plant')
+        for key in ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range',
+                    'stale_steps', 'out_of_sequence', 'step_overruns'):
+            self.diag.set(key, 0)
+        self.state_pub = self.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
+        self.truth_pub = (self.create_publisher(PlantTruth, topics.PLANT_TRUTH, STEP_QOS)
+                          if self.publish_truth else None)
+        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, STEP_QOS)
+        self._refusal_loggers = {}
+        self._latest_cmd = None          # (u, receive time in steady ns) for realtime
+        self._publish_ns: dict[int, int] = {}
+        self._latency_s: list[float] = []
+        if self.mode == 'lockstep':
+            self.clock_pub = self.create_publisher(Clock, topics.CLOCK, STEP_QOS)
+            self._gate_open_ns = None
+            self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
+        else:
+            self._publish_step()
+            self.create_timer(self.period_s, self._on_timer, clock=self.steady)
+        self.get_logger().info(
+            f'{self.plant.params.name} plant, disturbance {self.plant.disturbance.kind}, '
+            f'{self.mode} at {1.0 / self.period_s:.0f} Hz')
+
+    # --- validation --------------------------------------------------------------
+    def _valid_input(self, msg: ValveCommand):
+        """(u, kind, reason): u is the command, or zeros with why it was refused."""
+        u = np.asarray(msg.input, dtype=float)
+        if not np.all(np.isfinite(u)):
+            self.diag.increment('rejected_nonfinite')
+            return np.zeros(6), 'nonfinite', f'non-finite valve input {u.tolist()}'
+        if np.any(np.abs(u) > self.u_max * (1.0 + 1e-9)):
+            self.diag.increment('rejected_out_of_range')
+            return (np.zeros(6), 'out_of_range',
+                    f'valve input {np.round(u, 3).tolist()} outside +-{self.u_max} V')
+        return u, '', ''
+
+    def _refuse(self, kind: str, what: str) -> None:
+        """Log a refusal, throttled per kind so one kind cannot hide another."""
+        self.diag.status(diagnostics.WARN, what)
+        logger = self._refusal_loggers.get(kind)
+        if logger is None:
+            logger = self._refusal_loggers[kind] = self.get_logger().get_child(kind)
+        logger.error(f'{what}: valves held at u = 0 for this period', throttle_duration_sec=1.0)
+
+    # --- publishing --------------------------------------------------------------
+    def _publish_step(self) -> None:
+        k = self.k
+        t = k * self.period_s
+        if self.mode == 'lockstep':
+            c = Clock()
+            _stamp(c.clock, t)
+            self.clock_pub.publish(c)
+        m = self.plant.measure()
+        msg = LegState()
+        if self.mode == 'lockstep':
+            _stamp(msg.header.stamp, t)
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = 'base'
+        msg.sequence = k
+        msg.stroke_m = m.leg_length_m - self.q0
+        msg.cap_pressure_pa = m.cap_pressure_pa
+        msg.rod_pressure_pa = m.rod_pressure_pa
+        msg.load_force_n = m.load_force_n
+        msg.supply_pressure_pa = float(m.supply_pressure_pa)
+        self._publish_ns[k] = self.steady.now().nanoseconds
+        if len(self._publish_ns) > 1000:
+            self._publish_ns.pop(next(iter(self._publish_ns)))
+        self.state_pub.publish(msg)
+        if self.truth_pub is not None:
+            s = self.plant.truth()
+            tr = PlantTruth()
+            tr.header.stamp = msg.header.stamp
+            tr.header.frame_id = 'base'
+            tr.sequence = k
+            tr.pose, tr.twist = s.pose, s.twist
+            tr.stroke_m, tr.stroke_velocity_m_s = s.stroke_m, s.stroke_velocity_m_s
+            tr.cap_pressure_pa, tr.rod_pressure_pa = s.cap_pressure_pa, s.rod_pressure_pa
+            tr.load_force_n, tr.disturbance_n = s.load_force_n, s.disturbance_n
+            self.truth_pub.publish(tr)
+
+    def _advance(self, u: np.ndarray) -> None:
+        t0 = time.perf_counter()
+        self.plant.step(u, self.period_s)
+        dt = time.perf_counter() - t0
+        if dt > self.period_s:
+            self.diag.increment('step_overruns')
+        self.k += 1
+        self.diag.increment('steps')
+        self._publish_step()
+        if self.k >= self.last_k:
+            self.get_logger().info(f'duration reached at step {self.k} (t = {self.k * self.period_s:.3f} s)')
+
+    def _record_latency(self, seq: int) -> None:
+        sent = self._publish_ns.get(seq)
+        if sent is not None:
+            self._latency_s.append(1e-9 * (self.steady.now().nanoseconds - sent))
+            if len(self._latency_s) >= 500:
+                lat = np.array(self._latency_s)
+                self.diag.set('command_latency_p50_ms', round(1e3 * float(np.percentile(lat, 50)), 4))
+                self.diag.set('command_latency_p99_ms', round(1e3 * float(np.percentile(lat, 99)), 4))
+                self._latency_s.clear()
+
+    # --- callbacks ---------------------------------------------------------------
+    def _check_gate(self) -> None:
+        ready = (self.count_publishers(topics.VALVE_COMMAND) >= 1 and
+                 all(self.count_subscribers(t) >= n for t, n in self.requirements))
+        now = self.steady.now().nanoseconds
+        if not ready:
+            self._gate_open_ns = None
+            return
+        if self._gate_open_ns is None:
+            self._gate_open_ns = now
+        if now - self._gate_open_ns >= self.start_delay_s * 1e9:
+            self._gate.cancel()
+            self.destroy_timer(self._gate)
+            self.get_logger().info('lockstep: all participants present, publishing step 0')
+            self._publish_step()
+
+    def _on_command(self, msg: ValveCommand) -> None:
+        self.diag.increment('commands')
+        self._record_latency(msg.sequence)
+        if self.mode == 'realtime':
+            u, kind, reason = self._valid_input(msg)
+            if reason:
+                self._refuse(kind, f'command {msg.sequence} refused: {reason}')
+            self._latest_cmd = (u, self.steady.now().nanoseconds)
+            return
+        if msg.sequence != self.k or self.k >= self.last_k:
+            n = self.diag.increment('out_of_sequence')
+            self.diag.status(diagnostics.WARN, f'out-of-sequence command {msg.sequence}')
+            self.get_logger().error(
+                f'command with sequence {msg.sequence} while waiting for {self.k}: dropped, '
+                f'not integrated ({n} so far)', throttle_duration_sec=1.0)
+            return
+        u, kind, reason = self._valid_input(msg)
+        if reason:
+            self._refuse(kind, f'command {msg.sequence} refused: {reason}')
+        self._advance(u)
+
+    def _on_timer(self) -> None:
+        if self.k >= self.last_k:
+            return
+        u = np.zeros(6)
+        cmd = self._latest_cmd
+        if cmd is not None:
+            age_s = 1e-9 * (self.steady.now().nanoseconds - cmd[1])
+            if age_s <= self.timeout_periods * self.period_s:
+                u = cmd[0]
+            else:
+                self.diag.increment('stale_steps')
+                self._refuse('stale', f'stale command ({1e3 * age_s:.1f} ms old)')
+        self._advance(u)
+
+
+def main(args=None):
+    return run(PlantNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

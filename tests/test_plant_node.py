@@ -1,0 +1,149 @@
+"""plant_node over real DDS: lockstep accounting, bad commands, realtime safe state."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from hexapod_testing import installed_executable, start_process, stop_process
+
+pytestmark = [pytest.mark.dds, pytest.mark.system]
+
+
+class _Rig:
+    def __init__(self, ctx):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+
+        from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
+        from hexapod_ros import topics
+        from hexapod_ros.qos import STEP_QOS
+
+        self.node = rclpy.create_node('plant_node_test', context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.states, self.clocks, self.truths, self.diags = [], [], [], []
+        self.node.create_subscription(LegState, topics.LEG_STATE, self.states.append, STEP_QOS)
+        self.node.create_subscription(Clock, topics.CLOCK, self.clocks.append, STEP_QOS)
+        self.node.create_subscription(PlantTruth, topics.PLANT_TRUTH, self.truths.append, STEP_QOS)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.diags.append, 10)
+        self.cmd_pub = self.node.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
+
+    def spin_until(self, cond, timeout_s, what):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if cond():
+                return
+            self.ex.spin_once(timeout_sec=0.01)
+        raise AssertionError(f'timed out waiting for {what}')
+
+    def counters(self) -> dict:
+        for arr in reversed(self.diags):
+            for st in arr.status:
+                if 'plant' in st.name:
+                    return {kv.key: kv.value for kv in st.values}
+        return {}
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+def _command(seq, u):
+    from hexapod_msgs.msg import ValveCommand
+
+    m = ValveCommand()
+    m.sequence = seq
+    m.input = np.asarray(u, dtype=float)
+    m.controller = 'test'
+    return m
+
+
+@pytest.fixture
+def rig(rclpy_context):
+    r = _Rig(rclpy_context)
+    yield r
+    r.close()
+
+
+def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
+    from hexapod_kinematics import Geometry
+    from hexapod_plant.scenario import plant_from_scenario
+
+    proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', 'clock_mode:=lockstep', '-p', 'disturbance:=paper',
+                          '-p', 'lockstep.start_delay_s:=0.3'],
+                         ros_env, tmp_path / 'plant_node.log')
+    n_cmd = 60
+    rng = np.random.default_rng(3)
+    us = [rng.uniform(-2.0, 2.0, 6) for _ in range(n_cmd)]
+    us[10] = np.array([math.nan, 0, 0, 0, 0, 0])      # refused: stepped with u = 0
+    us[20] = np.array([0, 0, 50.0, 0, 0, 0])           # refused: out of range
+    try:
+        rig.spin_until(lambda: len(rig.states) == 1, 30, 'step 0')
+        for k in range(n_cmd):
+            if k == 30:
+                rig.cmd_pub.publish(_command(k + 5, np.ones(6)))   # future: dropped
+                rig.cmd_pub.publish(_command(k - 1, np.ones(6)))   # past: dropped
+            rig.cmd_pub.publish(_command(k, us[k]))
+            rig.spin_until(lambda: len(rig.states) == k + 2, 10, f'step {k + 1}')
+        time.sleep(0.3)
+        for _ in range(20):
+            rig.ex.spin_once(timeout_sec=0.01)
+        assert [m.sequence for m in rig.states] == list(range(n_cmd + 1))
+        assert [m.sequence for m in rig.truths] == list(range(n_cmd + 1))
+        assert len(rig.clocks) == n_cmd + 1
+        t = [c.clock.sec + 1e-9 * c.clock.nanosec for c in rig.clocks]
+        np.testing.assert_allclose(t, 0.002 * np.arange(n_cmd + 1), atol=1e-9)
+        # The same plant stepped offline with the inputs as the node must apply them.
+        ref = plant_from_scenario({'plant': {'profile': 'paper'}, 'disturbance': 'paper', 'seed': 0},
+                                  geometry=Geometry())
+        applied = [np.zeros(6) if k in (10, 20) else us[k] for k in range(n_cmd)]
+        for k, msg in enumerate(rig.states):
+            if k:
+                ref.step(applied[k - 1], 0.002)
+            np.testing.assert_array_equal(msg.stroke_m, ref.measure().leg_length_m - Geometry().q0_m)
+            np.testing.assert_array_equal(msg.cap_pressure_pa, ref.measure().cap_pressure_pa)
+        rig.spin_until(lambda: rig.counters().get('out_of_sequence') == '2', 5, 'diagnostics')
+        c = rig.counters()
+        assert c['rejected_nonfinite'] == '1' and c['rejected_out_of_range'] == '1'
+        assert c['steps'] == str(n_cmd)
+        assert proc.poll() is None
+    finally:
+        stop_process(proc)
+    log = (tmp_path / 'plant_node.log').read_text()
+    assert 'non-finite' in log and 'outside' in log and 'dropped' in log
+
+
+def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
+    proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', 'clock_mode:=realtime'],
+                         ros_env, tmp_path / 'plant_node.log')
+    try:
+        rig.spin_until(lambda: len(rig.states) > 50, 30, 'realtime states')
+        rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0, 10, 'command subscription')
+        # One command, then silence: after 3 periods it is stale and u = 0 again.
+        rig.cmd_pub.publish(_command(0, np.full(6, 1.0)))
+        rig.spin_until(lambda: int(rig.counters().get('stale_steps', '0')) > 10, 10, 'stale steps')
+        assert proc.poll() is None
+        seqs = [m.sequence for m in rig.states]
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), 'realtime sequence must not skip'
+    finally:
+        stop_process(proc)
+    assert 'stale command' in (tmp_path / 'plant_node.log').read_text()
+
+
+def test_bad_scenario_refused_with_reason(ros_env, tmp_path):
+    import subprocess
+
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('plant: {profile: paper, overrides: {warp_drive: 1}}\n')
+    out = subprocess.run([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', f'scenario_file:={bad}'],
+                         env=ros_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1
+    assert 'warp_drive' in out.stderr
