@@ -84,6 +84,9 @@ class PlantNode(Node):
         seed = declare(self, 'seed', 0, 'Sensor-noise seed.', read_only=True, min_value=0)
         self.duration_s = declare(self, 'duration_s', 0.0, 'Stop stepping after this time; 0 = never (s).',
                                   read_only=True, min_value=0.0)
+        self.exit_at_end = declare(self, 'exit_at_end', True,
+                                   'With duration_s > 0: shut the node down after the last step.',
+                                   read_only=True)
         self.timeout_periods = declare(self, 'command_timeout_periods', 3,
                                        'Realtime: a command older than this many periods is stale.',
                                        read_only=True, min_value=1, max_value=1000)
@@ -204,6 +207,13 @@ class PlantNode(Node):
         self._publish_step()
         if self.k >= self.last_k:
             self.get_logger().info(f'duration reached at step {self.k} (t = {self.k * self.period_s:.3f} s)')
+            if self.exit_at_end:
+                # Give reliable DDS a moment to deliver the last samples, then stop.
+                self.create_timer(0.5, self._shutdown, clock=self.steady)
+
+    def _shutdown(self) -> None:
+        self.get_logger().info('exiting at the end of the run')
+        self.context.try_shutdown()
 
     def _record_latency(self, seq: int) -> None:
         sent = self._publish_ns.get(seq)

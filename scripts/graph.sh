@@ -1,0 +1,158 @@
+#!/usr/bin/env bash
+# Run the hexapod node graph, like the paper's xPC host/target split.
+#
+#   scripts/graph.sh [--scenario NAME|FILE] [--controller ncfs|ncfo|pid]
+#                    [--mode lockstep|realtime] [--duration S] [--bag DIR]
+#                    [--role all|target|host] [--expect-recorder] [--log-dir DIR]
+#
+# target: plant_node, kinematics_node, controller_node (the real-time side);
+# host:   trajectory_node and, with --bag, recorder_node (reference source, recording,
+#         parameter tuning with `ros2 param set`). Run `--role target` on one machine and
+#         `--role host` on another of the same ROS domain to split them.
+#
+# Each node is started with `ros2 run PKG EXE --ros-args ...` when a ros2 CLI is on PATH
+# (a real Jazzy install), else as the same installed executable install/PKG/lib/PKG/EXE
+# with the same arguments. Every child is ended on exit or Ctrl-C. Unless already set,
+# ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and ROS_DOMAIN_ID=42 keep the graph private.
+#
+# With --duration the plant stops after that much (simulated, in lockstep) time and the
+# script ends the graph; without it, the graph runs until Ctrl-C.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+SCENARIO=paper_sim
+CONTROLLER=ncfs
+MODE=lockstep
+DURATION=""
+BAG=""
+ROLE=all
+LOGDIR=""
+EXPECT_RECORDER=0
+usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
+die() { echo "[graph] ERROR: $*" >&2; exit 2; }
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --scenario) SCENARIO="${2:?}"; shift 2 ;;
+    --controller) CONTROLLER="${2:?}"; shift 2 ;;
+    --mode) MODE="${2:?}"; shift 2 ;;
+    --duration) DURATION="${2:?}"; shift 2 ;;
+    --bag) BAG="${2:?}"; shift 2 ;;
+    --role) ROLE="${2:?}"; shift 2 ;;
+    --log-dir) LOGDIR="${2:?}"; shift 2 ;;
+    --expect-recorder) EXPECT_RECORDER=1; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) usage >&2; die "unknown option $1" ;;
+  esac
+done
+case "$CONTROLLER" in ncfs|ncfo|pid) ;; *) die "--controller must be ncfs, ncfo or pid" ;; esac
+case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime" ;; esac
+case "$ROLE" in all|target|host) ;; *) die "--role must be all, target or host" ;; esac
+if [[ -f "$SCENARIO" ]]; then SCENARIO_FILE="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
+elif [[ -f "config/scenarios/$SCENARIO.yaml" ]]; then SCENARIO_FILE="$ROOT/config/scenarios/$SCENARIO.yaml"
+else die "no scenario '$SCENARIO' (a file, or one of: $(ls config/scenarios | sed 's/\.yaml$//' | tr '\n' ' '))"; fi
+if [[ -n "$DURATION" ]] && ! [[ "$DURATION" =~ ^[0-9]+([.][0-9]+)?$ ]]; then die "--duration must be a number of seconds"; fi
+if [[ -n "$BAG" && -e "$BAG" ]]; then die "bag directory $BAG already exists"; fi
+[[ -n "$BAG" && "$ROLE" == target ]] && die "--bag records on the host side: use --role host or all"
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+if [[ ! -f install/setup.bash ]]; then scripts/setup.sh; fi
+# shellcheck source=env.sh
+source scripts/env.sh
+export PYTHONUNBUFFERED=1
+
+PIDS=()
+NAMES=()
+cleanup() {
+  trap - EXIT INT TERM
+  local i
+  # The recorder last, so it sees everything the others sent.
+  for i in "${!PIDS[@]}"; do
+    [[ "${NAMES[$i]}" == recorder_node ]] && continue
+    kill -INT "${PIDS[$i]}" 2>/dev/null || true
+  done
+  for i in "${!PIDS[@]}"; do
+    [[ "${NAMES[$i]}" == recorder_node ]] && continue
+    wait_or_kill "${PIDS[$i]}" "${NAMES[$i]}"
+  done
+  for i in "${!PIDS[@]}"; do
+    [[ "${NAMES[$i]}" == recorder_node ]] || continue
+    kill -INT "${PIDS[$i]}" 2>/dev/null || true
+    wait_or_kill "${PIDS[$i]}" recorder_node
+  done
+}
+wait_or_kill() {
+  local pid=$1 name=$2 n=0
+  while kill -0 "$pid" 2>/dev/null; do
+    sleep 0.1; n=$((n + 1))
+    if [[ $n -gt 100 ]]; then echo "[graph] $name did not stop in 10 s: killing" >&2; kill -KILL "$pid" 2>/dev/null || true; fi
+  done
+  wait "$pid" 2>/dev/null || true
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+launch() {  # launch PKG EXE ARGS...
+  local pkg=$1 exe=$2; shift 2
+  local cmd
+  if command -v ros2 >/dev/null 2>&1; then cmd=(ros2 run "$pkg" "$exe")
+  else cmd=("$ROOT/install/$pkg/lib/$pkg/$exe"); [[ -x "${cmd[0]}" ]] || die "${cmd[0]} not built: run scripts/setup.sh"; fi
+  echo "[graph] ${cmd[*]} $*" >&2
+  if [[ -n "$LOGDIR" ]]; then "${cmd[@]}" "$@" >"$LOGDIR/$exe.log" 2>&1 &
+  else "${cmd[@]}" "$@" & fi
+  PIDS+=($!)
+  NAMES+=("$exe")
+}
+[[ -n "$LOGDIR" ]] && mkdir -p "$LOGDIR"
+
+SIM=false; [[ "$MODE" == lockstep ]] && SIM=true
+COMMON=(--params-file "$ROOT/config/geometry.yaml")
+DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$DURATION")
+# Lockstep start gate: the plant publishes step 0 only when every consumer is there.
+# --expect-recorder: on a target machine whose host records a bag, wait for it too.
+extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
+REQ="[/hexapod/leg_state:$((2 + extra)),/hexapod/leg_reference:$((1 + extra)),/hexapod/setpoint:$((1 + extra)),/clock:$((3 + extra))]"
+
+if [[ "$ROLE" != host ]]; then
+  launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \
+    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}" -p "lockstep.required_subscribers:=$REQ"
+  PLANT_PID=${PIDS[-1]}
+  launch hexapod_kinematics kinematics_node --ros-args "${COMMON[@]}" -p use_sim_time:=$SIM
+  CTRL_ARGS=(--ros-args "${COMMON[@]}")
+  [[ -f "$ROOT/config/controller_node.yaml" ]] && CTRL_ARGS+=(--params-file "$ROOT/config/controller_node.yaml")
+  launch hexapod_control controller_node "${CTRL_ARGS[@]}" -p use_sim_time:=$SIM \
+    -p clock_mode:=$MODE -p mode:=$CONTROLLER -p "scenario_file:=$SCENARIO_FILE"
+fi
+if [[ "$ROLE" != target ]]; then
+  launch hexapod_kinematics trajectory_node --ros-args -p use_sim_time:=$SIM -p clock_mode:=$MODE \
+    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}"
+  if [[ -n "$BAG" ]]; then
+    mkdir -p "$(dirname "$BAG")"
+    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=$SIM -p "bag_path:=$BAG"
+  fi
+fi
+
+echo "[graph] scenario $(basename "$SCENARIO_FILE" .yaml), controller $CONTROLLER, $MODE, role $ROLE, ROS_DOMAIN_ID=$ROS_DOMAIN_ID" >&2
+if [[ -n "$DURATION" && "$ROLE" != host ]]; then
+  # The plant exits by itself after the last step (exit_at_end).
+  while kill -0 "$PLANT_PID" 2>/dev/null; do
+    for i in "${!PIDS[@]}"; do
+      if ! kill -0 "${PIDS[$i]}" 2>/dev/null; then
+        [[ "${PIDS[$i]}" == "$PLANT_PID" ]] && break
+        wait "${PIDS[$i]}" && rc=0 || rc=$?
+        echo "[graph] ERROR: ${NAMES[$i]} exited early (status $rc)" >&2
+        exit 1
+      fi
+    done
+    sleep 0.2
+  done
+  wait "$PLANT_PID" && rc=0 || rc=$?
+  [[ $rc == 0 ]] || { echo "[graph] ERROR: plant_node exited with status $rc" >&2; exit 1; }
+  echo "[graph] run finished" >&2
+elif [[ -n "$DURATION" && "$MODE" == realtime ]]; then
+  sleep "$DURATION"
+else
+  wait -n "${PIDS[@]}" || true
+  echo "[graph] a node exited; stopping the graph" >&2
+fi
