@@ -11,6 +11,7 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
+mkdir -p log
 VENV="$ROOT/.venv"
 FORCE=0
 [[ "${1:-}" == "--force" ]] && FORCE=1
@@ -52,12 +53,13 @@ if [[ $FORCE == 1 || ! -f "$STAMP" || "$(cat "$STAMP")" != "$REQ_HASH" ]]; then
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip \
     || die "pip could not upgrade itself: is PyPI reachable?"
   if [[ $MODE == jazzy ]]; then
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements-jazzy-host.txt \
-      || die "pip install -r requirements-jazzy-host.txt failed (see above)"
+    pip_args=(-r requirements-jazzy-host.txt)
   else
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-      -r requirements.txt -c constraints.txt \
-      || die "pip install -r requirements.txt failed (see above)"
+    pip_args=(-r requirements.txt -c constraints.txt)
+  fi
+  if ! "$VENV/bin/python" -m pip install --disable-pip-version-check "${pip_args[@]}" >log/pip-install.txt 2>&1; then
+    grep -v '^WARNING: Location' log/pip-install.txt | tail -30 >&2
+    die "pip install ${pip_args[*]} failed; full output in log/pip-install.txt"
   fi
   echo "$REQ_HASH" > "$STAMP"
   rm -f "$VENV/.hexapod-cmake-repaired"
