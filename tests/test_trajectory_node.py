@@ -91,13 +91,12 @@ def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env,
                           '--ros-args', '-p', 'duration_s:=0.5', '-p', 'trajectory.type:=paper_sim'],
                          ros_env, tmp_path / 'trajectory_node.log')
     try:
-        # Duration 0.5 s at 2 ms: sequences 0..250, then silence. The subscriber may
-        # match after the first few, so only require a consecutive run ending at 250.
+        # Duration 0.5 s at 2 ms: sequences 0..250, then silence. The node holds t = 0
+        # until this subscriber has matched (wait_for_subscribers), so nothing is missed.
         _spin_until(ex, lambda: got and got[-1].sequence == 250, 30, 'sequence 250')
         time.sleep(0.3)
         ex.spin_once(timeout_sec=0.05)
-        seqs = [m.sequence for m in got]
-        assert seqs == list(range(seqs[0], 251))
+        assert [m.sequence for m in got] == list(range(251))
         assert proc.poll() is None
     finally:
         assert stop_process(proc) == 0

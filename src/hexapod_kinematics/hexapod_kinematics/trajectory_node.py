@@ -5,7 +5,8 @@ reference trajectory (analytic, :mod:`.trajectories`), sequence k at t_k = k * p
 
 Clock modes (read-only parameter ``clock_mode``):
 
-* ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks.
+* ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks,
+  from the first tick at which ``wait_for_subscribers`` subscribers are matched.
 * ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): on each clock
   tick at t = k * period it publishes every setpoint up to ``k + preview_steps`` not
   yet published. The reference does not depend on the plant, so running ahead keeps
@@ -71,6 +72,9 @@ class TrajectoryNode(Node):
         self.duration_s = declare(self, 'duration_s', 0.0,
                                   'Stop publishing after this time; 0 = never (s).',
                                   read_only=True, min_value=0.0)
+        self.wait_for = declare(self, 'wait_for_subscribers', 1,
+                                'Realtime: hold t = 0 until the setpoint topic has this many subscribers.',
+                                read_only=True, min_value=0, max_value=100)
         scenario_file = declare(self, 'scenario_file', '', 'Scenario YAML (trajectory: section).',
                                 read_only=True)
         spec_yaml = declare(self, 'trajectory.spec_yaml', '', 'Trajectory spec as YAML.',
@@ -110,6 +114,8 @@ class TrajectoryNode(Node):
         self.pub.publish(msg)
 
     def _on_timer(self) -> None:
+        if self.next_k == 0 and self.pub.get_subscription_count() < self.wait_for:
+            return
         if self.next_k <= self.last_k:
             self._publish(self.next_k)
             self.next_k += 1
