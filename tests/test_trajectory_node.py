@@ -1,7 +1,6 @@
-"""trajectory_node over real DDS: lockstep preview on /clock, realtime sequence, run_info."""
+"""trajectory_node over real DDS: lockstep preview on /clock, realtime sequence."""
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
@@ -79,8 +78,6 @@ def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
             X, Xd, Xdd, Xddd = traj.evaluate(m.sequence * 0.002)
             np.testing.assert_array_equal(m.pose, X)
             np.testing.assert_array_equal(m.jerk, Xddd)
-        _spin_until(ex, lambda: len(info) > 0, 5, 'run_info')
-        assert json.loads(info[0].data)['scenario'] == 'test_circle'
     finally:
         stop_process(proc)
 

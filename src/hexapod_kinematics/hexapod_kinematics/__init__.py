@@ -7,6 +7,7 @@ Frames, units and conventions: see :mod:`hexapod_kinematics.kinematics` (and
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import (
     FKResult,
+    ForwardKinematicsSolver,
     angular_velocity_matrix,
     force_jacobian,
     forward_kinematics,
@@ -26,6 +27,7 @@ __all__ = [
     "DEFAULT_PARAMS",
     "Geometry",
     "FKResult",
+    "ForwardKinematicsSolver",
     "angular_velocity_matrix",
     "force_jacobian",
     "forward_kinematics",

@@ -14,8 +14,11 @@ Workloads (both solvers get exactly the same problems and warm starts):
 
 Solvers:
 
-* ours: :func:`hexapod_kinematics.forward_kinematics`, ``tol_m = 1e-12`` on
-  ``max |IK(X) - q|``.
+* ours, stateless: :func:`hexapod_kinematics.kinematics.forward_kinematics`,
+  ``tol_m = 1e-12`` on ``max |IK(X) - q|`` (both workloads).
+* ours, stateful: :class:`hexapod_kinematics.kinematics.ForwardKinematicsSolver` (same
+  tolerance, keeps its LU factorization between solves), on ``paper_sim`` only: the
+  ``random`` problems are unrelated to each other, so there is nothing to carry over.
 * reference: ``scipy.optimize.root(method='hybr')`` (MINPACK hybrj) with the same
   residual ``IK(X) - q`` and the same analytic Jacobian. Its only stopping test is
   the relative step ``xtol``; ``tol=1e-12`` is used (``|dX| <= 1e-12 |X|``, about
@@ -40,12 +43,26 @@ import time
 import numpy as np
 
 from .geometry import Geometry
-from .kinematics import forward_kinematics, inverse_kinematics, leg_jacobian, sample_reachable_poses
+from .kinematics import (
+    ForwardKinematicsSolver,
+    forward_kinematics,
+    inverse_kinematics,
+    leg_jacobian,
+    sample_reachable_poses,
+)
 from .trajectories import make_trajectory
 
 TARGET_MEDIAN_US = 50.0
 TARGET_SPEEDUP = 10.0
 DT_S = 0.002
+SCIPY_SETTINGS = {
+    "call": "scipy.optimize.root(fun, x0, jac=jac, method='hybr', tol=1e-12)",
+    "fun": "inverse_kinematics(geom, X) - q (vectorized numpy IK, the module's reference)",
+    "jac": "leg_jacobian(geom, X) (analytic, the same J as ours)",
+    "x0": "the same warm start as ours",
+    "stopping": "MINPACK hybrj xtol=1e-12 (relative step |dX| <= 1e-12 |X|, ~1.6e-12 m on z); "
+                "its achieved max |IK(X) - q| is reported",
+}
 
 
 def _percentiles(ns):
@@ -138,11 +155,35 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
             traj_fail += 1
         prev = r.pose if r.success else X
     tmed, tp99 = _percentiles(t_traj)
+
+    # Same trajectory, stateful solver (warm-up on the first 200 samples, then reset).
+    solver = ForwardKinematicsSolver(geom, tol_m=1e-12)
+    prev = tr.evaluate(0.0)[0]
+    for q, X in zip(traj_q[:200], traj_truth[:200]):
+        prev = solver.solve(q, prev).pose
+    solver.reset()
+    prev = tr.evaluate(0.0)[0]
+    t_st, it_st, st_fail = [], [], 0
+    for q, X in zip(traj_q, traj_truth):
+        t0 = time.perf_counter_ns()
+        r = solver.solve(q, prev)
+        t1 = time.perf_counter_ns()
+        t_st.append(t1 - t0)
+        it_st.append(r.iterations)
+        if not r.success or np.abs(r.pose - X).max() > 1e-9:
+            st_fail += 1
+        prev = r.pose if r.success else X
+    smed_st, sp99_st = _percentiles(t_st)
     traj_prev = np.vstack([tr.evaluate(0.0)[0], traj_truth[:-1]])
     t_sp_traj, _, _, _ = _run_scipy(geom, traj_q, traj_prev, traj_truth, root)
     stmed, stp99 = _percentiles(t_sp_traj)
 
     speedup = smed / med
+
+    def met(ours_med, scipy_med, fails):
+        return bool(ours_med <= TARGET_MEDIAN_US and scipy_med / ours_med >= TARGET_SPEEDUP
+                    and fails == 0)
+
     return {
         "bench": "hexapod_kinematics.forward_kinematics warm start",
         "n_solves": n,
@@ -155,6 +196,7 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
         "fk_failures": fails,
         "fk_max_pose_error": worst,
         "scipy_method": "root(method='hybr', jac=analytic, tol=1e-12 [MINPACK xtol, relative step])",
+        "scipy_settings": SCIPY_SETTINGS,
         "scipy_median_us": round(smed, 2),
         "scipy_p99_us": round(sp99, 2),
         "scipy_mean_nfev": round(float(np.mean(nfev)), 2),
@@ -170,9 +212,22 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
             "scipy_median_us": round(stmed, 2),
             "scipy_p99_us": round(stp99, 2),
             "speedup_median": round(stmed / tmed, 2),
+            "target_met": met(tmed, stmed, traj_fail),
+            "stateful_solver": {
+                "solver": "ForwardKinematicsSolver(geom, tol_m=1e-12).solve(q, previous solution)",
+                "fk_median_us": round(smed_st, 2),
+                "fk_p99_us": round(sp99_st, 2),
+                "fk_mean_iterations": round(float(np.mean(it_st)), 3),
+                "fk_failures_or_off_by_1e-9": st_fail,
+                "scipy_median_us": round(stmed, 2),
+                "speedup_median": round(stmed / smed_st, 2),
+                "target_met": met(smed_st, stmed, st_fail),
+            },
         },
         "target": {"fk_median_us_max": TARGET_MEDIAN_US, "speedup_min": TARGET_SPEEDUP},
-        "target_met": bool(med <= TARGET_MEDIAN_US and speedup >= TARGET_SPEEDUP and fails == 0),
+        "target_met_note": "target_met: stateless forward_kinematics on the random workload; "
+                           "paper_sim_500hz has its own for the stateless and stateful solvers",
+        "target_met": met(med, smed, fails),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "cpus": os.cpu_count(),

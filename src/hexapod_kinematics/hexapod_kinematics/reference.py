@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import Geometry
-from .kinematics import FKResult, forward_kinematics
+from .kinematics import FKResult, ForwardKinematicsSolver
 from .taylor import leg_derivatives
 
 
@@ -120,12 +120,14 @@ class PoseEstimator:
         self.geom = geom
         self.tol_m = float(tol_m)
         self.max_iter = int(max_iter)
+        # The stateful solver keeps the last Jacobian factorization: along a 500 Hz
+        # stream most solves need no new factorization (scripts/bench.sh kinematics).
+        self._solver = ForwardKinematicsSolver(geom, tol_m=self.tol_m, max_iter=self.max_iter)
         self._guess = geom.neutral_pose.copy()
 
     def update(self, stroke_m) -> FKResult:
         q = np.asarray(stroke_m, dtype=float) + self.geom.q0_m
-        res = forward_kinematics(self.geom, q, self._guess, tol_m=self.tol_m,
-                                 max_iter=self.max_iter)
+        res = self._solver.solve(q, self._guess)
         if res.success:
             # Only a converged pose may seed the next solve; after a failure the last
             # good pose is the best guess we have.

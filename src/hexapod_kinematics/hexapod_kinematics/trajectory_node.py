@@ -15,24 +15,22 @@ Clock modes (read-only parameter ``clock_mode``):
 The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when set,
 else from ``trajectory.spec_yaml`` (a YAML mapping, e.g. a sum of sines), else from
 ``trajectory.type`` and ``trajectory.ramp_s``. ``duration_s`` > 0 stops publishing
-after that time. The scenario (name and content) is published once, latched, on
-``/hexapod/run_info`` (std_msgs/String, JSON) for recorders and reports.
+after that time. (``/hexapod/run_info`` is the controller node's: it knows the
+controller, its bounds and the disturbance onset that reports need.)
 """
 from __future__ import annotations
 
-import json
 import math
 import pathlib
 
 import yaml
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import String
 
 from hexapod_msgs.msg import CartesianSetpoint
 from hexapod_ros import topics
 from hexapod_ros.params import declare
-from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
+from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
 
 from .trajectories import make_trajectory
@@ -87,10 +85,6 @@ class TrajectoryNode(Node):
         self.trajectory = make_trajectory(spec)
 
         self.pub = self.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
-        self.info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
-        self.info_pub.publish(String(data=json.dumps(
-            {'scenario': (scenario or {}).get('name', ''), 'trajectory': spec,
-             'scenario_content': scenario}, default=str)))
         self.next_k = 0
         self.last_k = (math.inf if self.duration_s <= 0.0
                        else int(math.floor(self.duration_s / self.period_s + 1e-9)))

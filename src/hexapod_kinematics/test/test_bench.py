@@ -19,3 +19,10 @@ def test_bench_runs_and_prints_one_json_line(capsys):
     assert result["paper_sim_500hz"]["fk_failures_or_off_by_1e-9"] == 0
     assert isinstance(result["target_met"], bool)
     assert result["n_solves"] == 60 and result["paper_sim_500hz"]["n_solves"] == 250
+    # The stateful solver is reported on the same trajectory against the same scipy
+    # run, and the scipy settings are stated.
+    st = result["paper_sim_500hz"]["stateful_solver"]
+    assert st["fk_failures_or_off_by_1e-9"] == 0
+    assert isinstance(st["target_met"], bool) and isinstance(result["paper_sim_500hz"]["target_met"], bool)
+    assert st["scipy_median_us"] == result["paper_sim_500hz"]["scipy_median_us"]
+    assert "hybr" in result["scipy_settings"]["call"] and "analytic" in result["scipy_settings"]["jac"]

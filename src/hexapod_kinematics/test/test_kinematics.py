@@ -170,7 +170,7 @@ def test_fk_exact_guess_takes_zero_iterations():
         ("far", [0.3, 0.3, 1.9, 0.5, 0.5, 0.5], {"max_iter": 1}, "no convergence in 1"),
         ("far", [0, 0, -1.6, 0, 0, 0], {}, "plausible pose region"),
         ("far", [0, 0, 1.6, 0, math.radians(89.5), 0], {}, "plausible pose region"),
-        ("far", None, {"tol_m": 1e-18}, "no convergence"),
+        ("far", None, {"max_iter": 1}, "no convergence in 1"),
     ],
 )
 def test_fk_failures_are_explicit(q, guess, kwargs, pattern):

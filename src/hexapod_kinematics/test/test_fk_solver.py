@@ -1,0 +1,129 @@
+"""Forward kinematics internals: chord/Newton step logic, the stateful solver and the
+fast result constructor (the public contract is tested in test_kinematics.py)."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from hexapod_kinematics import FKResult, Geometry, inverse_kinematics, sample_reachable_poses
+from hexapod_kinematics import kinematics as kin
+from hexapod_kinematics.kinematics import ForwardKinematicsSolver, forward_kinematics
+from hexapod_kinematics.trajectories import make_trajectory
+
+G = Geometry()
+
+
+def test_fast_result_constructor_matches_dataclass():
+    # _result bypasses FKResult.__init__: it must set exactly the dataclass fields.
+    pose = np.arange(6.0)
+    fast = kin._result(pose, True, 2, 1e-13, "converged")
+    slow = FKResult(pose, True, 2, 1e-13, "converged")
+    names = [f.name for f in dataclasses.fields(FKResult)]
+    assert sorted(vars(fast)) == sorted(names)
+    for n in names:
+        assert getattr(fast, n) is getattr(slow, n)
+    assert type(fast) is FKResult
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.success = False
+    assert repr(fast) == repr(slow)
+
+
+def test_generated_core_is_inspectable():
+    assert "def _fk_solve(" in kin._FK_CORE_SOURCE
+    assert kin._fk_solve.__code__.co_filename == "<hexapod_kinematics._fk_solve>"
+
+
+def test_near_singular_reads_the_lu_diagonal():
+    from scipy.linalg.lapack import dgesv
+
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(6, 6))
+    lu = dgesv(A, np.ones(6))[0]
+    np.testing.assert_array_equal(kin._unpack_diagonal(lu.T), lu.diagonal())
+    assert not kin._near_singular(lu)
+    A[:, 5] = A[:, 4] * (1 + 1e-12)
+    assert kin._near_singular(dgesv(A, np.ones(6))[0])
+
+
+def _traj(seconds=4.0):
+    tr = make_trajectory({"type": "paper_sim"})
+    ts = np.arange(0, int(round(seconds / 0.002)) + 1) * 0.002
+    return np.array([tr.evaluate(t)[0] for t in ts])
+
+
+def test_stateful_solver_tracks_trajectory_like_stateless():
+    T = _traj()
+    s = ForwardKinematicsSolver(G, tol_m=1e-12)
+    prev = T[0]
+    chord_only = 0
+    for X in T[1:]:
+        q = inverse_kinematics(G, X)
+        lu_before = s._lu
+        r = s.solve(q, prev)
+        r0 = forward_kinematics(G, q, prev)
+        assert r.success and r0.success, (r.message, r0.message)
+        assert r.residual_m <= 1e-12
+        np.testing.assert_allclose(r.pose, X, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(r.pose, r0.pose, rtol=0, atol=1e-11)
+        # The reported residual is the one at the returned pose.
+        assert np.abs(inverse_kinematics(G, r.pose) - q).max() == pytest.approx(r.residual_m, abs=1e-15)
+        assert r.iterations <= 3
+        if lu_before is not None and s._lu is lu_before:
+            chord_only += 1
+        prev = r.pose
+    # The stored factorization is actually reused (solves with no refactorization).
+    assert chord_only > 0
+
+
+def test_stateful_solver_far_jump_and_bad_input_recover():
+    s = ForwardKinematicsSolver(G)
+    X = G.neutral_pose + [0.01, 0, 0, 0, 0, 0.01]
+    assert s.solve(inverse_kinematics(G, X), G.neutral_pose).success
+    assert s._lu is not None
+    # A jump far outside the reuse radius: the stale factorization is not used.
+    Y = np.array([0.1, -0.1, 1.7, 0.1, -0.1, 0.1])
+    r = s.solve(inverse_kinematics(G, Y), X)
+    assert r.success and np.abs(r.pose - Y).max() <= 1e-9
+    # Failures are explicit and drop the state; the next good solve works.
+    bad = s.solve([math.nan] * 6, Y)
+    assert not bad.success and "non-finite" in bad.message and s._lu is None
+    bad = s.solve(inverse_kinematics(G, Y), [0, 0, math.inf, 0, 0, 0])
+    assert not bad.success and "non-finite initial guess" in bad.message
+    r = s.solve(inverse_kinematics(G, Y), Y + 1e-4)
+    assert r.success and np.abs(r.pose - Y).max() <= 1e-9
+    with pytest.raises(ValueError):
+        ForwardKinematicsSolver(G, tol_m=0.0)
+    with pytest.raises(ValueError):
+        s.solve(np.ones(5), Y)
+
+
+def test_stale_factorization_chord_steps_are_guarded():
+    # Force chord steps with a factorization from a distant pose (bypassing the reuse
+    # radius): undone when they do not contract, so the result stays correct.
+    poses = sample_reachable_poses(G, 60, np.random.default_rng(11))
+    far = G.neutral_pose + [0.12, -0.12, 0.1, 0.15, -0.15, 0.15]
+    _, lu, piv, Ls = kin._fk_solve(G, inverse_kinematics(G, far), far + 1e-3, 1e-12, 20,
+                                   None, None, None)
+    assert lu is not None
+    for X in poses:
+        q = inverse_kinematics(G, X)
+        r = kin._fk_solve(G, q, G.neutral_pose, 1e-12, 30, lu, piv, Ls)[0]
+        assert r.success, r.message
+        assert np.abs(r.pose - X).max() <= 1e-9
+        assert np.abs(inverse_kinematics(G, r.pose) - q).max() <= 1e-12
+
+
+def test_warm_start_uses_at_most_one_refactorization_on_smooth_motion():
+    # Along the paper trajectory from the previous pose, a chord step is predicted to
+    # finish after the first Newton step: 2 updates, mostly Newton + chord.
+    T = _traj(1.0)
+    its = [forward_kinematics(G, inverse_kinematics(G, X), P).iterations for P, X in zip(T[:-1], T[1:])]
+    assert max(its) <= 3 and np.mean(its) <= 2.1
+
+
+def test_overflowing_but_finite_guess_fails_explicitly():
+    q = inverse_kinematics(G, G.neutral_pose)
+    r = forward_kinematics(G, q, [1e308, 1e308, 1.6, 0, 0, 0])
+    assert not r.success and "plausible pose region" in r.message
