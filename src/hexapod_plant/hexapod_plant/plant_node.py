@@ -250,7 +250,9 @@ class PlantNode(Node):
                 self._refuse(kind, f'command {msg.sequence} refused: {reason}')
             self._latest_cmd = (u, self.steady.now().nanoseconds)
             return
-        if msg.sequence != self.k or self.k >= self.last_k:
+        if self.k >= self.last_k:
+            return   # the run is over: the answer to the last state is not integrated
+        if msg.sequence != self.k:
             n = self.diag.increment('out_of_sequence')
             self.diag.status(diagnostics.WARN, f'out-of-sequence command {msg.sequence}')
             self.get_logger().error(
