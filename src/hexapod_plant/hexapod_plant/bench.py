@@ -6,14 +6,20 @@
   ``u = Kp (q_ref - q_meas) + q_ref' / Kv`` (Kp = 400 V/m, Kv = 0.0176 m/s/V the
   valve velocity gain at a 1 MPa drop), with the paper disturbance (eq. 43).  Timed:
   ``step`` + ``measure`` (what a control loop calls); the reference and the control
-  law are outside the timed region.  RTF = simulated time / wall time.
+  law are outside the timed region.  RTF = simulated time / wall time (``rtf_plant``); the
+  machine may be shared, so the JSON also gives the RTF on process CPU time
+  (``rtf_plant_cpu``) and on the fastest 1 s chunk of the run (``rtf_plant_best_1s``, a
+  best-of-120 estimate of the idle-machine figure).
 * Accuracy, on the first ``--ivp-span`` seconds (1 s) with the *recorded* input
   sequence (u held over each 2 ms period): error of the fixed-step plant and of
   ``scipy.integrate.solve_ivp`` (``--ivp-method``, DOP853 default, integrating period by
   period, as a control loop must) against a fine fixed-step reference (64 sub-steps).
   The solve_ivp tolerance is the loosest of rtol = 1e-5 ... 1e-11 (atol scaled per
   state) whose stroke and pressure errors are <= the plant's; its RTF is measured on
-  the same span in the same run.  Speedup = RTF_plant / RTF_solve_ivp.
+  the same span in the same run (wall and CPU time; not scaled).  Speedup =
+  RTF_plant / RTF_solve_ivp on that span.  solve_ivp calls ``plant_rhs``, i.e. the same
+  generated scalar right-hand side as ``step`` (same model, same cost per evaluation),
+  so the speedup measures the integrators: evaluations per period and per-call overhead.
 """
 from __future__ import annotations
 
@@ -24,6 +30,7 @@ import time
 import numpy as np
 
 DT = 0.002
+CHUNK_S = 1.0  # best-of-chunks RTF: the fastest 1 s of simulated time (the machine may be shared)
 
 
 def _setup(profile, disturbance, substeps=None):
@@ -59,25 +66,41 @@ def run_closed_loop(profile="paper", disturbance="paper", duration=120.0, kp=400
     U = np.empty((n, 6))
     m = pl.measure()
     wall = 0.0
+    cpu = 0.0
     err = 0.0
+    chunk = int(round(CHUNK_S / DT))
+    best = np.inf
+    wc = 0.0
     for k in range(n):
         u = kp * (qr[k] - m.leg_length_m) + qdr[k] / kv
         U[k] = u
+        c0 = time.process_time()
         t0 = time.perf_counter()
         pl.step(u, DT)
         m = pl.measure()
-        wall += time.perf_counter() - t0
+        dtw = time.perf_counter() - t0
+        cpu += time.process_time() - c0
+        wall += dtw
+        wc += dtw
+        if (k + 1) % chunk == 0:
+            best = min(best, wc)
+            wc = 0.0
         if k * DT > 2.0:
             err = max(err, float(np.max(np.abs(m.leg_length_m - qr[k]))))
-    return dict(wall=wall, sim=n * DT, U=U, track_err=err, pl=pl)
+    best_chunk = best if np.isfinite(best) else wall
+    return dict(wall=wall, cpu=cpu, sim=n * DT, U=U, track_err=err, pl=pl,
+                best_chunk_rtf=(min(chunk, n) * DT) / best_chunk)
 
 
 def _fixed_run(profile, disturbance, U, substeps):
+    """Final state, wall and CPU time of the stepping (construction and reset not timed)."""
     _, pl = _setup(profile, disturbance, substeps)
     pl.reset()
+    t0 = time.perf_counter()
+    c0 = time.process_time()
     for u in U:
         pl.step(u, DT)
-    return pl.state[:24]
+    return pl.state[:24], time.perf_counter() - t0, time.process_time() - c0
 
 
 def _ivp_run(profile, disturbance, U, method, rtol):
@@ -90,6 +113,7 @@ def _ivp_run(profile, disturbance, U, method, rtol):
     atol = rtol * scale
     t = 0.0
     t0 = time.perf_counter()
+    c0 = time.process_time()
     nfev = 0
     for u in U:
         u = np.clip(u, -pl.params.u_max, pl.params.u_max)
@@ -98,7 +122,7 @@ def _ivp_run(profile, disturbance, U, method, rtol):
         nfev += sol.nfev
         t += DT
     wall = time.perf_counter() - t0
-    return y[:24], wall, nfev
+    return y[:24], wall, nfev, time.process_time() - c0
 
 
 def _errs(y, ref, pl_q):
@@ -121,17 +145,16 @@ def main(argv=None):
     pl = cl["pl"]
     n_plant = pl.params.substeps
     # accuracy on the short span
-    t0 = time.perf_counter()
-    y_plant = _fixed_run(a.profile, a.disturbance, U, n_plant)
-    wall_plant_span = time.perf_counter() - t0
-    y_ref = _fixed_run(a.profile, a.disturbance, U, 64)
+    y_plant, wall_plant_span, cpu_plant_span = _fixed_run(a.profile, a.disturbance, U, n_plant)
+    y_ref = _fixed_run(a.profile, a.disturbance, U, 64)[0]
     ex_p, ep_p = _errs(y_plant, y_ref, None)
     chosen = None
     tried = []
     for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
-        y_ivp, wall_ivp, nfev = _ivp_run(a.profile, a.disturbance, U, a.ivp_method, rtol)
+        y_ivp, wall_ivp, nfev, cpu_ivp = _ivp_run(a.profile, a.disturbance, U, a.ivp_method, rtol)
         ex, ep = _errs(y_ivp, y_ref, None)
-        tried.append(dict(rtol=rtol, pose_err=ex, p_err_pa=ep, rtf=a.ivp_span / wall_ivp, nfev=nfev))
+        tried.append(dict(rtol=rtol, pose_err=ex, p_err_pa=ep, rtf=a.ivp_span / wall_ivp, nfev=nfev,
+                          rtf_cpu=a.ivp_span / max(cpu_ivp, 1e-9)))
         if ex <= max(ex_p, 1e-15) and ep <= max(ep_p, 1e-9):
             chosen = tried[-1]
             break
@@ -146,7 +169,11 @@ def main(argv=None):
         "sim_s": round(cl["sim"], 3),
         "wall_s": round(cl["wall"], 3),
         "rtf_plant": round(rtf, 3),
+        "rtf_plant_cpu": round(cl["sim"] / max(cl["cpu"], 1e-9), 3),
+        "rtf_plant_best_1s": round(cl["best_chunk_rtf"], 3),
         "us_per_period": round(1e6 * cl["wall"] / (cl["sim"] / DT), 1),
+        "us_per_period_cpu": round(1e6 * cl["cpu"] / (cl["sim"] / DT), 1),
+        "us_per_period_best_1s": round(1e6 * DT / cl["best_chunk_rtf"], 1),
         "closed_loop_max_leg_err_m": cl["track_err"],
         "span_s": a.ivp_span,
         "rtf_plant_span": round(a.ivp_span / wall_plant_span, 3),
@@ -157,8 +184,12 @@ def main(argv=None):
         "ivp_pose_err": chosen["pose_err"],
         "ivp_pressure_err_pa": chosen["p_err_pa"],
         "ivp_nfev": chosen["nfev"],
+        "ivp_rhs_evals_per_period": round(chosen["nfev"] / max(nspan, 1), 2),
+        "plant_rhs_evals_per_period": 4 * n_plant,
         "rtf_ivp": round(chosen["rtf"], 4),
+        "rtf_ivp_cpu": round(chosen["rtf_cpu"], 4),
         "speedup_vs_ivp": round((a.ivp_span / wall_plant_span) / chosen["rtf"], 2),
+        "speedup_vs_ivp_cpu": round((a.ivp_span / max(cpu_plant_span, 1e-9)) / chosen["rtf_cpu"], 2),
         "target_rtf": 50,
         "target_speedup": 10,
         "meets_rtf": bool(rtf >= 50),

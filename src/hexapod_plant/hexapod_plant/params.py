@@ -44,9 +44,12 @@ comments in ``config/plant.yaml``, which is the authoritative profile file):
   * P_s`` (0.5: stiff oil column and room both ways), cap side from
   ``A1 P1 - A2 P2 = F_static``.
 * ``substeps = 4`` RK4 sub-steps per 2 ms period (h = 0.5 ms), from the convergence
-  study kept as a test: observed order ~3.8, error at n = 4 about 3 nm in stroke and
-  7 Pa in pressure (sensor LSB 122 um / 1.2 kPa); n = 2 is 2x faster with 25 nm /
-  60 Pa but leaves a small numerical chatter at an end stop held with the valve open.
+  study kept as a test (0.3 s sinusoidal run against 64 sub-steps): observed order
+  4.1-4.3, error at n = 4 about 6.5 nm in stroke and 15 Pa in pressure (sensor LSB
+  122 um / 1.2 kPa).  n = 2 is 2x faster with 0.13 um / 290 Pa (0.24 pressure LSB,
+  over the test's 1e-3 / 2e-2 LSB bounds).  The chatter of a held end stop at n = 2 is
+  gone in ``paper`` (integrating factor kept at active pressure limits, see plant.py);
+  ``realistic`` at n = 2 still settles there at a spurious 5 um/s stroke rate.
 * Realistic profile: second-order servo valve, ``omega = 2 pi 120 Hz``, ``zeta = 0.7``
   (Moog J661 data sheets give a -90 deg frequency of roughly 100-160 Hz at 40 %
   input, depending on the spool/pilot option; 120 Hz is the middle), viscous

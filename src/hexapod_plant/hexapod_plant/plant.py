@@ -45,9 +45,24 @@ by classical RK4 (identical to it for L = 0).  Reason: near a source pressure (a
 chamber draining to tank or filling to supply, e.g. at an end stop with the valve
 open) the square-root orifice gives ``L -> -beta k x_v / (2 V sqrt(dP))``, which made
 plain RK4 stall at a spurious fixed point (P2 held at ~0.1-0.35 MPa with a spurious
-stroke rate); the integrating factor removes that stiffness while keeping order 4.  4 sub-steps of
-0.5 ms at dt = 2 ms: see the convergence test (observed order 4, error far below
-the sensor resolution).
+stroke rate); the integrating factor removes that stiffness while keeping order 4.
+``L`` is kept where a pressure limit is active at the start of the sub-step (only the
+derivative is zeroed there): zeroing it too left the stiff chamber to plain RK4 in the
+later stages, the cause of the numerical chatter of a stop held with the valve open at
+2 sub-steps (any ``L`` gives a consistent order-4 scheme; it only changes stability).
+4 sub-steps of 0.5 ms at dt = 2 ms: see the convergence test (observed order ~4; at
+n = 4 about 6.5 nm in stroke and 15 Pa in pressure on its 0.3 s run, n = 2 gives
+0.13 um / 290 Pa).
+
+Implementation: ``step``, ``plant_rhs``, ``measure`` and ``truth`` run straight-line
+plain-float code generated per plant by :mod:`hexapod_plant.fastrhs` (six legs
+unrolled, constants baked in, 6x6 Cholesky unrolled, the whole period's RK4 in one
+function; about 5x cheaper per evaluation than numpy on these tiny arrays).  The
+valve-independent part of the right-hand side at the end of a period (kinematics,
+leg forces, ``X''``, load-cell forces) is kept and reused as the first stage of the
+next period (FSAL) and for ``measure``/``truth``.  ``_rhs`` / ``_kin`` /
+``_step_ref`` are the numpy reference of exactly the same model and algorithm
+(``diagnostics()`` uses it); the tests check the two against each other.
 """
 from __future__ import annotations
 
@@ -56,7 +71,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .disturbance import make_disturbance
+from .disturbance import Disturbance, make_disturbance
 from .params import PlantParams
 
 G0 = 9.80665
@@ -117,7 +132,7 @@ class HexapodPlant:
         self.params = p = params if params is not None else PlantParams()
         if not isinstance(p, PlantParams):
             raise ValueError("params must be a PlantParams")
-        self.disturbance = make_disturbance(disturbance)
+        self._disturbance = make_disturbance(disturbance)
         self.seed = seed
         self.track_flows = bool(track_flows)
 
@@ -206,13 +221,70 @@ class HexapodPlant:
         self._u_cached = None
         self._Lv = np.zeros(self.n_total)
         self._gvec = np.zeros(6)
+        self._build_fast()
         # sensors
         s = p.sensors
+        self._sens_std = None
         self._sensors_on = (s.position_noise_std_m > 0 or s.pressure_noise_std_pa > 0 or s.force_noise_std_n > 0
                             or s.adc_bits > 0 or s.lpf_cutoff_hz > 0)
         self.reset()
 
+    @property
+    def disturbance(self):
+        """The external-load scenario (assigning one recompiles the scalar kernels)."""
+        return self._disturbance
+
+    @disturbance.setter
+    def disturbance(self, spec):
+        self._disturbance = make_disturbance(spec)
+        self._dist_on = self._disturbance.kind != "none"
+        self._build_fast()
+        self._cache = None
+        self._diag = None
+
     # ------------------------------------------------------------------ model
+    def _build_fast(self):
+        """Compile the scalar kernels (:mod:`hexapod_plant.fastrhs`) for this configuration."""
+        from . import fastrhs
+        p = self.params
+        dist = self.disturbance
+        mode, DIST = None, None
+        if self._dist_on:
+            s = dist.spec
+            if type(dist) is Disturbance and dist.kind == "paper":
+                onset, amp, om, zero = float(s.onset_s), float(s.amplitude_n), float(s.omega_rad_s), (0.0,) * 6
+                sin = math.sin
+
+                def DIST(t):
+                    if t < onset:
+                        return zero
+                    v = amp * sin(om * t)
+                    return (v, v, v, v, v, v)
+                mode = "t"
+            elif type(dist) is Disturbance and dist.kind == "random":
+                def DIST(t):
+                    return dist(t).tolist()
+                mode = "t"
+            else:
+                def DIST(t, Jflat):
+                    return np.asarray(dist(t, np.array(Jflat).reshape(6, 6)), dtype=float).reshape(6).tolist()
+                mode = "jac"
+        c = dict(n_state=self.n_state, n_total=self.n_total, Ib=self._Ib, A=self._A.tolist(), B=self._B.tolist(),
+                 q0=self._q0.tolist(), mp=p.piston_mass_kg, mass=self.platform_mass_kg, g=self.g,
+                 dist=mode, DIST=DIST, A1=p.cap_area_m2, A2=p.rod_area_m2, L=p.stroke_m, valve2=self._valve2,
+                 kq=self._kq, Ps=p.supply_pressure_pa, Pr=p.tank_pressure_pa, dpreg=p.dp_reg_pa,
+                 sqreg=math.sqrt(p.dp_reg_pa), beta=p.bulk_modulus_pa, V10=p.cap_dead_volume_m3,
+                 V2L=p.rod_dead_volume_m3 + p.rod_area_m2 * p.stroke_m, leak=self._leak, Ct=p.leakage_m3_s_pa,
+                 Pmin=p.min_pressure_pa, Prel=p.relief_pressure_pa, visc=p.viscous_n_s_m, coul=p.coulomb_n,
+                 ivc=self._ivc, ks=p.stop_stiffness_n_m, cs=p.stop_damping_n_s_m, wv=self._wv,
+                 **{"2zeta": self._2zeta}, flows=self.track_flows)
+        self._fast_consts = c
+        self._fast = fastrhs.build(c)
+
+    def _prm(self, u):
+        """Per-period valve inputs of the scalar kernels: k_q k_a u (ideal valve) or k_a u (2nd order)."""
+        return (u * (self._ka if self._valve2 else self._kqka)).tolist()
+
     def _kin(self, y):
         """Kinematics and rigid-body terms at state y.
 
@@ -342,8 +414,8 @@ class HexapodPlant:
                 Ld += p.leakage_m3_s_pa
             Ld *= -self._beta
             Ld /= V
-            if np.abs(P - self._pmid).max() >= self._phalf:
-                Ld[lim] = 0.0
+            # kept at an active pressure limit (derivative zeroed there): the frozen orifice
+            # slope must keep damping the stiff chamber in the later stages of the sub-step
             Lout[12:24] = Ld.ravel()
         # leg force
         Fh = self._Avec @ P
@@ -388,10 +460,7 @@ class HexapodPlant:
     def plant_rhs(self, t, y, u):
         """dy/dt for scipy.integrate.solve_ivp (``fun=plant.plant_rhs, args=(u,)``); u is saturated."""
         u = np.clip(np.asarray(u, dtype=float), -self.params.u_max, self.params.u_max)
-        y = np.asarray(y, dtype=float)
-        out = np.zeros(y.shape[0])
-        self._rhs(t, y, u, out)
-        return out
+        return np.array(self._fast.rhs(float(t), np.asarray(y, dtype=float).tolist(), self._prm(u))[0])
 
     def diagnostics(self, y=None, u=None, t=None):
         """Internal quantities (q, qd, qdd, J, F_h, F_d, d, Q1, Q2, V1, V2, X'') at a state."""
@@ -434,6 +503,7 @@ class HexapodPlant:
         self._u = np.zeros(6)
         self._rng = np.random.default_rng(self.seed)
         self._diag = None
+        self._cache = None
         self._filt = None
         self._meas_raw = None
         if self._sensors_on:
@@ -444,11 +514,32 @@ class HexapodPlant:
         """Integrate one control period with u (6,) held; returns nothing (see measure/truth)."""
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
-        u = np.asarray(u, dtype=float).reshape(6)
-        if not np.all(np.isfinite(u)):
+        ul = np.asarray(u, dtype=float).reshape(6).tolist()
+        if not math.isfinite(sum(ul)):
             raise ValueError("step: u must be finite")
         p = self.params
-        u = np.minimum(np.maximum(u, -p.u_max), p.u_max)
+        um = p.u_max
+        ul = [um if v > um else (-um if v < -um else v) for v in ul]
+        self._u = np.array(ul)
+        n = p.substeps
+        te = self._t + dt_s
+        g = self._kqka if not self._valve2 else self._ka
+        y, self._cache = self._fast.period(self._t, self._y.tolist(), [g * v for v in ul], dt_s / n, n,
+                                           self._cache, te)
+        self._t = te
+        self._diag = None
+        if not math.isfinite(sum(y)):
+            self._y = np.array(y)
+            self._cache = None
+            raise FloatingPointError(f"plant state became non-finite at t={self._t}")
+        self._y = np.array(y)
+        if self._sensors_on:
+            self._update_sensors(dt_s)
+
+    def _step_ref(self, u, dt_s: float = 0.002):
+        """Reference (numpy) implementation of :meth:`step`, same algorithm; for the tests."""
+        p = self.params
+        u = np.minimum(np.maximum(np.asarray(u, dtype=float).reshape(6), -p.u_max), p.u_max)
         self._u = u
         n = p.substeps
         h = dt_s / n
@@ -498,14 +589,22 @@ class HexapodPlant:
             np.minimum(Pv, prel, out=Pv)
         self._t = t + dt_s
         self._diag = None
+        self._cache = None
         if not np.all(np.isfinite(y[:24])):
             raise FloatingPointError(f"plant state became non-finite at t={self._t}")
         if self._sensors_on:
             self._update_sensors(dt_s)
 
     def _d(self):
+        """q, qd, Fd, d at the current state (scalar kernel, cached until the state changes)."""
         if self._diag is None:
-            self._diag = self.diagnostics()
+            c = self._cache
+            if c is None:
+                q, qd, Fd, d = self._fast.rhs(self._t, self._y.tolist(), self._prm(self._u))[2]
+            else:   # layout: d0..d11, xl, qd, q, Fd (, d) per leg
+                q, qd, Fd = c[24:30], c[18:24], c[30:36]
+                d = c[36:42] if len(c) > 36 else self._zero6
+            self._diag = dict(q=np.array(q), qd=np.array(qd), Fd=np.array(Fd), d=np.array(d))
         return self._diag
 
     def _update_sensors(self, dt):
@@ -513,10 +612,15 @@ class HexapodPlant:
         d = self._d()
         rng = self._rng
         y = self._y
+        if self._sens_std is None:
+            self._sens_std = np.concatenate([np.full(6, s.position_noise_std_m), np.full(12, s.pressure_noise_std_pa),
+                                             np.full(6, s.force_noise_std_n), [s.pressure_noise_std_pa]])
+            lo = np.r_[np.zeros(18), np.full(6, -0.5 * s.force_range_n), 0.0]
+            hi = np.r_[np.full(6, s.position_range_m), np.full(12, s.pressure_range_pa),
+                       np.full(6, 0.5 * s.force_range_n), s.pressure_range_pa]
+            self._qlo, self._qhi, self._qlsb = lo, hi, (hi - lo) / (2 ** s.adc_bits)
         raw = np.concatenate([d["q"] - self._q0, y[12:24], d["Fd"], [self.params.supply_pressure_pa]])
-        std = np.concatenate([np.full(6, s.position_noise_std_m), np.full(12, s.pressure_noise_std_pa),
-                              np.full(6, s.force_noise_std_n), [s.pressure_noise_std_pa]])
-        raw = raw + std * rng.standard_normal(raw.shape[0])
+        raw = raw + self._sens_std * rng.standard_normal(raw.shape[0])
         if self._filt is None or s.lpf_cutoff_hz <= 0 or dt <= 0:
             self._filt = raw
         else:
@@ -537,15 +641,13 @@ class HexapodPlant:
             y = self._y
             return Measurement(self._t, d["q"].copy(), y[12:18].copy(), y[18:24].copy(), d["Fd"].copy(),
                                float(p.supply_pressure_pa))
-        s = p.sensors
         f = self._filt
-        b = s.adc_bits
-        xl = self._quant(f[0:6], 0.0, s.position_range_m, b)
-        P1 = self._quant(f[6:12], 0.0, s.pressure_range_pa, b)
-        P2 = self._quant(f[12:18], 0.0, s.pressure_range_pa, b)
-        F = self._quant(f[18:24], -0.5 * s.force_range_n, 0.5 * s.force_range_n, b)
-        Ps = float(self._quant(f[24:25], 0.0, s.pressure_range_pa, b)[0])
-        return Measurement(self._t, xl + self._q0, P1, P2, F, Ps)
+        if p.sensors.adc_bits > 0:   # = _quant per channel group, all 25 channels in one pass
+            lo = self._qlo
+            f = np.clip(lo + np.round((f - lo) / self._qlsb) * self._qlsb, lo, self._qhi)
+        else:
+            f = f.copy()
+        return Measurement(self._t, f[0:6] + self._q0, f[6:12], f[12:18], f[18:24], float(f[24]))
 
     def truth(self) -> TrueState:
         d = self._d()
@@ -573,6 +675,7 @@ class HexapodPlant:
         if t is not None:
             self._t = float(t)
         self._diag = None
+        self._cache = None
 
     @property
     def flow_integrals(self):

@@ -48,6 +48,79 @@ def test_fused_kinematics_match_library(geom, inertia, seed):
     np.testing.assert_allclose(-gen, VXd + inertia.gravity_vector(X), rtol=1e-10, atol=1e-9)
 
 
+# ---------------------------------------------------------------- scalar kernels vs numpy reference
+@pytest.mark.parametrize("profile", ["paper", "realistic"])
+@pytest.mark.parametrize("dist", [None, "paper", "random", "payload_step"])
+def test_scalar_kernel_matches_numpy_reference(geom, inertia, profile, dist):
+    """The generated plain-float right-hand side (used by step / plant_rhs / measure) equals the
+    numpy reference HexapodPlant._rhs term by term: states beyond both end stops, pressures at
+    and beyond the limits and inside the orifice regularization band, x_v of both signs and 0,
+    flow integrals, every disturbance kind (t = 61.3 s, after the onsets)."""
+    rng = np.random.default_rng(11)
+    pl = HexapodPlant(geom, inertia, load_profile(profile), load_disturbance_spec(dist) if dist else None,
+                      track_flows=True)
+    pl.reset()
+    n = pl.n_total
+    floor = np.r_[np.full(6, 1e-9), np.full(6, 1e-3), np.full(12, 1e3), np.full(n - 24, 1e-12)]
+    for trial in range(60):
+        y = pl.state
+        y[:6] = geom.neutral_pose + rng.uniform(-1, 1, 6) * [0.1, 0.1, 0.25, 0.1, 0.1, 0.1]
+        if trial % 3 == 0:
+            y[2] += rng.choice([-1.0, 1.0]) * 0.27        # legs past an end stop
+        y[6:12] = rng.uniform(-1, 1, 6) * 0.5
+        y[12:24] = np.clip(rng.uniform(-0.2e6, 3.2e6, 12), 0.0, 3e6)
+        if trial % 4 == 0:                                # at the limits / inside the dp_reg band
+            y[12:24] = rng.choice([0.0, 3e6, 2e6, 2e6 + 5e3, 2e6 - 3e3, 4e3], 12)
+        if pl._valve2:
+            y[24:36] = rng.uniform(-1, 1, 12) * np.r_[np.full(6, 3e-3), np.full(6, 0.3)]
+        u = np.clip(rng.uniform(-12, 12, 6), -10, 10)
+        u[trial % 6] = 0.0
+        t = 61.3 if trial % 2 else 10.0
+        ref, Lref = np.zeros(n), np.zeros(n)
+        pl._u_cached = None
+        pl._rhs(t, y, u, ref, False, Lref)
+        dy, L, (q, qd, Fd, d) = pl._fast.rhs(t, y.tolist(), pl._prm(u))
+        np.testing.assert_array_less(np.abs(np.array(dy) - ref), 1e-10 * (np.abs(ref) + floor))
+        np.testing.assert_allclose(L, Lref[12:24], rtol=1e-10, atol=1e-12)
+        dg = pl.diagnostics(y, u, t)
+        np.testing.assert_allclose(q, dg["q"], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(qd, dg["qd"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Fd, dg["Fd"], rtol=1e-10, atol=1e-7)
+        np.testing.assert_allclose(d, dg["d"], rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(pl.plant_rhs(t, y, u), dy)
+
+
+@pytest.mark.parametrize("profile", ["paper", "realistic"])
+def test_step_matches_numpy_reference_integrator(geom, inertia, profile):
+    """HexapodPlant.step (generated kernel, FSAL cache of the valve-independent first stage) and
+    the numpy reference integrator _step_ref agree to round-off over 2.5 s that reach an end stop
+    and the pressure limits; truth() from the cache equals the reference diagnostics."""
+    a = make(geom, inertia, profile, dist=DisturbanceSpec(kind="paper", onset_s=0.5))
+    b = make(geom, inertia, profile, dist=DisturbanceSpec(kind="paper", onset_s=0.5))
+    a.reset()
+    b.reset()
+    hit_stop = hit_limit = False
+    for k in range(1250):
+        if k < 250:
+            u = 2.0 * np.sin(2 * np.pi * 2 * k * DT + np.arange(6))
+        else:
+            u = 10.0 * np.sign(np.sin(2 * np.pi * 0.4 * k * DT + np.arange(6)))
+        a.step(u, DT)
+        b._step_ref(u, DT)
+        yb = b.state
+        hit_limit |= bool(np.any(yb[12:24] <= 0.0) or np.any(yb[12:24] >= 3e6))
+        ta = a.truth()
+        hit_stop |= bool(np.any(ta.stroke_m < 0) or np.any(ta.stroke_m > 0.5))
+        if k % 50 == 0:
+            dg = b.diagnostics()
+            np.testing.assert_allclose(ta.stroke_m, dg["q"] - geom.q0_m, atol=1e-9)
+            np.testing.assert_allclose(ta.load_force_n, dg["Fd"], atol=1e-3)
+            np.testing.assert_allclose(ta.stroke_velocity_m_s, dg["qd"], atol=1e-9)
+    assert hit_stop and hit_limit, (hit_stop, hit_limit)
+    np.testing.assert_allclose(a.state[:12], b.state[:12], atol=1e-9)
+    np.testing.assert_allclose(a.state[12:24], b.state[12:24], atol=1e-3)
+
+
 # ---------------------------------------------------------------- equilibrium
 @pytest.mark.parametrize("profile", ["paper", "realistic"])
 @pytest.mark.parametrize("offset", [np.zeros(6), np.array([0.03, -0.02, 0.05, 0.02, -0.03, 0.04])])
@@ -175,6 +248,23 @@ def test_end_stops_hold_full_opening(geom, inertia, profile, sign):
     # true steady state at the stop (no spurious RK fixed point): drained side at tank, at rest
     assert np.all(drained < 1e3)
     assert np.max(np.abs(tr.stroke_velocity_m_s)) < 1e-6
+
+
+def test_end_stop_held_two_substeps_no_chatter(geom, inertia):
+    """Regression: with the orifice integrating factor kept at an active pressure limit, a stop
+    held with the valve fully open settles to the true rest state even at 2 sub-steps (before:
+    ~1 mm/s numerical chatter, the drained chamber pumped up to ~1.4 kPa)."""
+    for sign in (1.0, -1.0):
+        pl = make(geom, inertia, "paper", substeps=2)
+        pl.reset()
+        vmax = 0.0
+        for k in range(1500):
+            pl.step(sign * pl.params.u_max * np.ones(6), DT)
+            if k >= 1400:
+                vmax = max(vmax, np.max(np.abs(pl.truth().stroke_velocity_m_s)))
+        tr = pl.truth()
+        drained = tr.rod_pressure_pa if sign > 0 else tr.cap_pressure_pa
+        assert vmax < 1e-6 and np.all(drained < 1e3), (sign, vmax, drained)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -311,6 +401,18 @@ def test_load_cell_sees_disturbance_in_full(geom, inertia, scenario):
     np.testing.assert_allclose(pl.measure().load_force_n, tr.load_force_n)
     if scenario == "payload_step":
         np.testing.assert_allclose(J.T @ tr.disturbance_n, [0, 0, spec.mass_kg * 9.80665, 0, 0, 0], atol=1e-8)
+
+
+def test_assigning_disturbance_takes_effect(geom, inertia):
+    """The scalar kernels bind the disturbance at construction; assigning plant.disturbance rebuilds them."""
+    pl = make(geom, inertia, "paper")
+    pl.reset(t0=61.3)
+    pl.disturbance = DisturbanceSpec(kind="paper", onset_s=0.0, amplitude_n=2500.0)
+    pl.step(np.zeros(6), DT)
+    np.testing.assert_allclose(pl.truth().disturbance_n, 2500 * math.sin(math.pi * (61.3 + DT)))
+    pl.disturbance = None
+    pl.step(np.zeros(6), DT)
+    assert np.all(pl.truth().disturbance_n == 0.0)
 
 
 def test_random_disturbance_seeded():
