@@ -1,11 +1,49 @@
 #!/usr/bin/env bash
-# The main job: set up if needed, then show the system working.
-# Until the node graph lands, this runs the kinematics demo: leg lengths along the
-# paper's reference trajectory (eq. 42), with the forward-kinematics round trip.
+# The main job: set up if needed, then run the paper's simulation (paper_sim: reference
+# eq. 42, load disturbance eq. 43 from 60 s, adaptation from 40 s) through the ROS 2
+# node graph in lockstep, once per controller (NCFS, NCFO, PID), each recorded to a
+# rosbag2 bag, and write the comparison report from the bags alone.
+#
+#   scripts/demo.sh [--duration S] [--scenario NAME] [--out DIR]
+#
+# Results: DIR/<controller>/bag (rosbag2, MCAP), DIR/<controller>/metrics.json and
+# figures, DIR/report.md (the comparison table). DIR defaults to results/demo.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
+DURATION=""
+SCENARIO=paper_sim
+OUT="$ROOT/results/demo"
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --duration) DURATION="${2:?}"; shift 2 ;;
+    --scenario) SCENARIO="${2:?}"; shift 2 ;;
+    --out) OUT="${2:?}"; shift 2 ;;
+    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
 scripts/setup.sh
 # shellcheck source=env.sh
 source scripts/env.sh
-exec "$ROOT/install/hexapod_kinematics/lib/hexapod_kinematics/kinematics_demo" "$@"
+if [[ -z "$DURATION" ]]; then
+  DURATION="$(python -c "import yaml,sys; print(yaml.safe_load(open(sys.argv[1]))['duration_s'])" "config/scenarios/$SCENARIO.yaml")"
+fi
+rm -rf "$OUT"
+mkdir -p "$OUT"
+BAGS=()
+for controller in ncfs ncfo pid; do
+  echo "[demo] $SCENARIO with $controller: ${DURATION} s simulated, lockstep graph, bag $OUT/$controller/bag" >&2
+  start=$(date +%s)
+  scripts/graph.sh --mode lockstep --scenario "$SCENARIO" --controller "$controller" \
+    --duration "$DURATION" --bag "$OUT/$controller/bag" --log-dir "$OUT/$controller/logs"
+  echo "[demo] $controller done in $(( $(date +%s) - start )) s" >&2
+  BAGS+=("$OUT/$controller/bag")
+done
+"$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[@]}" --out "$OUT"
+echo
+cat "$OUT/report.md" | sed -n '1,40p'
+echo
+echo "[demo] bags:    $OUT/<controller>/bag   (ros2 bag info / play, Foxglove, PlotJuggler)"
+echo "[demo] figures: $OUT/<controller>/*.png"
+echo "[demo] report:  $OUT/report.md"

@@ -108,11 +108,13 @@ launch() {  # launch PKG EXE ARGS...
 
 SIM=false; [[ "$MODE" == lockstep ]] && SIM=true
 COMMON=(--params-file "$ROOT/config/geometry.yaml")
-DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$DURATION")
+# Always a float literal: ROS types "3" as an integer and duration_s is a double.
+DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$(printf '%.6f' "$DURATION")")
 # Lockstep start gate: the plant publishes step 0 only when every consumer is there.
 # --expect-recorder: on a target machine whose host records a bag, wait for it too.
 extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
-REQ="[/hexapod/leg_state:$((2 + extra)),/hexapod/leg_reference:$((1 + extra)),/hexapod/setpoint:$((1 + extra)),/clock:$((3 + extra))]"
+# (quoted: in a YAML flow list an unquoted "a:3" would be a mapping)
+REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))','/hexapod/setpoint:$((1 + extra))','/clock:$((3 + extra))']"
 
 if [[ "$ROLE" != host ]]; then
   launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \
@@ -129,7 +131,9 @@ if [[ "$ROLE" != target ]]; then
     -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}"
   if [[ -n "$BAG" ]]; then
     mkdir -p "$(dirname "$BAG")"
-    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=$SIM -p "bag_path:=$BAG"
+    # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.
+    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=$SIM -p "bag_path:=$BAG" \
+      -p "transient_local_topics:=['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference','/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command','/hexapod/controller/status','/hexapod/pose_estimate','/clock']"
   fi
 fi
 

@@ -25,7 +25,8 @@ Clock modes (``clock_mode``, read-only):
   not above the last one answered is a duplicate and is ignored (counted).  If
   reference ``k`` can no longer come (a newer one is buffered and the reliable
   publisher delivers in order), command ``k`` is the safe output (counted), so the
-  plant never stalls.  No time watchdog (the node waits).
+  plant never stalls.  No time watchdog (the node waits).  A LegState with sequence 0
+  after later ones starts a new run: every controller is reset at its first sample.
 
 In both modes, ``t_s = sequence * control_period_s`` (the LegState's step) and
 ``dt_s = control_period_s``: the estimators run on the nominal sample time, which is
@@ -38,13 +39,26 @@ watchdog: the node's time), ``sequence`` = that LegState's sequence, so the cons
 measure sensor-to-command latency; the node's own receive->publish latency is in
 ``/diagnostics`` (``latency_*_ms``).
 
+Mode switches (``ros2 param set /controller_node mode pid``) and gain changes are
+validated in the on-set callback (reason returned, nothing applied) and applied by the
+supervisor at the start of the next step.  Into ``pid`` the hand-over is exact; into
+``ncfs``/``ncfo`` the input is blended linearly from the last applied one over
+``switch_blend_s`` (see :mod:`.mode_switch`): in the closed-loop tests the largest
+step-to-step change around such a switch is <= 10 x the largest in the 0.2 s before
+it (measured 6-8 x with the library's default gains, > 100 x without the blend).
+
 Parameters (``ros2 param describe /controller_node <name>`` gives units and ranges):
-``control_period_s``, ``clock_mode``, ``controllers_file``, ``watchdog_periods``,
-``geometry.*`` (read-only); ``mode`` (ncfs | ncfo | pid), ``switch_blend_s`` and the
-gains ``ncfs.*``, ``ncfo.*``, ``pid.*`` (dynamic, validated as a whole by the params
-dataclasses, applied between steps); ``hydraulics.*``, ``estimators.*`` (read-only).
-The defaults of the controller sections come from ``controllers_file``; a params file
-or ``-p`` overrides them.
+``control_period_s``, ``clock_mode``, ``controllers_file``, ``scenario_file``,
+``scenario_variant``, ``watchdog_periods``, ``geometry.*`` (read-only); ``mode``
+(ncfs | ncfo | pid), ``switch_blend_s`` and the gains ``ncfs.*``, ``ncfo.*``, ``pid.*``
+(dynamic, validated as a whole by the params dataclasses, applied between steps);
+``hydraulics.*``, ``estimators.*`` (read-only).
+The defaults of the controller sections come from ``controllers_file``, or, when
+``scenario_file`` is set, from the scenario's ``controllers`` variants exactly as
+``hexapod_control.simulate`` builds them (so a lockstep graph reproduces the offline
+run); a params file or ``-p`` overrides them.  ``/hexapod/run_info`` (latched JSON:
+scenario, controller, control_period_s, disturbance_onset_s, theta_min/max) is
+published at start and again after a mode switch.
 
 Executor: ``hexapod_ros.spin.run`` with the EventsExecutor (measured: tighter 500 Hz
 periods than SingleThreadedExecutor); the environment variable ``HEXAPOD_EXECUTOR``
@@ -52,6 +66,7 @@ periods than SingleThreadedExecutor); the environment variable ``HEXAPOD_EXECUTO
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -59,13 +74,15 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from std_msgs.msg import String
 
 from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, LegState, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.params import accept, declare, declare_group, reject
-from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
 from hexapod_ros.spin import run
 
 from .interface import LegReference, LegSensors
@@ -112,6 +129,12 @@ class _Diagnostics(diagnostics.DiagnosticsReporter):
 class ControllerNode(Node):
     def __init__(self):
         super().__init__('controller_node')
+        try:
+            self._setup()
+        except ParameterException as exc:   # a value out of range / of the wrong type at start
+            raise ValueError(str(exc)) from None
+
+    def _setup(self):
         self.period_s = declare(self, 'control_period_s', 0.002, 'Control period (s), 500 Hz.',
                                 read_only=True, min_value=1e-4, max_value=1.0)
         self.clock_mode = declare(self, 'clock_mode', 'realtime',
@@ -133,9 +156,26 @@ class ControllerNode(Node):
         import hexapod_kinematics as hk
         geom = hk.Geometry.from_params(declare_group(
             self, 'geometry', hk.DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
-        if not path:
-            raise ValueError('controllers_file: no config/controllers.yaml found; set the parameter')
-        file_cfg = load_controller_config(path)
+        scenario_file = declare(self, 'scenario_file', '',
+                                'Scenario YAML (config/scenarios/): its controllers section gives the '
+                                'defaults of the controller parameters, exactly as the offline simulator '
+                                'builds them (controllers_file is then not used), and /hexapod/run_info '
+                                'its metadata. Empty: controllers_file only.', read_only=True)
+        variant = declare(self, 'scenario_variant', '',
+                          "Variant of the scenario's controllers section for the start mode "
+                          "('' = the variant named like mode; its law must be mode).", read_only=True)
+        self._run_info = {'scenario': '', 'controller': mode, 'control_period_s': self.period_s}
+        if scenario_file:
+            file_cfg, path = self._scenario_config(scenario_file, variant or mode, mode)
+        else:
+            if not path:
+                raise ValueError('controllers_file: no config/controllers.yaml found; set the parameter')
+            try:
+                file_cfg = load_controller_config(path)
+            except ValueError as exc:
+                raise ValueError(f'controllers_file {path}: {exc}') from None
+            except Exception as exc:  # noqa: BLE001  (missing file, YAML syntax: a user error)
+                raise ValueError(f'controllers_file {path}: {type(exc).__name__}: {exc}') from None
 
         self._flat: dict[str, dict] = {}
         for section in SECTIONS:
@@ -145,7 +185,7 @@ class ControllerNode(Node):
                 name = f'{section}.{key}'
                 rng = parameter_range(key, default)
                 values[key] = declare(
-                    self, name, default,
+                    self, name, Parameter.Type.DOUBLE_ARRAY if default is None else default,
                     f'{section} parameter {key} ({"read-only" if ro else "dynamic"}); meaning and '
                     f'units: hexapod_control.params / controllers.yaml.', read_only=ro,
                     min_value=None if rng is None else rng[0], max_value=None if rng is None else rng[1],
@@ -163,11 +203,11 @@ class ControllerNode(Node):
             raise ValueError('clock_mode realtime runs on the wall clock: use_sim_time must be false')
 
         self.sup = Supervisor(build_controllers(self.config, geom), mode, self.period_s, blend_s)
-        self.timer = LoopTimer(self.period_s, period_overruns=self.clock_mode == 'realtime')
+        self.loop_timer = LoopTimer(self.period_s, period_overruns=self.clock_mode == 'realtime')
         self.latency = RollingStats()
         self.diag = _Diagnostics(self, 'controller', self._refresh_diagnostics)
         for key in ('steps', 'safe_steps', 'rejected_inputs', 'watchdog_trips', 'references_missing',
-                    'duplicate_leg_states', 'mode_switches', 'gain_updates'):
+                    'duplicate_leg_states', 'mode_switches', 'gain_updates', 'restarts'):
             self.diag.set(key, 0)
         self.diag.set('mode', mode)
         self.diag.set('clock_mode', self.clock_mode)
@@ -189,8 +229,50 @@ class ControllerNode(Node):
         self._last_seq = -1
         if self.clock_mode == 'realtime':
             self.create_timer(self.period_s, self._on_tick)
+        self.run_info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
+        self._publish_run_info(self._run_info['controller'])
         self.get_logger().info(
             f'{mode} at {1.0 / self.period_s:.0f} Hz, {self.clock_mode}, gains from {path}')
+
+    def _scenario_config(self, scenario_file: str, variant: str, mode: str):
+        """ControllerConfig of a scenario as the offline simulator builds it: the variant's
+        sections for the start mode, the other modes' own sections from their variants."""
+        from .simulate import load_scenario
+
+        sc = load_scenario(scenario_file)            # ScenarioError is a ValueError
+        dt = float(sc.get('control_period_s', self.period_s))
+        if not math.isclose(dt, self.period_s, rel_tol=1e-12):
+            raise ValueError(f'scenario control_period_s = {dt} != control_period_s = {self.period_s}')
+        configs = sc['_controller_configs']
+        if variant not in configs:
+            raise ValueError(f'scenario_variant {variant!r}: not among the scenario controllers {sorted(configs)}')
+        law, base = configs[variant]
+        if law != mode:
+            raise ValueError(f'scenario_variant {variant!r} is a {law} law, but mode is {mode}')
+        sections = {sec: getattr(base, sec) for sec in SECTIONS}
+        for m in MODES:
+            if m != mode and m in configs and configs[m][0] == m:
+                sections[m] = getattr(configs[m][1], m)
+        onset = None
+        try:
+            from hexapod_plant import make_disturbance
+
+            from .simulate import _onset
+            dist = sc.get('disturbance', 'none')
+            onset = _onset(make_disturbance(dict(dist) if isinstance(dist, dict) else str(dist)).spec)
+        except (ImportError, AttributeError):   # the simulator's helper moved: report derives it
+            pass
+        self._run_info.update(scenario=str(sc.get('name', '')), controller=variant, disturbance_onset_s=onset)
+        return ControllerConfig(**sections), sc.get('_path', scenario_file)
+
+    def _publish_run_info(self, controller: str) -> None:
+        """/hexapod/run_info (latched JSON, hexapod_tools.report's contract); again on a switch."""
+        mode = controller if controller in MODES else self.sup.mode
+        sm = self.config.ncfo if mode == 'ncfo' else self.config.ncfs
+        info = dict(self._run_info, controller=controller,
+                    theta_min=[float(v) for v in sm.adaptation.theta_min],
+                    theta_max=[float(v) for v in sm.adaptation.theta_max])
+        self.run_info_pub.publish(String(data=json.dumps(info)))
 
     # --- parameters -------------------------------------------------------------
     def _validate(self, params):
@@ -226,6 +308,7 @@ class ControllerNode(Node):
                     self.diag.increment('mode_switches')
                     self.diag.set('mode', p.value)
                     self.get_logger().info(f'mode -> {p.value} (bumpless, from the next step)')
+                    self._publish_run_info(p.value)
             elif p.name == 'switch_blend_s':
                 self.sup.set_blend(p.value)
             else:
@@ -245,7 +328,14 @@ class ControllerNode(Node):
             self._state = (msg, now)
             return
         last = self._pending[-1][0].sequence if self._pending else self._last_seq
-        if msg.sequence <= last:
+        if msg.sequence == 0 and last >= 0:
+            self.get_logger().info(f'leg state 0 after {last}: a new run, controllers reset at its '
+                                   f'first sample ({len(self._pending)} pending states dropped)')
+            self._pending.clear()
+            self._last_seq = -1
+            self.sup.restart()
+            self.diag.increment('restarts')
+        elif msg.sequence <= last:
             n = self.diag.increment('duplicate_leg_states')
             self.get_logger().warning(f'leg state {msg.sequence} not after {last}: ignored ({n} so far)',
                                       throttle_duration_sec=1.0)
@@ -303,7 +393,7 @@ class ControllerNode(Node):
 
     # --- the step ---------------------------------------------------------------
     def _step(self, state: LegState, t_recv: float, ref_msg, reason: str, stale: bool = False):
-        self.timer.start(time.perf_counter())
+        self.loop_timer.start(time.perf_counter())
         if reason:
             so = self.sup.safe(reason)
         else:
@@ -337,7 +427,7 @@ class ControllerNode(Node):
         t_pub = time.perf_counter()
         if not stale:
             self.latency.add(t_pub - t_recv)
-        timing = self.timer.stop(t_pub)
+        timing = self.loop_timer.stop(t_pub)
 
         out = so.output
         st = ControllerStatus()
@@ -357,11 +447,11 @@ class ControllerNode(Node):
         st.load_force_used_n = out.load_force_used_n
         st.period_s = 0.0 if math.isnan(timing.period_s) else timing.period_s
         st.compute_time_s = timing.compute_time_s
-        st.overruns = self.timer.overruns
+        st.overruns = self.loop_timer.overruns
         self.status_pub.publish(st)
 
     def _refresh_diagnostics(self):
-        for k, v in self.timer.summary().items():
+        for k, v in self.loop_timer.summary().items():
             self.diag.set(k, v)
         for k, v in self.latency.summary('latency', 1e3, '_ms').items():
             self.diag.set(k, v)

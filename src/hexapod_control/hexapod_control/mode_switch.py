@@ -3,8 +3,9 @@
 :class:`Supervisor` owns one controller per mode (``ncfs``, ``ncfo``, ``pid``, built by
 :func:`build_controllers`), steps the active one and handles everything around it:
 
-* **Start.** The first usable sample resets the active controller at the measured
-  strokes (``reset(x_L)``) and steps it directly, exactly as the offline simulator
+* **Start** (and :meth:`Supervisor.restart`, a new run). The first usable sample
+  resets every controller at the measured strokes (``reset(x_L)``: estimators at rest,
+  ``theta_hat = theta_hat0``) and steps the active one directly, exactly as the offline simulator
   does, so a lockstep run of the node reproduces the library to rounding.
 * **Mode switch** (:meth:`Supervisor.request_mode`, applied at the start of the next
   step with that step's sample).  The hand-over is
@@ -227,6 +228,14 @@ class Supervisor:
                     ctl.theta_hat = np.clip(th, params.adaptation.theta_min, params.adaptation.theta_max)
         self._pending_params.clear()
 
+    def restart(self) -> None:
+        """A new run: the next good sample resets every controller, as at start."""
+        self.started = False
+        self.in_safe = False
+        self.u_applied = np.zeros(6)
+        self.last_output = None
+        self._blend_from = None
+
     # --- the step ---------------------------------------------------------------
     def safe(self, reason: str, rejected: bool = False) -> SupervisedOutput:
         """``u = 0`` for this step; the next good sample re-initialises the controller."""
@@ -254,7 +263,8 @@ class Supervisor:
             self._apply_params(sensors, ref)
         ctl = self.controllers[self.mode]
         if not self.started:
-            ctl.reset(sensors.stroke_m)
+            for c in self.controllers.values():
+                c.reset(sensors.stroke_m)
             self.started = True
             self.in_safe = False
             self._blend_from = None

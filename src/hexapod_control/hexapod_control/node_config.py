@@ -7,7 +7,8 @@ dataclasses: ``ncfs.adaptation.theta_min``), with the values of
 added to a params dataclass becomes a parameter without touching the node.
 
 * :func:`flatten` gives ``{name: value}`` with ROS parameter types (float, bool, str,
-  list of float).
+  list of float); ``None`` for an optional field that is not given (the only ones are
+  vectors, so the node declares them as double arrays without a value).
 * :func:`build_section` rebuilds the frozen dataclass of a section from such values;
   its ValueError names the parameter (``ncfs.lambda_1_s must be > 0, got 0.0``).
 * :func:`parameter_range` is the descriptor range of a gain (rcl refuses values outside
@@ -54,6 +55,8 @@ CHOICES = {
 
 
 def _ros_value(value: Any):
+    if value is None:      # an optional vector not given (e.g. adaptation.theta_before_start)
+        return None
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, str):

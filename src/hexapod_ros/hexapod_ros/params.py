@@ -6,6 +6,7 @@ checks and returns a reason (:func:`reject`/:func:`accept`).
 """
 from __future__ import annotations
 
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 
@@ -35,7 +36,12 @@ def declare(node, name: str, default, description: str, *, read_only: bool = Fal
                 from_value=float(min_value if min_value is not None else -1e300),
                 to_value=float(max_value if max_value is not None else 1e300),
                 step=float(step or 0.0))]
-    value = node.declare_parameter(name, default, desc).value
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        # A wrong type or an out-of-range value from the command line or a params
+        # file is a user error: say which parameter and what it expects.
+        raise ValueError(f'parameter {name}: {exc}') from None
     if choices and value not in choices:
         raise ValueError(f'parameter {name}={value!r}: must be one of {", ".join(choices)}')
     return value

@@ -2,9 +2,15 @@
 
 Per-step topics are RELIABLE with a deep KEEP_LAST queue: in lockstep a dropped
 message would stall or corrupt the run, and at 500 Hz a depth of 1000 is two seconds of
-slack for a slow subscriber. Realtime consumers only ever use the newest sample, so
-the depth costs nothing there. ``/hexapod/run_info`` is latched (TRANSIENT_LOCAL) so a
-recorder started late still gets it.
+slack for a slow subscriber. They are also TRANSIENT_LOCAL on both ends: DDS matches
+each publisher/subscriber pair on its own, and on this 2-core machine a pair between
+two busy processes was seen to match more than a second after the ROS graph already
+listed both ends (a recorder then missed the first 700 leg references of a lockstep
+run). With transient-local durability a late-matched subscriber still receives the
+publisher's last ``depth`` samples, so nothing of a run is lost. Realtime consumers use
+the newest sample, so a history burst at start-up is harmless there. A VOLATILE
+subscriber (``ros2 topic echo`` by default) is compatible and just gets no history.
+``/hexapod/run_info`` is latched (TRANSIENT_LOCAL, depth 1).
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -12,7 +18,7 @@ STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
 LATCHED_QOS = QoSProfile(

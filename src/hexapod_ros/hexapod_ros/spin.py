@@ -47,7 +47,12 @@ def run(node_factory, args=None, executor: str = 'events') -> int:
     Returns the process exit code: 0 on a clean stop, 1 if the node could not be built
     (its error is printed, not a traceback: bad parameters are a user error).
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except Exception as exc:  # rcl's parse errors are RCLError, not a ValueError subclass
+        print(f'[hexapod] cannot start: invalid ROS arguments ({exc}); '
+              'check the --ros-args part of the command line', file=sys.stderr)
+        return 1
     node = None
     code = 0
     try:

@@ -293,9 +293,13 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
 
 
 def _unique_names(paths: Sequence[pathlib.Path]) -> list[str]:
+    """Output subdirectory names: the bags' names, or, when those are all the same
+    (``results/demo/ncfs/bag``, ``results/demo/pid/bag``), their parents' names."""
+    resolved = [p.resolve() for p in paths]
+    use_parent = len(resolved) > 1 and len({p.name for p in resolved}) == 1
     names: list[str] = []
-    for p in paths:
-        base = p.resolve().name or 'bag'
+    for p in resolved:
+        base = (p.parent.name if use_parent else p.name) or 'bag'
         name, i = base, 1
         while name in names:
             i += 1

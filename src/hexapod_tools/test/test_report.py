@@ -91,12 +91,23 @@ def test_report_several_bags(tmp_path, record_factory, metrics_close):
     write_record_bag(b, tmp_path / 'y' / 'run')
     assert main([str(tmp_path / 'x' / 'run'), str(tmp_path / 'y' / 'run'),
                  '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
-    for sub, rec in (('run', a), ('run_2', b)):
+    # Same bag names: the output subdirectories take the parents' names.
+    for sub, rec in (('x', a), ('y', b)):
         got = json.loads((tmp_path / 'out' / sub / 'metrics.json').read_text())
         metrics_close(compute_metrics(rec, 1.0), got)
     text = (tmp_path / 'out' / 'report.md').read_text()
     assert '| ncfs |' in text and '| ncfo |' in text
-    assert '](run_2/position_errors.png)' in text
+    assert '](y/position_errors.png)' in text
+
+
+def test_report_names_distinct_bags_by_their_own_names(tmp_path, record_factory):
+    a = record_factory(n=60, controller='ncfs', seed=1)
+    write_record_bag(a, tmp_path / 'x' / 'first')
+    write_record_bag(a, tmp_path / 'x' / 'second')
+    assert main([str(tmp_path / 'x' / 'first'), str(tmp_path / 'x' / 'second'),
+                 '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
+    assert (tmp_path / 'out' / 'first' / 'metrics.json').exists()
+    assert (tmp_path / 'out' / 'second' / 'metrics.json').exists()
 
 
 def test_report_reads_sqlite3_bags(tmp_path, record_factory, metrics_close):

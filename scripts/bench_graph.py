@@ -1,0 +1,271 @@
+"""Benchmark of the whole node graph (scripts/bench.sh graph): one JSON line.
+
+Measured in the same run, side by side:
+
+* lockstep: real-time factor of the graph (scripts/graph.sh, lockstep, paper_sim with
+  NCFS for ``--lockstep-s`` simulated seconds), the offline simulator's on the same
+  scenario and span, and the floor set by DDS itself: a bare rclpy ping-pong between
+  two processes with LegState/ValveCommand-sized messages (the plant <-> controller
+  round trip every lockstep step needs), as steps per second -> real-time factor.
+* realtime: the controller's period error p50/p99/max and overruns (from
+  ControllerStatus), the sensor-to-command latency p50/p99 (LegState publish at the
+  plant -> ValveCommand arrival at the plant, steady clock, from the plant's
+  diagnostics), beside a bare rclpy 500 Hz timer's period error under the same
+  executor in its own process.
+
+Targets (issue 5): lockstep >= 3x real time; latency p99 <= 0.5 ms on an idle machine.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _child_env(domain: int) -> dict:
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+# ---------------------------------------------------------------------------------
+# Bare rclpy floors
+# ---------------------------------------------------------------------------------
+_ECHO = r'''
+import rclpy
+from hexapod_msgs.msg import LegState, ValveCommand
+from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.spin import make_executor, spin_until_shutdown
+from rclpy.executors import ExternalShutdownException
+rclpy.init()
+node = rclpy.create_node('bench_echo')
+pub = node.create_publisher(ValveCommand, '/bench/cmd', STEP_QOS)
+def cb(m):
+    c = ValveCommand(); c.sequence = m.sequence; pub.publish(c)
+node.create_subscription(LegState, '/bench/state', cb, STEP_QOS)
+ex = make_executor('events'); ex.add_node(node)
+try:
+    spin_until_shutdown(ex)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+'''
+
+_TIMER = r'''
+import json, sys, time
+import rclpy
+from rclpy.clock import Clock, ClockType
+from hexapod_ros.spin import make_executor
+rclpy.init()
+node = rclpy.create_node('bench_timer')
+stamps = []
+n = int(sys.argv[1])
+def cb():
+    stamps.append(time.perf_counter())
+node.create_timer(0.002, cb, clock=Clock(clock_type=ClockType.STEADY_TIME))
+ex = make_executor(sys.argv[2]); ex.add_node(node)
+while len(stamps) < n:
+    ex.spin_once(timeout_sec=0.1)
+import numpy as np
+err = np.abs(np.diff(stamps) - 0.002)
+print(json.dumps({'p50_ms': 1e3 * float(np.percentile(err, 50)), 'p99_ms': 1e3 * float(np.percentile(err, 99)),
+                  'max_ms': 1e3 * float(err.max())}))
+'''
+
+
+def ping_pong_floor(domain: int, n: int = 3000) -> dict:
+    """Round trips per second between two rclpy processes (EventsExecutor both sides)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from hexapod_msgs.msg import LegState, ValveCommand
+    from hexapod_ros.qos import STEP_QOS
+    from hexapod_ros.spin import make_executor
+
+    echo = subprocess.Popen([sys.executable, '-c', _ECHO], env=_child_env(domain),
+                            start_new_session=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node('bench_ping', context=ctx)
+        pub = node.create_publisher(LegState, '/bench/state', STEP_QOS)
+        got = []
+        node.create_subscription(ValveCommand, '/bench/cmd', lambda m: got.append(m.sequence), STEP_QOS)
+        from rclpy.experimental import EventsExecutor
+        ex = EventsExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + 30
+        while (pub.get_subscription_count() == 0 or node.count_publishers('/bench/cmd') == 0):
+            ex.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise RuntimeError('ping-pong echo never matched')
+        time.sleep(0.5)
+        rtts = []
+        for k in range(n):
+            t0 = time.perf_counter()
+            pub.publish(LegState(sequence=k))
+            while not got or got[-1] != k:
+                ex.spin_once(timeout_sec=1.0)
+            rtts.append(time.perf_counter() - t0)
+        rtt = np.array(rtts[100:])
+        return {'round_trip_p50_ms': 1e3 * float(np.median(rtt)),
+                'round_trip_p99_ms': 1e3 * float(np.percentile(rtt, 99)),
+                'steps_per_s': float(1.0 / rtt.mean()),
+                'real_time_factor': float(1.0 / rtt.mean() * 0.002)}
+    finally:
+        ctx.try_shutdown()
+        echo.send_signal(signal.SIGINT)
+        try:
+            echo.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            echo.kill()
+
+
+def bare_timer(domain: int, executor: str, n: int = 5000) -> dict:
+    out = subprocess.run([sys.executable, '-c', _TIMER, str(n), executor], env=_child_env(domain),
+                         capture_output=True, text=True, timeout=120)
+    if out.returncode:
+        raise RuntimeError(out.stderr)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# ---------------------------------------------------------------------------------
+# The graph
+# ---------------------------------------------------------------------------------
+def graph_lockstep(domain: int, duration_s: float, workdir: pathlib.Path) -> dict:
+    env = _child_env(domain)
+    t0 = time.perf_counter()
+    out = subprocess.run(['bash', str(ROOT / 'scripts' / 'graph.sh'), '--mode', 'lockstep',
+                          '--controller', 'ncfs', '--scenario', 'paper_sim', '--duration', str(duration_s),
+                          '--log-dir', str(workdir / 'lockstep_logs')],
+                         env=env, capture_output=True, text=True, timeout=600 + 20 * duration_s)
+    wall = time.perf_counter() - t0
+    if out.returncode:
+        raise RuntimeError(f'graph.sh failed: {out.stderr[-2000:]}')
+    # The start gate and process start-up are not simulation: take them out using the
+    # plant log's timestamps of step 0 and of the end.
+    log = (workdir / 'lockstep_logs' / 'plant_node.log').read_text().splitlines()
+    t_start = t_end = None
+    for line in log:
+        if 'publishing step 0' in line:
+            t_start = float(line.split('[')[2].split(']')[0])
+        if 'duration reached' in line:
+            t_end = float(line.split('[')[2].split(']')[0])
+    if t_start is None or t_end is None:
+        raise RuntimeError('plant log lacks start/end lines')
+    return {'sim_s': duration_s, 'wall_s_total': wall, 'wall_s_stepping': t_end - t_start,
+            'real_time_factor': duration_s / (t_end - t_start)}
+
+
+def offline(duration_s: float) -> dict:
+    import yaml
+
+    from hexapod_control.simulate import run_scenario
+
+    scenario = yaml.safe_load((ROOT / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
+    record, wall = run_scenario(scenario, 'ncfs', duration_s=duration_s)
+    return {'sim_s': duration_s, 'wall_s': wall, 'real_time_factor': duration_s / wall}
+
+
+def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path) -> dict:
+    """Run the realtime graph and collect ControllerStatus timing and plant latency."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.context import Context
+
+    from hexapod_msgs.msg import ControllerStatus
+    from hexapod_ros.qos import STEP_QOS
+
+    env = _child_env(domain)
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'graph.sh'), '--mode', 'realtime',
+                             '--controller', 'ncfs', '--scenario', 'paper_sim',
+                             '--log-dir', str(workdir / 'realtime_logs')],
+                            env=env, start_new_session=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    status, lat50, lat99 = [], [], []
+    try:
+        node = rclpy.create_node('bench_listener', context=ctx)
+        node.create_subscription(ControllerStatus, '/hexapod/controller/status',
+                                 lambda m: status.append((m.period_s, m.compute_time_s, m.overruns,
+                                                          m.safe_state)), STEP_QOS)
+
+        def on_diag(arr):
+            for st in arr.status:
+                if 'plant' in st.name:
+                    kv = {v.key: v.value for v in st.values}
+                    if 'command_latency_p50_ms' in kv:
+                        lat50.append(float(kv['command_latency_p50_ms']))
+                        lat99.append(float(kv['command_latency_p99_ms']))
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+        from rclpy.executors import SingleThreadedExecutor
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + 60
+        while len(status) < 500:           # warm-up: the graph is up and controlling
+            ex.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise RuntimeError('realtime graph never produced controller status')
+        status.clear(); lat50.clear(); lat99.clear()
+        t_end = time.monotonic() + duration_s
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        ctx.try_shutdown()
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+    a = np.array(status)
+    err = np.abs(a[:, 0] - 0.002)
+    return {'steps': int(len(a)), 'period_error_p50_ms': 1e3 * float(np.percentile(err, 50)),
+            'period_error_p99_ms': 1e3 * float(np.percentile(err, 99)),
+            'period_error_max_ms': 1e3 * float(err.max()),
+            'mean_rate_hz': float(1.0 / a[:, 0].mean()),
+            'compute_p50_ms': 1e3 * float(np.percentile(a[:, 1], 50)),
+            'overrun_fraction': float((a[-1, 2] - a[0, 2]) / max(len(a), 1)),
+            'safe_state_fraction': float(a[:, 3].mean()),
+            'sensor_to_command_latency_p50_ms': float(np.median(lat50)) if lat50 else None,
+            'sensor_to_command_latency_p99_ms': float(np.median(lat99)) if lat99 else None}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--lockstep-s', type=float, default=10.0)
+    ap.add_argument('--realtime-s', type=float, default=20.0)
+    ap.add_argument('--domain', type=int, default=77)
+    args = ap.parse_args(argv)
+    work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
+    result = {'bench': 'graph', 'machine_cpus': os.cpu_count(),
+              'load_avg_1min': os.getloadavg()[0]}
+    result['ping_pong_floor'] = ping_pong_floor(args.domain)
+    result['lockstep_graph'] = graph_lockstep(args.domain, args.lockstep_s, work)
+    result['offline_simulator'] = offline(args.lockstep_s)
+    result['bare_timer_events'] = bare_timer(args.domain, 'events')
+    result['bare_timer_single'] = bare_timer(args.domain, 'single')
+    result['realtime_graph'] = graph_realtime(args.domain, args.realtime_s, work)
+    rt = result['realtime_graph']
+    result['targets'] = {
+        'lockstep_rtf_min': 3.0,
+        'lockstep_rtf_met': result['lockstep_graph']['real_time_factor'] >= 3.0,
+        'latency_p99_ms_max': 0.5,
+        'latency_p99_met': (rt['sensor_to_command_latency_p99_ms'] is not None
+                            and rt['sensor_to_command_latency_p99_ms'] <= 0.5)}
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

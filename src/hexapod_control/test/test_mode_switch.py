@@ -1,0 +1,180 @@
+"""Supervisor (ROS-free): start = library, bumpless switches, blend, safe state, gains."""
+import dataclasses
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from hexapod_control import (ControllerConfig, LegReference, LegSensors, NCFSController, PIDController,
+                             load_controller_config)
+from hexapod_control.mode_switch import ReferenceBuffer, Supervisor, build_controllers
+
+CONFIG = pathlib.Path(__file__).resolve().parents[3] / 'config' / 'controllers.yaml'
+DT = 0.002
+#: Documented bound of the blend (mode_switch docstring): max |u_k - u_{k-1}| from the
+#: switch to 10 steps after the blend <= BLEND_FACTOR x the largest step-to-step change
+#: in the 0.2 s before it.  Measured on this scenario with the library's default gains
+#: (paper values, placeholder PID): 6.6 (pid -> ncfs) and 7.8 (pid -> ncfo); an
+#: unblended switch gives > 100.
+BLEND_FACTOR = 10.0
+
+
+@pytest.fixture(scope='module')
+def cfg():
+    """The library defaults, not controllers.yaml: the tuning changes those gains, the
+    bound above was measured with these."""
+    return ControllerConfig()
+
+
+@pytest.fixture(scope='module')
+def file_cfg():
+    return load_controller_config(CONFIG)
+
+
+def _reference(geom, t):
+    import hexapod_kinematics as hk
+    w, ph = 2 * np.pi * 0.5, np.arange(6)
+    A = np.array([0.02, 0.02, 0.03, 0.02, 0.02, 0.02])
+    X = geom.neutral_pose + A * np.sin(w * t + ph)
+    q, qd, qdd, qddd = hk.leg_derivatives(geom, X, A * w * np.cos(w * t + ph),
+                                          -A * w * w * np.sin(w * t + ph), -A * w ** 3 * np.cos(w * t + ph))
+    return LegReference(q - geom.q0_m, qd, qdd, qddd)
+
+
+def _closed_loop(cfg, schedule, n, blend_s, first='pid'):
+    """Plant (paper profile) + supervisor; schedule {step: mode}; returns u (n, 6), names."""
+    import hexapod_kinematics as hk
+    from hexapod_plant import HexapodPlant, load_profile
+
+    geom, inertia = hk.Geometry(), hk.PlatformInertia()
+    plant = HexapodPlant(geom, inertia, load_profile('paper'), None, seed=0)
+    plant.reset()
+    sup = Supervisor(build_controllers(cfg, geom, inertia), first, DT, blend_s)
+    us, names = [], []
+    for k in range(n):
+        if k in schedule:
+            sup.request_mode(schedule[k])
+        m = plant.measure()
+        s = LegSensors(m.leg_length_m - geom.q0_m, m.cap_pressure_pa, m.rod_pressure_pa, m.load_force_n,
+                       m.supply_pressure_pa)
+        o = sup.step(k * DT, DT, s, _reference(geom, k * DT))
+        us.append(o.u)
+        names.append(o.controller)
+        plant.step(o.u, DT)
+    return np.array(us), names
+
+
+def switch_ratio(u, k0, blend_steps):
+    """max |du| from the switch step to 10 steps after the blend / max |du| in 0.2 s before."""
+    du = np.abs(np.diff(u, axis=0)).max(axis=1)   # du[j] = |u[j+1] - u[j]|
+    before = du[k0 - 101:k0 - 1].max()
+    around = du[k0 - 1:k0 + blend_steps + 10].max()
+    return around / before
+
+
+def test_start_reproduces_library(file_cfg):
+    cfg = file_cfg
+    rng = np.random.default_rng(3)
+    sup = Supervisor(build_controllers(cfg), 'ncfs', DT, 0.05)
+    lib = NCFSController(cfg.ncfs, cfg.hydraulics, cfg.estimators)
+    for k in range(50):
+        s = LegSensors(0.25 + 1e-3 * rng.normal(size=6), 1e6 + 1e4 * rng.normal(size=6),
+                       8e5 + 1e4 * rng.normal(size=6), 2e3 + 50 * rng.normal(size=6), 2e6)
+        r = LegReference(0.25 + 1e-3 * rng.normal(size=6), 0.01 * rng.normal(size=6), rng.normal(size=6),
+                         10 * rng.normal(size=6))
+        if k == 0:
+            lib.reset(s.stroke_m)
+        o = sup.step(k * DT, DT, s, r)
+        np.testing.assert_array_equal(o.u, lib.step(k * DT, DT, s, r).u)
+        assert o.controller == 'ncfs' and not o.safe_state
+
+
+@pytest.mark.parametrize('target', ['ncfs', 'ncfo'])
+def test_blend_into_sliding_mode_bounded(cfg, target):
+    k0 = 600
+    u, names = _closed_loop(cfg, {k0: target}, k0 + 60, 0.05)
+    assert names[k0 - 1] == 'pid' and names[k0] == target
+    ratio = switch_ratio(u, k0, 25)
+    assert ratio <= BLEND_FACTOR, f'pid -> {target}: max |du| around the switch is {ratio:.1f} x the max before'
+    # Without the blend the same switch jumps: the bound above is not vacuous.
+    u0, _ = _closed_loop(cfg, {k0: target}, k0 + 5, 0.0)
+    assert switch_ratio(u0, k0, 0) > 5 * BLEND_FACTOR
+
+
+def test_switch_into_pid_exact(cfg):
+    k0, k1 = 600, 900
+    u, names = _closed_loop(cfg, {k0: 'ncfs', k1: 'pid'}, k1 + 50, 0.05)
+    assert names[k1] == 'pid'
+    # the PID's first output is the last applied input, to rounding
+    np.testing.assert_allclose(u[k1], u[k1 - 1], rtol=0, atol=1e-12)
+    # afterwards the PID's own dynamics act on the state it was handed (not bounded here)
+
+
+def test_safe_state_then_resume_without_kick(cfg):
+    sup = Supervisor(build_controllers(cfg), 'pid', DT, 0.05)
+    s = LegSensors(np.full(6, 0.25), np.full(6, 1e6), np.full(6, 8e5), np.full(6, 2e3), 2e6)
+    r = LegReference.hold(np.full(6, 0.26))       # 10 mm error: PID output 4 V
+    for k in range(20):
+        o = sup.step(k * DT, DT, s, r)
+    assert np.all(np.abs(o.u) > 1.0)
+    bad = LegSensors(np.array([math.nan, .25, .25, .25, .25, .25]), s.cap_pressure_pa, s.rod_pressure_pa,
+                     s.load_force_n, 2e6)
+    o = sup.step(20 * DT, DT, bad, r)
+    assert o.safe_state and o.rejected and o.controller == 'safe' and 'non-finite' in o.reason
+    np.testing.assert_array_equal(o.u, np.zeros(6))
+    o = sup.safe('watchdog: test')
+    assert o.safe_state and not o.rejected
+    o = sup.step(22 * DT, DT, s, r)             # resume: PID re-initialised from u = 0
+    assert o.controller == 'pid' and not o.safe_state
+    np.testing.assert_allclose(o.u, 0.0, atol=1e-12)
+    # into a sliding-mode law the resume is blended from 0: |u| <= u_max / N on the first step
+    sup.request_mode('ncfs')
+    sup.safe('watchdog: test')
+    o = sup.step(23 * DT, DT, s, r)
+    assert o.controller == 'ncfs' and o.blend_weight == pytest.approx(1 / 25)
+    assert np.all(np.abs(o.u) <= cfg.ncfs.u_max_v / 25 + 1e-12)
+
+
+def test_safe_before_start_and_invalid_requests(cfg):
+    sup = Supervisor(build_controllers(cfg), 'ncfo', DT, 0.05)
+    o = sup.safe('waiting')
+    assert o.controller == 'safe' and o.mode == 'ncfo' and not sup.started
+    with pytest.raises(ValueError, match='ncfs, ncfo, pid'):
+        sup.request_mode('lqr')
+    with pytest.raises(ValueError):
+        sup.update_params('pid', cfg.ncfs)
+    with pytest.raises(ValueError):
+        Supervisor(build_controllers(cfg), 'x', DT, 0.05)
+    with pytest.raises(ValueError):
+        sup.set_blend(-1.0)
+
+
+def test_gain_updates_between_steps(cfg):
+    s = LegSensors(np.full(6, 0.25), np.full(6, 1e6), np.full(6, 8e5), np.full(6, 2e3), 2e6)
+    r = LegReference.hold(np.full(6, 0.251))
+    sup = Supervisor(build_controllers(cfg), 'pid', DT, 0.05)
+    for k in range(10):
+        o = sup.step(k * DT, DT, s, r)
+    sup.update_params('pid', dataclasses.replace(cfg.pid, kp_v_per_m=4 * cfg.pid.kp_v_per_m))
+    assert sup.controllers['pid'].params.kp_v_per_m == cfg.pid.kp_v_per_m   # not before the step
+    o2 = sup.step(10 * DT, DT, s, r)
+    assert sup.controllers['pid'].params.kp_v_per_m == 4 * cfg.pid.kp_v_per_m
+    assert isinstance(sup.controllers['pid'], PIDController)
+    np.testing.assert_allclose(o2.u, o.u, atol=1e-12)     # bumpless gain change
+    new = dataclasses.replace(cfg.ncfs, lambda_1_s=35.0)
+    sup.update_params('ncfs', new)
+    sup.step(11 * DT, DT, s, r)
+    assert sup.controllers['ncfs'].params.lambda_1_s == 35.0
+
+
+def test_reference_buffer():
+    b = ReferenceBuffer(max_size=3)
+    for k in (5, 6, 7):
+        b.put(k, f'r{k}')
+    assert b.pop(4) is None and b.newer_than(4)
+    assert b.pop(6) == 'r6' and len(b) == 1       # 5 dropped as older
+    assert not b.newer_than(7) and b.pop(7) == 'r7'
+    for k in range(10):
+        b.put(k, k)
+    assert len(b) == 3 and b.dropped == 7
