@@ -127,8 +127,11 @@ if [[ "$ROLE" != host ]]; then
     -p clock_mode:=$MODE -p mode:=$CONTROLLER -p "scenario_file:=$SCENARIO_FILE"
 fi
 if [[ "$ROLE" != target ]]; then
+  # Realtime: the plant's clock ends the run; the reference keeps going until then
+  # (each node's wall-clock timer starts at its own start-up).
+  TRAJ_DUR=(); [[ "$MODE" == lockstep ]] && TRAJ_DUR=("${DUR_ARGS[@]}")
   launch hexapod_kinematics trajectory_node --ros-args -p use_sim_time:=$SIM -p clock_mode:=$MODE \
-    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}"
+    -p "scenario_file:=$SCENARIO_FILE" "${TRAJ_DUR[@]}"
   if [[ -n "$BAG" ]]; then
     mkdir -p "$(dirname "$BAG")"
     # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.

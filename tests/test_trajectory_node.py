@@ -85,7 +85,8 @@ def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
 def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env, tmp_path):
     node, ex, got, info, clock_pub = harness
     proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
-                          '--ros-args', '-p', 'duration_s:=0.5', '-p', 'trajectory.type:=paper_sim'],
+                          '--ros-args', '-p', 'duration_s:=0.5', '-p', 'trajectory.type:=paper_sim',
+                          '-p', 'start_when_published:=none'],
                          ros_env, tmp_path / 'trajectory_node.log')
     try:
         # Duration 0.5 s at 2 ms: sequences 0..250, then silence. The node holds t = 0

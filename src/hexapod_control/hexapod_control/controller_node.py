@@ -28,9 +28,13 @@ Clock modes (``clock_mode``, read-only):
   plant never stalls.  No time watchdog (the node waits).  A LegState with sequence 0
   after later ones starts a new run: every controller is reset at its first sample.
 
-In both modes, ``t_s = sequence * control_period_s`` (the LegState's step) and
-``dt_s = control_period_s``: the estimators run on the nominal sample time, which is
-what the plant integrates per command; the measured period is reported, not used.
+In both modes, ``t_s = sequence * control_period_s`` (the LegState's step), and
+``dt_s`` is the plant's sample time between the LegStates the controller steps on:
+always ``control_period_s`` in lockstep; in realtime the two nodes' timers are not
+synchronised, so a tick that finds no new LegState does not step (the plant keeps the
+last command) and one that finds the sample after a skipped one steps over both
+periods (counted as ``ticks_without_new_sample`` and ``samples_skipped``). The
+measured wall-clock period is reported, not used.
 A NaN/Inf sample (or one the library refuses) gives the safe output with the
 library's reason, counted in ``rejected_inputs``; the node never raises on input.
 
@@ -227,6 +231,7 @@ class ControllerNode(Node):
         self._pending: deque = deque()  # lockstep: (LegState, receive time) awaiting a reference
         self._refs = ReferenceBuffer()
         self._last_seq = -1
+        self._rt_last_seq = None   # realtime: sequence of the LegState last stepped on
         if self.clock_mode == 'realtime':
             self.create_timer(self.period_s, self._on_tick)
         self.run_info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
@@ -389,10 +394,27 @@ class ControllerNode(Node):
         if self._watchdog_reason:
             self.get_logger().info('fresh data again: controller re-initialised, resuming')
             self._watchdog_reason = ''
-        self._step(state, t_state, ref, '')
+            self._rt_last_seq = None
+        # The plant's and this node's timers are not synchronised: a tick may find no new
+        # sample (then the plant keeps the last command, which is fresh for the plant's
+        # timeout) or two (then the estimators must integrate over both periods). The
+        # step's dt is therefore the sample time between the LegStates actually used.
+        if self._rt_last_seq is not None:
+            gap = state.sequence - self._rt_last_seq
+            if gap <= 0:
+                self.diag.increment('ticks_without_new_sample')
+                return
+            if gap > 1:
+                self.diag.increment('samples_skipped', gap - 1)
+            dt = gap * self.period_s
+        else:
+            dt = self.period_s
+        self._rt_last_seq = state.sequence
+        self._step(state, t_state, ref, '', dt_s=dt)
 
     # --- the step ---------------------------------------------------------------
-    def _step(self, state: LegState, t_recv: float, ref_msg, reason: str, stale: bool = False):
+    def _step(self, state: LegState, t_recv: float, ref_msg, reason: str, stale: bool = False,
+              dt_s: float | None = None):
         self.loop_timer.start(time.perf_counter())
         if reason:
             so = self.sup.safe(reason)
@@ -402,7 +424,8 @@ class ControllerNode(Node):
                                      state.load_force_n, state.supply_pressure_pa)
                 ref = LegReference(ref_msg.stroke_m, ref_msg.velocity_m_s, ref_msg.acceleration_m_s2,
                                    ref_msg.jerk_m_s3)
-                so = self.sup.step(state.sequence * self.period_s, self.period_s, sensors, ref)
+                so = self.sup.step(state.sequence * self.period_s,
+                                   self.period_s if dt_s is None else dt_s, sensors, ref)
             except Exception as exc:  # noqa: BLE001  (never die on input; the reason is reported)
                 so = self.sup.safe(f'malformed input: {exc}', rejected=True)
         if so.rejected:

@@ -6,7 +6,9 @@ reference trajectory (analytic, :mod:`.trajectories`), sequence k at t_k = k * p
 Clock modes (read-only parameter ``clock_mode``):
 
 * ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks,
-  from the first tick at which ``wait_for_subscribers`` subscribers are matched.
+  from the first tick at which ``wait_for_subscribers`` subscribers are matched and
+  the topic ``start_when_published`` (the valve commands) has a publisher, so the
+  reference starts when the loop can follow it.
 * ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): on each clock
   tick at t = k * period it publishes every setpoint up to ``k + preview_steps`` not
   yet published. The reference does not depend on the plant, so running ahead keeps
@@ -73,6 +75,10 @@ class TrajectoryNode(Node):
         self.wait_for = declare(self, 'wait_for_subscribers', 1,
                                 'Realtime: hold t = 0 until the setpoint topic has this many subscribers.',
                                 read_only=True, min_value=0, max_value=100)
+        self.start_when = declare(
+            self, 'start_when_published', topics.VALVE_COMMAND,
+            'Realtime: hold t = 0 until this topic has a publisher (the controller), so a '
+            'ramped reference starts when the loop is closed; "none" disables.', read_only=True)
         scenario_file = declare(self, 'scenario_file', '', 'Scenario YAML (trajectory: section).',
                                 read_only=True)
         spec_yaml = declare(self, 'trajectory.spec_yaml', '', 'Trajectory spec as YAML.',
@@ -107,8 +113,13 @@ class TrajectoryNode(Node):
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
         self.pub.publish(msg)
 
+    def _ready(self) -> bool:
+        if self.pub.get_subscription_count() < self.wait_for:
+            return False
+        return self.start_when == 'none' or self.count_publishers(self.start_when) > 0
+
     def _on_timer(self) -> None:
-        if self.next_k == 0 and self.pub.get_subscription_count() < self.wait_for:
+        if self.next_k == 0 and not self._ready():
             return
         if self.next_k <= self.last_k:
             self._publish(self.next_k)

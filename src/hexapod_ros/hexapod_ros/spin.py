@@ -38,7 +38,17 @@ def spin_until_shutdown(ex, context=None) -> None:
     callbacks, which run as soon as their events arrive.
     """
     while rclpy.ok(context=context):
-        ex.spin_once(timeout_sec=0.1)
+        try:
+            ex.spin_once(timeout_sec=0.1)
+        except ExternalShutdownException:
+            raise
+        except Exception:
+            # A callback that was already running when a signal shut the context down
+            # fails to publish ("publisher's context is invalid"): that is the shutdown,
+            # not an error. Anything raised while the context is alive is a real bug.
+            if rclpy.ok(context=context):
+                raise
+            return
 
 
 def run(node_factory, args=None, executor: str = 'events') -> int:
