@@ -136,10 +136,12 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         t_switch = time.monotonic()
         ok = lis.set_mode(SWITCH_TO)
         assert ok.successful, ok.reason
-        lis.spin_for(1.0)
+        lis.spin_until(lambda: sum(t > t_switch and m.controller == SWITCH_TO for t, m in lis.cmds) > 50,
+                       10, f'{SWITCH_TO} commands after the switch')
         before = [m for t, m in lis.cmds if t < t_switch and m.controller == START]
         after = [m for t, m in lis.cmds if t > t_switch and m.controller == SWITCH_TO]
-        assert before and after, 'commands did not change controller'
+        labels = sorted({(m.controller, t > t_switch) for t, m in lis.cmds})
+        assert before and after, f'commands did not change controller: {labels}'
         seq = [m for _, m in lis.cmds if m.controller in (START, SWITCH_TO)]
         u = np.array([m.input for m in seq])
         du = np.abs(np.diff(u, axis=0)).max(axis=1)
