@@ -11,7 +11,8 @@ Modules: :mod:`.hydraulics` (controller model, regressors 14-18),
 :mod:`.force_observer` (eq. 3), :mod:`.pid`, :mod:`.estimators`, :mod:`.params`,
 :mod:`.interface`.
 """
-from .estimators import AccelerationEstimator, FilteredDerivative, LowPassFilter, VelocityEstimator
+from .estimators import (AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, LowPassFilter,
+                         VelocityEstimator)
 from .force_observer import ForceObserver
 from .hydraulics import HydraulicConstants, Regressors, chamber_volumes, raw_leg_acceleration, regressors
 from .interface import (ControlOutput, LegController, LegReference, LegSensors, bumpless_switch,
@@ -23,7 +24,7 @@ from .sliding_mode import (LawResult, NCFOController, NCFSController, adaptation
                            lyapunov_v1, project, sat, sliding_mode_law)
 
 __all__ = [
-    "AccelerationEstimator", "FilteredDerivative", "LowPassFilter", "VelocityEstimator", "ForceObserver",
+    "AccelerationEstimator", "BiasedAccelerationTracker", "FilteredDerivative", "LowPassFilter", "VelocityEstimator", "ForceObserver",
     "HydraulicConstants", "Regressors", "chamber_volumes", "raw_leg_acceleration", "regressors",
     "ControlOutput", "LegController", "LegReference", "LegSensors", "bumpless_switch", "check_inputs",
     "safe_output", "AdaptationParams", "ControllerConfig", "EstimatorParams", "PIDParams",

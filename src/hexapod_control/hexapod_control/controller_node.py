@@ -258,15 +258,8 @@ class ControllerNode(Node):
         for m in MODES:
             if m != mode and m in configs and configs[m][0] == m:
                 sections[m] = getattr(configs[m][1], m)
-        onset = None
-        try:
-            from hexapod_plant import make_disturbance
-
-            from .simulate import _onset
-            dist = sc.get('disturbance', 'none')
-            onset = _onset(make_disturbance(dict(dist) if isinstance(dist, dict) else str(dist)).spec)
-        except (ImportError, AttributeError):   # the simulator's helper moved: report derives it
-            pass
+        from hexapod_plant.scenario import disturbance_onset_s
+        onset = disturbance_onset_s(sc)
         self._run_info.update(scenario=str(sc.get('name', '')), controller=variant, disturbance_onset_s=onset)
         return ControllerConfig(**sections), sc.get('_path', scenario_file)
 

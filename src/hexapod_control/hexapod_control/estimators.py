@@ -133,6 +133,80 @@ class VelocityEstimator:
         return self.velocity.copy()
 
 
+class BiasedAccelerationTracker:
+    """Three-state tracker: position, velocity and the bias of a measured acceleration.
+
+    Model per leg: ``x' = v``, ``v' = a_m - b``, ``b' = 0`` with ``a_m`` the measured
+    acceleration (here ``(A1 P1 - A2 P2 - F_d)/m``, biased on a rig by the seal friction
+    the paper's model leaves out, ``b = (b_v x' + F_c sgn x')/m``, up to ~10 m/s^2)
+    and ``x`` the position sample.  Predict with ``a_m`` (trapezoid, as
+    :class:`VelocityEstimator`), correct with the position residual ``r``:
+    ``[x, v, b] += L r``.  The gains place the three poles of the
+    discrete error dynamics ``(I - L H) Phi`` at ``exp(-w dt)`` (Ackermann), so the
+    velocity is unbiased for any constant (and tracks a slowly varying) bias, and the
+    fast part of the velocity still comes from ``a_m`` without the lag of a pure
+    differentiator.  ``bias`` (m/s^2) is the estimate of ``b``; ``a_m - bias`` is an
+    unbiased acceleration.
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        ``w / 2 pi`` (Hz), > 0: the triple pole of the error dynamics.
+    """
+
+    def __init__(self, bandwidth_hz: float) -> None:
+        self.bandwidth_hz = _v.positive("velocity_bandwidth_hz", bandwidth_hz)
+        self._w = 2.0 * math.pi * self.bandwidth_hz
+        self._coef_dt = None
+        self._L = np.zeros(3)
+        self.position = np.zeros(6)
+        self.velocity = np.zeros(6)
+        self.bias = np.zeros(6)
+        self._last_acceleration = np.zeros(6)
+        self._initialised = False
+
+    def _gains(self, dt: float) -> np.ndarray:
+        if self._coef_dt != dt:
+            Phi = np.array([[1.0, dt, -0.5 * dt * dt], [0.0, 1.0, -dt], [0.0, 0.0, 1.0]])
+            C = np.array([[1.0, 0.0, 0.0]]) @ Phi
+            O = np.vstack([C, C @ Phi, C @ Phi @ Phi])
+            z = math.exp(-self._w * dt)
+            I = np.eye(3)
+            pPhi = (Phi - z * I) @ (Phi - z * I) @ (Phi - z * I)
+            self._L = (pPhi @ np.linalg.solve(O, np.array([0.0, 0.0, 1.0]))).ravel()
+            self._coef_dt = dt
+        return self._L
+
+    def reset(self, x0, v0=None) -> None:
+        """Position ``x0`` (m), velocity ``v0`` (m/s, default 0), bias 0."""
+        self.position = _v.bounded(np.array(_v.legs(x0)))
+        self.velocity = np.zeros(6) if v0 is None else _v.bounded(np.array(_v.legs(v0)))
+        self.bias = np.zeros(6)
+        self._last_acceleration = np.zeros(6)
+        self._initialised = True
+
+    def update(self, x, dt_s: float, acceleration=None) -> np.ndarray:
+        """Position sample ``x`` (m) and measured acceleration (m/s^2, default 0); returns
+        the velocity (m/s)."""
+        dt = _dt(dt_s)
+        x = _v.bounded(np.array(_v.legs(x)), _v.INPUT_CLIP)
+        if not self._initialised:
+            self.reset(x)
+            return self.velocity.copy()
+        l1, l2, l3 = self._gains(dt)
+        acc = np.zeros(6) if acceleration is None else _v.bounded(np.array(_v.legs(acceleration)))
+        a0 = self._last_acceleration
+        b = self.bias
+        pred = self.position + dt * self.velocity + dt * dt * ((2.0 * a0 + acc) / 6.0 - 0.5 * b)
+        pred_v = self.velocity + dt * (0.5 * (a0 + acc) - b)
+        self._last_acceleration = acc
+        r = x - pred
+        self.position = _v.bounded(pred + l1 * r)
+        self.velocity = _v.bounded(pred_v + l2 * r)
+        self.bias = _v.bounded(b + l3 * r)   # L is for the state [x, v, b] of Phi (l3 < 0)
+        return self.velocity.copy()
+
+
 class LowPassFilter:
     """First-order low-pass ``y' = w (x - y)``, exactly discretized, unit DC gain.
 

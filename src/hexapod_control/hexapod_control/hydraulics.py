@@ -160,7 +160,7 @@ def chamber_volumes(hc: HydraulicConstants, x_L: np.ndarray) -> tuple[np.ndarray
 
 
 def regressors(hc: HydraulicConstants, x_L, P1, P2, direction, dp_floor_pa: float,
-               supply_pressure_pa=None) -> Regressors:
+               supply_pressure_pa=None, clamp_pressure_pa=None) -> Regressors:
     """``phi1, phi2, phi4`` of eqs. (14)-(18) for the six legs.
 
     Parameters
@@ -175,6 +175,16 @@ def regressors(hc: HydraulicConstants, x_L, P1, P2, direction, dp_floor_pa: floa
         Floor (Pa, > 0) applied to both pressure drops before the square root.
     supply_pressure_pa : float or array_like (6,), optional
         Supply pressure to use (measured); default ``hc.supply_pressure_pa``.
+    clamp_pressure_pa : float, optional
+        Cavitation handling (off by default).  A chamber whose pressure is at or below
+        this value is held at the tank pressure by the anti-cavitation check valve
+        (the rig's, and the plant's ``min_pressure_pa``): its pressure no longer
+        follows (5)/(6) (``P' = 0``, oil drawn from tank), so its terms ``A_i/V_i`` are
+        dropped from ``phi1, phi2, phi4``.  Without this, the law keeps cancelling the
+        chamber's stiffness ``A1^2/V1 x2`` that the clamped chamber no longer has: a
+        positive velocity feedback that runs away (seen under the paper's 2500 N
+        tension at P_s = 2 MPa, where extending under tension cavitates the cap side:
+        ``P1 = P_s - (A1/A2)^2 P2 < 0``).
 
     Returns
     -------
@@ -188,6 +198,9 @@ def regressors(hc: HydraulicConstants, x_L, P1, P2, direction, dp_floor_pa: floa
     V1, V2 = chamber_volumes(hc, x_L)
     a1v1 = hc.cap_area_m2 / V1
     a2v2 = hc.rod_area_m2 / V2
+    if clamp_pressure_pa is not None:
+        a1v1 = np.where(P1 <= clamp_pressure_pa, 0.0, a1v1)
+        a2v2 = np.where(P2 <= clamp_pressure_pa, 0.0, a2v2)
     phi1 = hc.cap_area_m2 * a1v1 + hc.rod_area_m2 * a2v2
     phi2 = a1v1 + a2v2
     dp1 = np.maximum(np.where(d > 0, ps - P1, P1 - pr), dp_floor_pa)

@@ -78,6 +78,13 @@ class AdaptationParams:
     adaptation_gain_is_inverse : bool
         True: ``adaptation_gain`` is ``Gamma^-1`` (rate = gain * regressor); False: it
         is ``Gamma`` of (32) (rate = regressor / gain).  See the module docstring.
+    theta_before_start : sequence of 4 floats, or None / [] (not given)
+        None (default): ``theta_hat = theta_hat0`` from the start, frozen until
+        ``start_time_s``.  Given: the law uses these (nominal, e.g. identified
+        off-line) values for ``t < start_time_s``; at the first step with
+        ``t >= start_time_s`` (and ``enabled``) the estimate is set to ``theta_hat0``
+        and the adaptation starts from there: the paper's adaptation test "switched on"
+        at 40 s with wrong initial estimates.  Must lie within the bounds.
     """
 
     enabled: bool = True
@@ -87,9 +94,15 @@ class AdaptationParams:
     theta_max: Any = PAPER_THETA_MAX
     adaptation_gain: Any = PAPER_ADAPTATION_GAIN
     adaptation_gain_is_inverse: bool = True
+    theta_before_start: Any = None
 
     def __post_init__(self) -> None:
         s = object.__setattr__
+        tb0 = self.theta_before_start
+        if tb0 is not None and not isinstance(tb0, str) and np.size(tb0) == 0:
+            s(self, "theta_before_start", None)      # [] (e.g. an empty ROS array) = not given
+        if self.theta_before_start is not None:
+            s(self, "theta_before_start", _v.vector("theta_before_start", self.theta_before_start, 4))
         s(self, "enabled", _v.boolean("enabled", self.enabled))
         s(self, "adaptation_gain_is_inverse",
           _v.boolean("adaptation_gain_is_inverse", self.adaptation_gain_is_inverse))
@@ -107,6 +120,9 @@ class AdaptationParams:
             raise ValueError(f"theta_min must be >= 0 (physical parameters), got {self.theta_min.tolist()}")
         if np.any(self.theta_hat0 < self.theta_min) or np.any(self.theta_hat0 > self.theta_max):
             raise ValueError(f"theta_hat0 must lie within [theta_min, theta_max], got {self.theta_hat0.tolist()}")
+        tb = self.theta_before_start
+        if tb is not None and (np.any(tb < self.theta_min) or np.any(tb > self.theta_max) or not tb[3] > 0.0):
+            raise ValueError(f"theta_before_start must lie within [theta_min, theta_max], got {tb.tolist()}")
 
     @property
     def rate_gain(self) -> np.ndarray:
@@ -140,13 +156,25 @@ class SlidingModeParams:
         plant's valve input range (10 V).
     dp_floor_pa : float
         Floor on the orifice pressure drops in ``phi4`` (Pa), > 0.
-    zoh_compensation : bool
-        False (default): the cancelled term ``theta_hat1 phi1 x2`` of ``f_hat`` uses the
-        velocity at the sample.  True: it uses the mid-point of the zero-order-hold
-        interval, ``x2 + x_L'' dt/2`` (the input is held over ``[t_k, t_k + dt)`` while
-        ``x2`` keeps changing; with ``theta1 phi1 ~ 7e5 1/s^2`` the sample-point value
-        leaves a jerk mismatch ``theta1 phi1 x_L'' dt/2``, ~35 m/s^3 on the paper's
-        trajectory, far above the paper's ``k = 1.2``).
+    velocity_lead_s : float
+        Prediction horizon ``T_lead`` (s), >= 0, default 0 (the paper's law as written):
+        the cancelled term ``theta_hat1 phi1 x2`` of ``f_hat`` is evaluated at
+        ``x2 + T_lead a`` instead of ``x2``.  The input is held over ``[t_k, t_k + dt)``
+        (ZOH) and reaches the flow only after the valve's lag, while ``x2`` keeps
+        changing; with ``theta1 phi1 ~ 7e5 1/s^2`` the sample-point value leaves a
+        jerk mismatch ``theta1 phi1 x_L'' T`` (~35 m/s^3 on the paper's trajectory for
+        ``T = dt/2``), far above the paper's ``k = 1.2``.  ``T_lead = dt/2`` evaluates
+        it at the mid-point of the hold interval; add the valve's delay
+        (``2 zeta / w_v``) where the valve is not ideal.
+    velocity_lead_source : {"reference", "measured"}
+        The acceleration ``a`` of the prediction: ``"reference"`` (default) ``x_Ld''``
+        (exact, noise-free; equal to ``x_L''`` while tracking), ``"measured"`` the
+        estimated ``x_L''`` (biased by unmodelled friction and noisy on a rig: a
+        1 m/s^2 error becomes ``7e5 T_lead`` m/s^3).
+    cavitation_clamp_pa : float
+        >= 0, default 0 (off, the law as printed).  > 0: a chamber measured at or below
+        this pressure (Pa) is taken as held by the anti-cavitation valve and its terms are
+        dropped from the regressors (see ``hydraulics.regressors``).
     adaptation : AdaptationParams
     """
 
@@ -155,12 +183,16 @@ class SlidingModeParams:
     switching_gain_m_s3: float = 1.2
     u_max_v: float = 10.0
     dp_floor_pa: float = 1.0e4
-    zoh_compensation: bool = False
+    velocity_lead_s: float = 0.0
+    velocity_lead_source: str = "reference"
+    cavitation_clamp_pa: float = 0.0
     adaptation: AdaptationParams = field(default_factory=AdaptationParams)
 
     def __post_init__(self) -> None:
         s = object.__setattr__
-        s(self, "zoh_compensation", _v.boolean("zoh_compensation", self.zoh_compensation))
+        s(self, "velocity_lead_s", _v.nonnegative("velocity_lead_s", self.velocity_lead_s))
+        _v.choice("velocity_lead_source", self.velocity_lead_source, ("reference", "measured"))
+        s(self, "cavitation_clamp_pa", _v.nonnegative("cavitation_clamp_pa", self.cavitation_clamp_pa))
         s(self, "lambda_1_s", _v.positive("lambda_1_s", self.lambda_1_s))
         s(self, "boundary_layer_m_s2", _v.positive("boundary_layer_m_s2", self.boundary_layer_m_s2))
         s(self, "switching_gain_m_s3", _v.nonnegative("switching_gain_m_s3", self.switching_gain_m_s3))
@@ -200,9 +232,23 @@ class EstimatorParams:
         ``k / (theta1 phi1) ~ 2 um/s`` already equals the switching gain ``k = 1.2``.
         Trade-off: a bias ``b`` in the acceleration (unmodelled friction, piston weight)
         leaves a velocity bias ``~2 zeta b / w`` (0.5 m/s^2 -> 2.7 mm/s at 60 Hz).
+    acceleration_bias_estimation : bool
+        With ``velocity_uses_acceleration``: True uses the three-state
+        :class:`~hexapod_control.estimators.BiasedAccelerationTracker` (triple pole at
+        ``velocity_bandwidth_hz``), which also estimates the bias of the force-balance
+        acceleration (the seal friction the model omits) from the position, so that the
+        velocity is unbiased; the law's ``x_L''`` is then ``(A1 P1 - A2 P2 - F_d)/m - bias``
+        low-passed.  Without ``velocity_uses_acceleration`` the velocity stays the
+        position-only tracker and a separate bias tracker (triple pole at
+        ``acceleration_bias_bandwidth_hz``) only corrects ``x_L''``.  False (default):
+        no bias estimate.
+    acceleration_bias_bandwidth_hz : float
+        Bandwidth of that separate bias tracker (Hz), > 0, below Nyquist.
     """
 
     sample_time_s: float = 0.002
+    acceleration_bias_estimation: bool = False
+    acceleration_bias_bandwidth_hz: float = 20.0
     velocity_bandwidth_hz: float = 60.0
     velocity_damping: float = 1.0
     acceleration_bandwidth_hz: float = 100.0
@@ -214,8 +260,11 @@ class EstimatorParams:
         s(self, "sample_time_s", _v.positive("sample_time_s", self.sample_time_s))
         s(self, "velocity_uses_acceleration",
           _v.boolean("velocity_uses_acceleration", self.velocity_uses_acceleration))
+        s(self, "acceleration_bias_estimation",
+          _v.boolean("acceleration_bias_estimation", self.acceleration_bias_estimation))
         s(self, "velocity_damping", _v.positive("velocity_damping", self.velocity_damping))
-        for name in ("velocity_bandwidth_hz", "acceleration_bandwidth_hz", "force_rate_bandwidth_hz"):
+        for name in ("velocity_bandwidth_hz", "acceleration_bandwidth_hz", "force_rate_bandwidth_hz",
+                     "acceleration_bias_bandwidth_hz"):
             s(self, name, _v.positive(name, getattr(self, name)))
             _v.below_nyquist(name, getattr(self, name), self.sample_time_s)
 

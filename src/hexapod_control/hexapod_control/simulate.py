@@ -237,17 +237,6 @@ def build_controller(law: str, cfg, geometry=None):
     raise ValueError(f"law must be one of {LAWS}, got {law!r}")
 
 
-def _onset(dist_spec) -> float | None:
-    k = dist_spec.kind
-    if k == "none":
-        return None
-    if k == "paper":
-        return float(dist_spec.onset_s)
-    if k == "payload_step":
-        return float(dist_spec.t0_s)
-    return 0.0
-
-
 class _Progress:
     def __init__(self, n: int, label: str, enabled: bool) -> None:
         self.n, self.label, self.enabled = n, label, enabled
@@ -298,7 +287,8 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     """
     import hexapod_kinematics as hk
     from hexapod_kinematics.reference import LegReferenceGenerator
-    from hexapod_plant import HexapodPlant, load_profile, make_disturbance
+    from hexapod_plant.disturbance import onset_s
+    from hexapod_plant.scenario import plant_from_scenario
 
     from .interface import LegReference, LegSensors
     from .results import RunRecord
@@ -316,16 +306,14 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     n = int(round(T / dt))
     geom = _geometry()
     inertia = hk.PlatformInertia()
-    dist_arg = sc.get("disturbance", "none")
-    dist = make_disturbance(dict(dist_arg) if isinstance(dist_arg, Mapping) else str(dist_arg))
-    plant = HexapodPlant(geom, inertia, load_profile(str(sc["plant"]["profile"])), dist, seed=seed)
+    # The plant node builds its plant with the same function: a lockstep graph run
+    # starts from this very plant (same profile, disturbance, seed and initial pose).
+    plant = plant_from_scenario({**sc, "seed": seed}, geometry=geom, inertia=inertia)
     traj = hk.make_trajectory(dict(sc["trajectory"]))
     refgen = LegReferenceGenerator(geom, stroke_margin_m=0.0)
     ctl = build_controller(law, cfg, geom) if controller_obj is None else controller_obj
     q0 = geom.q0_m
 
-    X0 = traj.evaluate(0.0)[0]
-    plant.reset(X0)
     meas0 = plant.measure()
     ctl.reset(np.asarray(meas0.leg_length_m) - q0)
 
@@ -380,7 +368,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         timing.update(plant_s=tp, controller_s=tc, kinematics_s=tk, record_s=tr, steps=n)
     sm = cfg.ncfo if law == "ncfo" else cfg.ncfs
     record = RunRecord(t_s=t_rec, theta_hat=th_rec, scenario=str(sc.get("name", "")), controller=controller,
-                       control_period_s=dt, disturbance_onset_s=_onset(dist.spec),
+                       control_period_s=dt, disturbance_onset_s=onset_s(plant.disturbance.spec),
                        theta_min=sm.adaptation.theta_min, theta_max=sm.adaptation.theta_max, **rec)
     return record, wall
 
@@ -398,9 +386,9 @@ def _table(metrics_list) -> str:
         cells = []
         for key, sc, _ in cols:
             ent = m["pose_error"][key]
-            b = ent["before"]["max_abs"] * sc if ent["before"] else float("nan")
-            a = ent["after"]["max_abs"] * sc if ent["after"] else float("nan")
-            cells.append(f"{b:9.4g}/{a:<8.4g}")
+            b = f'{ent["before"]["max_abs"] * sc:.4g}' if ent["before"] else "-"
+            a = f'{ent["after"]["max_abs"] * sc:.4g}' if ent["after"] else "-"
+            cells.append(f"{b:>9}/{a:<8}")
         lines.append(f"{m['controller']:<18}" + "".join(f"{c:>18}" for c in cells)
                      + f"{m['leg_error_max_m'] * 1e3:12.4g}{m['real_time_factor']:7.2f}")
     return "\n".join(lines)

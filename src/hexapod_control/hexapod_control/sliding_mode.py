@@ -38,8 +38,26 @@ Supply pressure: the measured ``P_s`` is used; a reading not above ``P_r`` (fail
 sensor) falls back to the nominal ``HydraulicConstants.supply_pressure_pa``.
 
 Signals: ``x2`` from :class:`~hexapod_control.estimators.VelocityEstimator` (position
-sensor only), ``x_L''`` from ``(A1 P1 - A2 P2 - F_d)/m`` low-passed, ``F_d'`` by a
-filtered derivative; the sensors' ideal overrides replace them when given.
+only, or aided by the force-balance acceleration: ``EstimatorParams.velocity_uses_acceleration``;
+optionally with an acceleration-bias state, :class:`~hexapod_control.estimators.BiasedAccelerationTracker`),
+``x_L''`` from ``(A1 P1 - A2 P2 - F_d)/m`` low-passed, ``F_d'`` by a filtered
+derivative; the sensors' ideal overrides replace them when given.
+
+Sampled-data reading of the law (documented choices, all off by default so that the
+defaults are the law as printed; ``config/controllers.yaml`` switches them on, with
+the measurements that motivated them):
+
+* ``SlidingModeParams.velocity_lead_s``: the cancelled ``theta_hat1 phi1 x2`` uses
+  ``x2 + T_lead a`` (``a`` the reference acceleration by default): ``T_lead = dt/2``
+  is the mid-point of the zero-order hold (plus the valve lag on a real valve).
+* ``SlidingModeParams.cavitation_clamp_pa``: a chamber at the anti-cavitation limit
+  drops out of the regressors (:func:`~hexapod_control.hydraulics.regressors`).
+* ``AdaptationParams.theta_before_start``: the estimate before ``start_time_s``; the
+  adaptation test then starts from ``theta_hat0``.
+
+Per-step order inside :meth:`_SlidingModeController.step`: velocity estimate ->
+``F_d``, ``F_d'``, ``x_L''`` -> (switch-on of the adaptation test) -> law with the
+previous ``theta_hat`` -> adaptation update with the applied ``u``.
 """
 from __future__ import annotations
 
@@ -48,7 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validation as _v
-from .estimators import AccelerationEstimator, FilteredDerivative, VelocityEstimator
+from .estimators import AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
 from .hydraulics import HydraulicConstants, Regressors, raw_leg_acceleration, regressors
 from .interface import ControlOutput, LegReference, LegSensors, check_inputs, safe_output
 from .params import AdaptationParams, EstimatorParams, SlidingModeParams
@@ -108,8 +126,8 @@ def sliding_mode_law(hc: HydraulicConstants, gains: SlidingModeParams, theta_hat
         Measured ``P_s`` (Pa); default ``hc.supply_pressure_pa``.
     x2_cancel : array_like, shape (6,), optional
         Velocity used in the cancelled term ``theta_hat1 phi1 x2`` of ``f_hat`` (m/s);
-        default ``x_L_d``.  The controllers pass the mid-point of the hold interval,
-        ``x_L_d + x_L_dd dt/2``, when ``SlidingModeParams.zoh_compensation`` is set.
+        default ``x_L_d``.  The controllers pass ``x_L_d + T_lead a`` when
+        ``SlidingModeParams.velocity_lead_s = T_lead > 0`` (ZOH mid-point, valve lag).
 
     Returns
     -------
@@ -124,7 +142,8 @@ def sliding_mode_law(hc: HydraulicConstants, gains: SlidingModeParams, theta_hat
         s = e_dd + 2.0 * lam * e_d + lam * lam * e
         dP = np.asarray(P1, float) - np.asarray(P2, float)
         # phi1, phi2 do not depend on the branch; evaluate once with +1 to build f_hat
-        r = regressors(hc, x_L, P1, P2, np.ones(6), gains.dp_floor_pa, supply_pressure_pa)
+        cl = gains.cavitation_clamp_pa if gains.cavitation_clamp_pa > 0.0 else None
+        r = regressors(hc, x_L, P1, P2, np.ones(6), gains.dp_floor_pa, supply_pressure_pa, cl)
         x2c = np.asarray(x_L_d if x2_cancel is None else x2_cancel, float)
         f_hat = -th[:, 0] * r.phi1 * x2c - th[:, 1] * r.phi2 * dP \
             - th[:, 2] * np.asarray(F_d_rate, float)
@@ -133,7 +152,14 @@ def sliding_mode_law(hc: HydraulicConstants, gains: SlidingModeParams, theta_hat
         num = u_hat + v
         # sign of the intended u = sign of the numerator (g_hat > 0 on either branch)
         r = regressors(hc, x_L, P1, P2, np.where(num >= 0.0, 1.0, -1.0), gains.dp_floor_pa,
-                       supply_pressure_pa)
+                       supply_pressure_pa, cl)
+        if cl is not None:      # both chambers clamped: fall back to the unclamped model (g_hat > 0)
+            both = r.phi4 <= 0.0
+            if np.any(both):
+                r0 = regressors(hc, x_L, P1, P2, np.where(num >= 0.0, 1.0, -1.0), gains.dp_floor_pa,
+                                supply_pressure_pa)
+                r = Regressors(*(np.where(both, a0, a1) if isinstance(a1, np.ndarray) else a1
+                                 for a0, a1 in zip(r0, r)))
         g_hat = th[:, 3] * r.phi4
         u_unsat = num / g_hat
     umax = gains.u_max_v
@@ -229,12 +255,25 @@ class _SlidingModeController:
         if not isinstance(estimators, EstimatorParams):
             raise ValueError("estimators must be an EstimatorParams")
         self.params, self.hydraulics, self.estimator_params = params, hydraulics, estimators
-        self.velocity = VelocityEstimator(estimators.velocity_bandwidth_hz, estimators.velocity_damping)
+        self.bias_tracker = None
+        if estimators.velocity_uses_acceleration and estimators.acceleration_bias_estimation:
+            self.velocity = BiasedAccelerationTracker(estimators.velocity_bandwidth_hz)
+            self.bias_tracker = self.velocity
+        else:
+            self.velocity = VelocityEstimator(estimators.velocity_bandwidth_hz, estimators.velocity_damping)
+            if estimators.acceleration_bias_estimation:
+                self.bias_tracker = BiasedAccelerationTracker(estimators.acceleration_bias_bandwidth_hz)
         self.acceleration = AccelerationEstimator(hydraulics, estimators.acceleration_bandwidth_hz)
         self.force_rate = FilteredDerivative(estimators.force_rate_bandwidth_hz, "force_rate_bandwidth_hz")
-        self.theta_hat = np.tile(params.adaptation.theta_hat0, (6, 1))
+        self.theta_hat = self._initial_theta()
+        self._switched_on = False
         self.last_u = np.zeros(6)
         self._last_raw_acceleration = np.zeros(6)
+
+    def _initial_theta(self) -> np.ndarray:
+        ad = self.params.adaptation
+        th0 = ad.theta_hat0 if ad.theta_before_start is None else ad.theta_before_start
+        return np.tile(th0, (6, 1))
 
     # --- hooks -----------------------------------------------------------
     def _velocity_acceleration(self, sensors: LegSensors):
@@ -243,6 +282,10 @@ class _SlidingModeController:
         return _v.bounded(raw_leg_acceleration(
             self.hydraulics, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
             _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP), _v.bounded(sensors.load_force_n, _v.INPUT_CLIP)))
+
+    def _acceleration_bias(self):
+        """Bias of the force-balance acceleration (0 without a bias tracker)."""
+        return 0.0 if self.bias_tracker is None else self.bias_tracker.bias
 
     def _load_force(self, sensors: LegSensors, x_L, x_L_d, dt):
         """Return (F_d, F_d_rate, x_L_dd) for the law."""
@@ -256,9 +299,12 @@ class _SlidingModeController:
         """Legs at rest at ``x_L0`` (m, (6,)); ``theta_hat`` back to ``theta_hat0``."""
         x0 = _v.legs(x_L0)
         self.velocity.reset(x0)
+        if self.bias_tracker is not None:
+            self.bias_tracker.reset(x0)
         self.acceleration._initialised = False
         self.force_rate._initialised = False
-        self.theta_hat = np.tile(self.params.adaptation.theta_hat0, (6, 1))
+        self.theta_hat = self._initial_theta()
+        self._switched_on = False
         self.last_u = np.zeros(6)
         self._reset_extra(x0)
 
@@ -268,6 +314,8 @@ class _SlidingModeController:
         if not sensors.is_finite():
             raise ValueError("sensors must be finite for a hand-over")
         self.velocity.reset(sensors.stroke_m, sensors.stroke_velocity_m_s)
+        if self.bias_tracker is not None and self.bias_tracker is not self.velocity:
+            self.bias_tracker.reset(sensors.stroke_m, sensors.stroke_velocity_m_s)
         self.acceleration._initialised = False
         self.force_rate._initialised = False
         self.last_u = np.clip(np.nan_to_num(_v.legs(u_prev)), -self.params.u_max_v, self.params.u_max_v)
@@ -290,14 +338,24 @@ class _SlidingModeController:
         else:
             acc = self._velocity_acceleration(sensors) if self.estimator_params.velocity_uses_acceleration else None
             x_L_d = self.velocity.update(x_L, dt, acc)
+            if self.bias_tracker is not None and self.bias_tracker is not self.velocity:
+                self.bias_tracker.update(x_L, dt, self._velocity_acceleration(sensors))
         F_d, F_d_rate, x_L_dd = self._load_force(sensors, x_L, x_L_d, dt)
-        if sensors.stroke_acceleration_m_s2 is not None:
-            x_L_dd = clip(sensors.stroke_acceleration_m_s2)
-        x2c = x_L_d + (0.5 * dt) * x_L_dd if self.params.zoh_compensation else None
-        law = sliding_mode_law(self.hydraulics, self.params, self.theta_hat, x_L, x_L_d, x_L_dd,
-                               P1, P2, F_d_rate, ref, ps, x2_cancel=x2c)
         ad = self.params.adaptation
         active = bool(ad.enabled and float(t_s) >= ad.start_time_s)
+        if active and not self._switched_on:
+            self._switched_on = True
+            if ad.theta_before_start is not None:   # the adaptation test starts from theta_hat0
+                self.theta_hat = np.tile(ad.theta_hat0, (6, 1))
+        if sensors.stroke_acceleration_m_s2 is not None:
+            x_L_dd = clip(sensors.stroke_acceleration_m_s2)
+        lead = self.params.velocity_lead_s
+        x2c = None
+        if lead > 0.0:
+            a_lead = x_L_dd if self.params.velocity_lead_source == "measured" else ref.acceleration_m_s2
+            x2c = x_L_d + lead * a_lead
+        law = sliding_mode_law(self.hydraulics, self.params, self.theta_hat, x_L, x_L_d, x_L_dd,
+                               P1, P2, F_d_rate, ref, ps, x2_cancel=x2c)
         if active:
             Y = adaptation_regressor(law, x_L_d, P1, P2, F_d_rate, law.u)
             self.theta_hat = adaptation_step(self.theta_hat, Y, ad, dt)
@@ -332,7 +390,9 @@ class NCFSController(_SlidingModeController):
             F_rate = self.force_rate.derivative.copy()
         else:
             F_rate = self.force_rate.update(F_d, dt)
-        acc = self.acceleration.update_from_pressures(sensors.cap_pressure_pa, sensors.rod_pressure_pa, F_d, dt)
+        raw = raw_leg_acceleration(self.hydraulics, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
+                                   _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP), F_d)
+        acc = self.acceleration.update(raw - self._acceleration_bias(), dt)
         return F_d, F_rate, acc
 
 
@@ -382,6 +442,6 @@ class NCFOController(_SlidingModeController):
         acc_raw = _v.bounded(acc_raw)
         self.last_force_n = F_hat
         F_rate = self.force_rate.update(F_hat, dt)
-        acc = self.acceleration.update(acc_raw, dt)
+        acc = self.acceleration.update(acc_raw - self._acceleration_bias(), dt)
         self._last_raw_acceleration = acc_raw
         return F_hat, F_rate, acc

@@ -12,13 +12,31 @@ CONFIG = pathlib.Path(__file__).resolve().parents[3] / "config" / "controllers.y
 
 def test_yaml_loads_paper_values():
     cfg = load_controller_config(CONFIG)
-    assert cfg.ncfs.lambda_1_s == 20.0 and cfg.ncfs.boundary_layer_m_s2 == 0.1
-    assert cfg.ncfs.switching_gain_m_s3 == 1.2 and cfg.ncfs.u_max_v == 10.0
+    assert cfg.ncfs.lambda_1_s == 20.0 and cfg.ncfs.u_max_v == 10.0
     assert list(cfg.ncfs.adaptation.adaptation_gain) == [1e7, 1.0, 1000.0, 1000.0]
     assert cfg.ncfs.adaptation.adaptation_gain_is_inverse is True
     assert cfg.ncfs.adaptation.start_time_s == 40.0
+    assert list(cfg.ncfs.adaptation.theta_hat0) == [3e7, 0.0, 0.05, 3.0]
     assert cfg.hydraulics.cap_dead_volume_m3 == 2.0e-4 and cfg.estimators.sample_time_s == 0.002
-    assert cfg.pid.velocity_ff_gain == 0.0
+
+
+def test_yaml_gains_respect_the_documented_design_rules():
+    cfg = load_controller_config(CONFIG)
+    dt = cfg.estimators.sample_time_s
+    for sm in (cfg.ncfs, cfg.ncfo):
+        k, phi = sm.switching_gain_m_s3, sm.boundary_layer_m_s2
+        assert k > 31.2 * 10          # eq. (19): k above the measured jerk mismatch (31 m/s^3) with margin
+        assert (k / phi) * dt <= 1.0  # the sampled s-loop inside the layer: at most deadbeat
+    # NCFS and NCFO share the law and its gains; they differ only in where F_d comes from
+    for f in ("lambda_1_s", "boundary_layer_m_s2", "switching_gain_m_s3", "velocity_lead_s",
+              "velocity_lead_source", "cavitation_clamp_pa", "dp_floor_pa"):
+        assert getattr(cfg.ncfs, f) == getattr(cfg.ncfo, f), f
+    import dataclasses
+    import numpy as np
+    for f in dataclasses.fields(cfg.ncfs.adaptation):
+        a, b = getattr(cfg.ncfs.adaptation, f.name), getattr(cfg.ncfo.adaptation, f.name)
+        assert (a is None and b is None) or np.array_equal(a, b), f.name
+    assert cfg.pid.kp_v_per_m > 0 and cfg.pid.velocity_ff_gain > 0   # tuned (scripts/tune_pid.py)
 
 
 def test_hydraulics_aliases():

@@ -90,6 +90,21 @@ class Disturbance:
         return self._amp * np.sin(self._w * t + self._ph).sum(axis=1)
 
 
+def onset_s(spec: DisturbanceSpec) -> float | None:
+    """When the disturbance starts (s): the split of reported errors into before/after.
+
+    None for ``none``; ``onset_s`` for ``paper``; ``t0_s`` for ``payload_step``; 0 for
+    ``random`` (it acts from the start).
+    """
+    if spec.kind == "none":
+        return None
+    if spec.kind == "paper":
+        return float(spec.onset_s)
+    if spec.kind == "payload_step":
+        return float(spec.t0_s)
+    return 0.0
+
+
 def make_disturbance(spec) -> Disturbance:
     """From a Disturbance, a DisturbanceSpec, a dict (``kind`` + fields), a name, or None."""
     if spec is None:

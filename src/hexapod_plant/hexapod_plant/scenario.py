@@ -8,17 +8,17 @@ bit for bit. Scenario keys used here (others belong to the trajectory and contro
     the profile of config/plant.yaml, optionally with parameter overrides;
 ``disturbance: {kind: ..., ...}`` or a name from config/plant.yaml's ``disturbances``;
 ``seed``: sensor-noise seed (the ``random`` disturbance has its own ``seed`` field);
-``initial_pose``: optional (6,) start pose, m and rad (default: the neutral pose).
+``initial_pose``: optional (6,) start pose, m and rad (default: the scenario
+trajectory's pose at t = 0, or the neutral pose without a trajectory).
 """
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any, Mapping
 
 import numpy as np
 
-from .disturbance import make_disturbance
+from .disturbance import make_disturbance, onset_s
 from .params import load_profile
 from .plant import HexapodPlant
 
@@ -52,6 +52,9 @@ def plant_from_scenario(scenario: Mapping[str, Any], geometry=None, inertia=None
         raise ValueError(f'scenario.disturbance: {exc}') from None
     plant = HexapodPlant(geometry, inertia, params, disturbance, seed=seed)
     X0 = scenario.get('initial_pose')
+    if X0 is None and scenario.get('trajectory') is not None:
+        from hexapod_kinematics import make_trajectory
+        X0 = make_trajectory(dict(scenario['trajectory'])).evaluate(0.0)[0]
     if X0 is not None:
         X0 = np.asarray(X0, dtype=float)
         if X0.shape != (6,) or not np.all(np.isfinite(X0)):
@@ -60,13 +63,7 @@ def plant_from_scenario(scenario: Mapping[str, Any], geometry=None, inertia=None
     return plant
 
 
+
 def disturbance_onset_s(scenario: Mapping[str, Any]) -> float | None:
-    """Time the scenario's disturbance starts, or None when there is none."""
-    d = make_disturbance(scenario.get('disturbance')).spec
-    if d.kind == 'none':
-        return None
-    if d.kind == 'paper':
-        return float(d.onset_s)
-    if d.kind == 'payload_step':
-        return float(d.t0_s) if d.mass_kg != 0.0 else None
-    return 0.0 if d.std_n > 0.0 and math.isfinite(d.std_n) else None
+    """Time the scenario's disturbance starts (s), or None when there is none."""
+    return onset_s(make_disturbance(scenario.get('disturbance')).spec)

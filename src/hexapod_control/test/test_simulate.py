@@ -1,0 +1,164 @@
+"""Closed-loop simulator, scenarios, tuned PID and bench (short runs, fixed seeds)."""
+import copy
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from hexapod_control.simulate import ScenarioError, load_scenario, main, run_scenario, validate_scenario
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+
+
+def _raw(name):
+    sc = load_scenario(name)
+    return {k: copy.deepcopy(v) for k, v in sc.items() if not k.startswith("_")}
+
+
+def _leg_err(rec, t0=0.0):
+    m = rec.t_s >= t0
+    return float(np.max(np.abs(rec.stroke_true_m[m] - rec.stroke_desired_m[m])))
+
+
+@pytest.mark.parametrize("name", ["paper_sim", "paper_sim_nominal", "paper_circle", "paper_rot", "guo_rot"])
+def test_every_scenario_file_is_valid(name):
+    sc = load_scenario(name)
+    assert {"ncfs", "ncfo", "pid", "ncfs_paper_gains"} <= set(sc["_controller_configs"])
+    assert sc["duration_s"] > 0 and isinstance(sc["seed"], int)
+
+
+def test_paper_sim_scenario_is_the_papers_setup():
+    sc = load_scenario("paper_sim")
+    assert sc["duration_s"] >= 100.0
+    assert sc["plant"]["profile"] == "paper"
+    assert sc["disturbance"]["onset_s"] == 60.0 and sc["disturbance"]["amplitude_n"] == 2500.0
+    law, cfg = sc["_controller_configs"]["ncfs"]
+    ad = cfg.ncfs.adaptation
+    assert ad.enabled and ad.start_time_s == 40.0
+    np.testing.assert_allclose(ad.theta_hat0, [3e7, 0.0, 0.05, 3.0])
+    # NCFS and NCFO: the same law and gains (they differ only in where F_d comes from)
+    for f in ("lambda_1_s", "boundary_layer_m_s2", "switching_gain_m_s3", "velocity_lead_s"):
+        assert getattr(cfg.ncfs, f) == getattr(cfg.ncfo, f)
+    paper = sc["_controller_configs"]["ncfs_paper_gains"][1].ncfs
+    assert (paper.switching_gain_m_s3, paper.boundary_layer_m_s2, paper.lambda_1_s) == (1.2, 0.1, 20.0)
+
+
+def test_run_scenario_is_deterministic_for_a_seed():
+    sc = load_scenario("paper_circle")          # realistic plant: sensor noise depends on the seed
+    a, _ = run_scenario(sc, "ncfs", duration_s=0.3, seed=5)
+    b, _ = run_scenario(sc, "ncfs", duration_s=0.3, seed=5)
+    c, _ = run_scenario(sc, "ncfs", duration_s=0.3, seed=6)
+    for name in ("pose_true", "stroke_measured_m", "valve_input", "sliding_variable", "theta_hat"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert not np.array_equal(a.valve_input, c.valve_input)      # pressure noise (5 kPa > 1.2 kPa LSB) differs
+    assert a.n_steps == 150 and a.t_s[1] - a.t_s[0] == pytest.approx(0.002)
+
+
+def test_ncfs_tracks_a_short_undisturbed_run():
+    rec, wall = run_scenario(load_scenario("paper_sim_nominal"), "ncfs", duration_s=3.0)
+    assert wall > 0
+    assert _leg_err(rec) < 1.0e-3           # observed ~0.1 mm; PID/NCFS comparison is the README's
+    assert not np.any(np.abs(rec.valve_input) >= 10.0)
+
+
+def test_ncfs_beats_ncfo_under_a_short_disturbance():
+    raw = _raw("paper_sim_nominal")
+    raw["disturbance"] = {"kind": "paper", "onset_s": 1.0, "amplitude_n": 2500.0, "omega_rad_s": math.pi}
+    sc = validate_scenario(raw)
+    ncfs, _ = run_scenario(sc, "ncfs", duration_s=2.5)
+    ncfo, _ = run_scenario(sc, "ncfo", duration_s=2.5)
+    assert ncfs.disturbance_onset_s == 1.0
+    assert np.max(np.abs(ncfs.disturbance_n)) > 1000.0
+    e_s, e_o = _leg_err(ncfs, 1.0), _leg_err(ncfo, 1.0)
+    # Loose on purpose (the full comparison is the README's).  Under the paper's 2500 N
+    # tension the cap chambers cavitate (P1 = 0) ~0.3 s after the onset at P_s = 2 MPa;
+    # with cavitation_clamp_pa NCFS stays at ~0.4 mm (without it, 0.11 m).
+    assert e_s < e_o / 3.0, (e_s, e_o)
+    assert e_s < 2e-3, e_s
+    early = (ncfs.t_s >= 1.0) & (ncfs.t_s < 1.25)
+    e_early = np.abs(ncfs.stroke_true_m[early] - ncfs.stroke_desired_m[early]).max()
+    o_early = np.abs(ncfo.stroke_true_m[early] - ncfo.stroke_desired_m[early]).max()
+    assert e_early < o_early / 3.0, (e_early, o_early)
+
+
+def test_simulate_cli_writes_metrics_npz_and_figures(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(["paper_sim", "--controller", "pid", "--duration", "0.2", "--out", str(out), "--quiet"])
+    assert rc == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["controller"] == "pid" and m["duration_s"] == pytest.approx(0.2)
+    assert (out / "run.npz").exists()
+    for f in ("position_errors.png", "leg_errors.png", "valve_inputs.png"):
+        assert (out / f).stat().st_size > 1000
+    assert "pid" in capsys.readouterr().out
+
+
+def test_simulate_cli_all_writes_report(tmp_path):
+    raw = _raw("paper_sim")
+    raw["controllers"] = {"pid": {"law": "pid"}, "ncfs": {"law": "ncfs"}}
+    p = tmp_path / "two.yaml"
+    import yaml
+    p.write_text(yaml.safe_dump(raw))
+    rc = main([str(p), "--duration", "0.1", "--out", str(tmp_path / "o"), "--no-figures", "--quiet"])
+    assert rc == 0
+    assert (tmp_path / "o" / "report.md").exists()
+    assert (tmp_path / "o" / "ncfs" / "metrics.json").exists() and (tmp_path / "o" / "pid" / "run.npz").exists()
+
+
+@pytest.mark.parametrize("edit, field", [
+    ({"duration_s": -1.0}, "duration_s"),
+    ({"seed": "x"}, "seed"),
+    ({"colour": 1}, "colour"),
+    ({"plant": {"profile": "nope"}}, "plant.profile"),
+    ({"trajectory": {"type": "paper_sim", "period_s": -2}}, "trajectory"),
+    ({"controllers": {"a": {"law": "lqr"}}}, "controllers.a.law"),
+    ({"controllers": {"a": {"law": "ncfs", "ncfs": {"switching_gain_m_s3": -1}}}}, "controllers.a.ncfs.switching_gain_m_s3"),
+])
+def test_simulate_refuses_a_bad_scenario_naming_the_field(tmp_path, capsys, edit, field):
+    import yaml
+    raw = _raw("paper_sim")
+    raw.update(edit)
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        load_scenario(p)
+    rc = main([str(p), "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc != 0
+    assert field in capsys.readouterr().err
+
+
+def test_tuned_pid_gains_are_finite_and_give_a_stable_loop():
+    from hexapod_control.params import load_controller_config
+    cfg = load_controller_config(ROOT / "config" / "controllers.yaml")
+    g = cfg.pid
+    vals = [g.kp_v_per_m, g.ki_v_per_m_s, g.kd_v_s_per_m, g.derivative_tau_s, g.velocity_ff_gain]
+    assert all(math.isfinite(v) for v in vals) and g.kp_v_per_m > 0
+    text = (ROOT / "config" / "controllers.yaml").read_text()
+    assert "# [tune_pid] tuned by" in text
+    rec, _ = run_scenario(load_scenario("paper_sim"), "pid", duration_s=2.0)
+    assert _leg_err(rec) < 1.0e-3
+    e = np.abs(rec.stroke_true_m - rec.stroke_desired_m).max(axis=1)
+    assert e[-100:].max() <= 2.0 * e[:500].max() + 1e-4   # not growing
+    assert not np.any(np.abs(rec.valve_input) >= 10.0)
+
+
+def test_adaptation_switches_on_from_theta_hat0_at_start_time():
+    raw = _raw("paper_sim")
+    for law in ("ncfs",):
+        raw["controllers"] = {"ncfs": {"law": "ncfs", "ncfs": {"adaptation": {"start_time_s": 0.1}}}}
+    sc = validate_scenario(raw)
+    rec, _ = run_scenario(sc, "ncfs", duration_s=0.2)
+    k = int(round(0.1 / 0.002))
+    np.testing.assert_allclose(rec.theta_hat[k - 1, 0], [3.45e7, 0.0, 0.05, 2.45])
+    assert not np.allclose(rec.theta_hat[k, 0], [3.45e7, 0.0, 0.05, 2.45])
+    assert np.all(rec.theta_hat >= rec.theta_min - 1e-9) and np.all(rec.theta_hat <= rec.theta_max + 1e-9)
+
+
+def test_bench_reports_rtf_and_split():
+    from hexapod_control import bench
+    r = bench.run("paper_sim", "ncfs", 0.1)
+    assert r["steps"] == 50 and r["real_time_factor"] > 0
+    assert set(r["per_step_us"]) == {"plant", "controller", "kinematics", "record"}
+    assert abs(sum(r["fraction"].values()) - 1.0) < 0.01
