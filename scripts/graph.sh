@@ -115,23 +115,33 @@ DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$(printf '%.6f' "
 extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
 # (quoted: in a YAML flow list an unquoted "a:3" would be a mapping)
 REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))','/hexapod/setpoint:$((1 + extra))','/clock:$((3 + extra))']"
+# And each node holds its publications until DDS has matched that many subscribers to
+# each of its publishers (hexapod_ros.gate), so a pair matched late loses nothing.
+GATE_PLANT=(); GATE_KIN=(); GATE_CTRL=(); GATE_TRAJ=()
+if [[ "$MODE" == lockstep ]]; then
+  E=lockstep.expected_subscribers
+  GATE_PLANT=(-p "$E:=['/hexapod/leg_state:$((2 + extra))','/hexapod/plant/truth:$extra','/clock:$((3 + extra))']")
+  GATE_KIN=(-p "$E:=['/hexapod/leg_reference:$((1 + extra))','/hexapod/pose_estimate:$extra']")
+  GATE_CTRL=(-p "$E:=['/hexapod/valve_command:$((1 + extra))','/hexapod/controller/status:$extra']")
+  GATE_TRAJ=(-p "$E:=['/hexapod/setpoint:$((1 + extra))']")
+fi
 
 if [[ "$ROLE" != host ]]; then
   launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \
-    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}" -p "lockstep.required_subscribers:=$REQ"
+    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}" -p "lockstep.required_subscribers:=$REQ" "${GATE_PLANT[@]}"
   PLANT_PID=${PIDS[-1]}
-  launch hexapod_kinematics kinematics_node --ros-args "${COMMON[@]}" -p use_sim_time:=$SIM
+  launch hexapod_kinematics kinematics_node --ros-args "${COMMON[@]}" -p use_sim_time:=$SIM "${GATE_KIN[@]}"
   CTRL_ARGS=(--ros-args "${COMMON[@]}")
   [[ -f "$ROOT/config/controller_node.yaml" ]] && CTRL_ARGS+=(--params-file "$ROOT/config/controller_node.yaml")
   launch hexapod_control controller_node "${CTRL_ARGS[@]}" -p use_sim_time:=$SIM \
-    -p clock_mode:=$MODE -p mode:=$CONTROLLER -p "scenario_file:=$SCENARIO_FILE"
+    -p clock_mode:=$MODE -p mode:=$CONTROLLER -p "scenario_file:=$SCENARIO_FILE" "${GATE_CTRL[@]}"
 fi
 if [[ "$ROLE" != target ]]; then
   # Realtime: the plant's clock ends the run; the reference keeps going until then
   # (each node's wall-clock timer starts at its own start-up).
   TRAJ_DUR=(); [[ "$MODE" == lockstep ]] && TRAJ_DUR=("${DUR_ARGS[@]}")
   launch hexapod_kinematics trajectory_node --ros-args -p use_sim_time:=$SIM -p clock_mode:=$MODE \
-    -p "scenario_file:=$SCENARIO_FILE" "${TRAJ_DUR[@]}"
+    -p "scenario_file:=$SCENARIO_FILE" "${TRAJ_DUR[@]}" "${GATE_TRAJ[@]}"
   if [[ -n "$BAG" ]]; then
     mkdir -p "$(dirname "$BAG")"
     # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.

@@ -50,8 +50,8 @@ if [[ $FORCE == 1 || ! -f "$STAMP" || "$(cat "$STAMP")" != "$REQ_HASH" ]]; then
     "$PYTHON" -m venv "${VENV_ARGS[@]}" "$VENV" || die "python3 -m venv failed (Debian/Ubuntu: apt-get install python3-venv)"
   fi
   say "installing Python packages from ${REQ_FILES[*]} (a minute on first run)"
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip \
-    || die "pip could not upgrade itself: is PyPI reachable?"
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip >log/pip-upgrade.txt 2>&1 \
+    || { tail -20 log/pip-upgrade.txt >&2; die "pip could not upgrade itself: is PyPI reachable?"; }
   if [[ $MODE == jazzy ]]; then
     pip_args=(-r requirements-jazzy-host.txt)
   else

@@ -85,6 +85,7 @@ from std_msgs.msg import String
 
 from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, LegState, ValveCommand
 from hexapod_ros import diagnostics, topics
+from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
 from hexapod_ros.spin import run
@@ -219,8 +220,11 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
-        self.cmd_pub = self.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
-        self.status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STEP_QOS)
+        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
+            'Hold publications until these topics have this many matched subscribers '
+            '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
+        self.cmd_pub = self.gate.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
+        self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STEP_QOS)
         self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, STEP_QOS)
         self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, STEP_QOS)
 

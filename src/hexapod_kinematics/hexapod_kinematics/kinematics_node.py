@@ -22,6 +22,7 @@ from rclpy.node import Node
 
 from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
 from hexapod_ros import diagnostics, topics
+from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
@@ -70,10 +71,13 @@ class KinematicsNode(Node):
         self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
         for key in ('setpoints', 'setpoints_refused', 'fk_solves', 'fk_failures'):
             self.diag.set(key, 0)
-        self.ref_pub = self.create_publisher(LegReference, topics.LEG_REFERENCE, STEP_QOS)
+        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
+                    'Hold publications until these topics have this many matched subscribers '
+                    '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
+        self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE, STEP_QOS)
         self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, STEP_QOS)
         if self.publish_pose:
-            self.pose_pub = self.create_publisher(PoseStamped, topics.POSE_ESTIMATE, STEP_QOS)
+            self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE, STEP_QOS)
             self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, STEP_QOS)
         self.get_logger().info(
             f'q0 = {self.geom.q0_m:.4f} m, stroke {self.geom.stroke_m} m, margin {margin} m')

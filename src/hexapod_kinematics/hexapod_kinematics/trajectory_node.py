@@ -31,6 +31,7 @@ from rosgraph_msgs.msg import Clock
 
 from hexapod_msgs.msg import CartesianSetpoint
 from hexapod_ros import topics
+from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare
 from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
@@ -90,7 +91,10 @@ class TrajectoryNode(Node):
         spec, scenario = load_trajectory_spec(scenario_file, spec_yaml, traj_type, ramp_s)
         self.trajectory = make_trajectory(spec)
 
-        self.pub = self.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
+        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
+                    'Hold publications until these topics have this many matched subscribers '
+                    '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
+        self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
         self.next_k = 0
         self.last_k = (math.inf if self.duration_s <= 0.0
                        else int(math.floor(self.duration_s / self.period_s + 1e-9)))

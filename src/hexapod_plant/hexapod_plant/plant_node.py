@@ -40,6 +40,7 @@ from rosgraph_msgs.msg import Clock
 from hexapod_kinematics import DEFAULT_PARAMS, Geometry
 from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
+from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
@@ -53,17 +54,6 @@ def _stamp(msg_stamp, t_s: float) -> None:
     sec = int(math.floor(t_s))
     msg_stamp.sec = sec
     msg_stamp.nanosec = min(int(round((t_s - sec) * 1e9)), 999_999_999)
-
-
-def parse_requirements(items) -> list[tuple[str, int]]:
-    """['/topic:2', ...] -> [('/topic', 2), ...]; ValueError on a malformed entry."""
-    out = []
-    for item in items:
-        topic, sep, count = str(item).rpartition(':')
-        if not sep or not topic.startswith('/') or not count.isdigit():
-            raise ValueError(f'lockstep.required_subscribers entry {item!r}: expected "/topic:count"')
-        out.append((topic, int(count)))
-    return out
 
 
 class PlantNode(Node):
@@ -92,9 +82,9 @@ class PlantNode(Node):
                                        read_only=True, min_value=1, max_value=1000)
         self.publish_truth = declare(self, 'publish_truth', True, 'Publish /hexapod/plant/truth.',
                                      read_only=True)
-        self.requirements = parse_requirements(declare(
+        self.requirements = list(parse_counts(declare(
             self, 'lockstep.required_subscribers', ['/hexapod/leg_state:1'],
-            'Lockstep start gate: "topic:count" subscribers that must exist.', read_only=True))
+            'Lockstep start gate: "topic:count" subscribers that must exist.', read_only=True)).items())
         self.start_delay_s = declare(self, 'lockstep.start_delay_s', 0.5,
                                      'Lockstep: wait this long after the gate opens (s).',
                                      read_only=True, min_value=0.0, max_value=60.0)
@@ -119,8 +109,11 @@ class PlantNode(Node):
         for key in ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range',
                     'stale_steps', 'out_of_sequence', 'step_overruns'):
             self.diag.set(key, 0)
-        self.state_pub = self.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
-        self.truth_pub = (self.create_publisher(PlantTruth, topics.PLANT_TRUTH, STEP_QOS)
+        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
+            'Hold publications until these topics have this many matched subscribers '
+            '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
+        self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
+        self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, STEP_QOS)
                           if self.publish_truth else None)
         self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, STEP_QOS)
         self._refusal_loggers = {}
@@ -128,7 +121,7 @@ class PlantNode(Node):
         self._publish_ns: dict[int, int] = {}
         self._latency_s: list[float] = []
         if self.mode == 'lockstep':
-            self.clock_pub = self.create_publisher(Clock, topics.CLOCK, STEP_QOS)
+            self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS)
             self._gate_open_ns = None
             self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
         else:

@@ -1,0 +1,102 @@
+"""Hold a node's publications until DDS has matched its expected subscribers.
+
+Why: in lockstep every message of a run matters, and DDS matches each
+publisher/subscriber pair on its own. On this 2-core machine a pair was seen to match
+seconds after the ROS graph already listed both ends (a lost SPDP announcement waits for
+the next one), and transient-local history (depth 1000) does not reach back that far.
+``publisher.get_subscription_count()`` is the count of *matched* subscriptions, so a
+node that queues its messages until each of its publishers has the number of
+subscribers the launcher expects, and then sends the queue in order, loses nothing.
+
+With nothing expected (realtime, or a node run by hand) the gate is open from the
+start and ``publish`` is a plain publish.
+"""
+from __future__ import annotations
+
+from rclpy.clock import Clock, ClockType
+
+
+def parse_counts(items) -> dict[str, int]:
+    """['/topic:2', ...] -> {'/topic': 2}; '' entries are ignored; ValueError otherwise."""
+    out: dict[str, int] = {}
+    for item in items:
+        item = str(item).strip()
+        if not item:
+            continue
+        topic, sep, count = item.rpartition(':')
+        if not sep or not topic.startswith('/') or not count.isdigit():
+            raise ValueError(f'subscriber count {item!r}: expected "/topic:count"')
+        out[topic] = int(count)
+    return out
+
+
+class MatchGate:
+    """Queues the publications of the publishers it made until all are matched.
+
+    Parameters
+    ----------
+    node : rclpy Node
+    expected : dict
+        topic -> number of matched subscribers to wait for (missing = 0).
+    on_open : callable, optional
+        Called once when the gate opens (after the queue is flushed).
+    """
+
+    def __init__(self, node, expected: dict[str, int], on_open=None):
+        self._node = node
+        self._expected = dict(expected)
+        self._pubs: list[tuple[object, int]] = []
+        self._queue: list[tuple[object, object]] = []
+        self._on_open = on_open
+        self.is_open = not any(self._expected.values())
+        self._timer = None
+        if not self.is_open:
+            self._timer = node.create_timer(0.01, self._check,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def create_publisher(self, msg_type, topic: str, qos) -> 'GatedPublisher':
+        pub = self._node.create_publisher(msg_type, topic, qos)
+        self._pubs.append((pub, self._expected.get(topic, 0)))
+        return GatedPublisher(self, pub)
+
+    def waiting_for(self) -> list[str]:
+        return [f'{p.topic_name} ({p.get_subscription_count()}/{n})'
+                for p, n in self._pubs if p.get_subscription_count() < n]
+
+    def _check(self) -> None:
+        if self.is_open or self.waiting_for():
+            return
+        self.is_open = True
+        self._timer.cancel()
+        self._node.destroy_timer(self._timer)
+        queued, self._queue = self._queue, []
+        for pub, msg in queued:
+            pub.publish(msg)
+        self._node.get_logger().info(
+            f'all subscribers matched; sent {len(queued)} queued messages')
+        if self._on_open is not None:
+            self._on_open()
+
+    def publish(self, pub, msg) -> None:
+        if self.is_open:
+            pub.publish(msg)
+        else:
+            self._queue.append((pub, msg))
+
+
+class GatedPublisher:
+    """A publisher whose ``publish`` goes through its :class:`MatchGate`."""
+
+    def __init__(self, gate: MatchGate, pub):
+        self._gate = gate
+        self.publisher = pub
+
+    def publish(self, msg) -> None:
+        self._gate.publish(self.publisher, msg)
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count()
+
+    @property
+    def topic_name(self) -> str:
+        return self.publisher.topic_name

@@ -1,0 +1,54 @@
+"""hexapod_ros.gate over real DDS: nothing published before the match is lost."""
+from __future__ import annotations
+
+import time
+
+import pytest
+
+pytestmark = pytest.mark.dds
+
+
+def test_parse_counts():
+    from hexapod_ros.gate import parse_counts
+
+    assert parse_counts(['/a:2', '', '/b/c:0']) == {'/a': 2, '/b/c': 0}
+    for bad in (['a:2'], ['/a'], ['/a:x'], ['/a:-1']):
+        with pytest.raises(ValueError, match='topic:count'):
+            parse_counts(bad)
+
+
+def test_messages_queued_until_matched_then_sent_in_order(rclpy_context):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Int32
+
+    from hexapod_ros.gate import MatchGate
+
+    # A VOLATILE subscriber: without the gate, messages sent before it matched are gone.
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    pub_node = rclpy.create_node('gate_pub', context=rclpy_context)
+    sub_node = rclpy.create_node('gate_sub', context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(pub_node)
+    ex.add_node(sub_node)
+    opened = []
+    gate = MatchGate(pub_node, {'/gate_test': 1}, on_open=lambda: opened.append(True))
+    pub = gate.create_publisher(Int32, '/gate_test', qos)
+    ungated = pub_node.create_publisher(Int32, '/ungated_test', qos)
+    for k in range(5):
+        pub.publish(Int32(data=k))
+        ungated.publish(Int32(data=k))
+    assert not gate.is_open and gate.waiting_for() == ['/gate_test (0/1)']
+    got, got_ungated = [], []
+    sub_node.create_subscription(Int32, '/gate_test', lambda m: got.append(m.data), qos)
+    sub_node.create_subscription(Int32, '/ungated_test', lambda m: got_ungated.append(m.data), qos)
+    deadline = time.monotonic() + 20
+    while len(got) < 5 and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.02)
+    pub.publish(Int32(data=5))
+    while len(got) < 6 and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.02)
+    ex.shutdown()
+    assert got == [0, 1, 2, 3, 4, 5] and opened == [True]
+    assert got_ungated == [], 'control: a plain publisher loses what it sent before the match'
