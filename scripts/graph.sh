@@ -145,7 +145,9 @@ if [[ "$ROLE" != target ]]; then
   if [[ -n "$BAG" ]]; then
     mkdir -p "$(dirname "$BAG")"
     # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.
-    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=$SIM -p "bag_path:=$BAG" \
+    # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
+    # report's real-time factor (simulated span / bag span) is meaningful in lockstep.
+    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=false -p "bag_path:=$BAG" \
       -p "transient_local_topics:=['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference','/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command','/hexapod/controller/status','/hexapod/pose_estimate','/clock']"
   fi
 fi
