@@ -5,6 +5,7 @@ import pathlib
 import signal
 import subprocess
 import sys
+import time
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
@@ -35,3 +36,13 @@ def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> int:
             proc.kill()
             proc.wait()
     return proc.returncode
+
+
+def spin_until(ex, cond, timeout_s: float, what: str, step_s: float = 0.01) -> None:
+    """Spin ``ex`` until ``cond()`` is true; AssertionError naming ``what`` after the timeout."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        ex.spin_once(timeout_sec=step_s)
+    raise AssertionError(f'timed out waiting for {what}')

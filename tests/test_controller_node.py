@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, start_process, stop_process
+from hexapod_testing import REPO, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -91,12 +91,7 @@ class _Harness:
         self.cmd_times.append(time.monotonic())
 
     def wait(self, cond, timeout_s=20.0, what=''):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if cond():
-                return
-            self.ex.spin_once(timeout_sec=0.01)
-        raise AssertionError(f'timed out waiting for {what}')
+        spin_until(self.ex, cond, timeout_s, what, 0.01)
 
     def spin_for(self, seconds):
         deadline = time.monotonic() + seconds

@@ -21,7 +21,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO
+from hexapod_testing import REPO, spin_until
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -64,12 +64,7 @@ class _Listener:
             self.ex.spin_once(timeout_sec=0.01)
 
     def spin_until(self, cond, timeout_s: float, what: str):
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            if cond():
-                return
-            self.ex.spin_once(timeout_sec=0.01)
-        raise AssertionError(f'timed out waiting for {what}')
+        spin_until(self.ex, cond, timeout_s, what, 0.01)
 
     def set_mode(self, value: str):
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, installed_executable, start_process, stop_process
+from hexapod_testing import REPO, installed_executable, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -34,12 +34,7 @@ class _Harness:
         self.node.create_subscription(PoseStamped, topics.POSE_ESTIMATE, self.poses.append, STEP_QOS)
 
     def wait(self, cond, timeout_s=20.0, what=''):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if cond():
-                return
-            self.ex.spin_once(timeout_sec=0.02)
-        raise AssertionError(f'timed out waiting for {what}')
+        spin_until(self.ex, cond, timeout_s, what, 0.02)
 
     def close(self):
         self.ex.shutdown()

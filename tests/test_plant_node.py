@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import installed_executable, start_process, stop_process
+from hexapod_testing import installed_executable, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -34,12 +34,7 @@ class _Rig:
         self.cmd_pub = self.node.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
 
     def spin_until(self, cond, timeout_s, what):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if cond():
-                return
-            self.ex.spin_once(timeout_sec=0.01)
-        raise AssertionError(f'timed out waiting for {what}')
+        spin_until(self.ex, cond, timeout_s, what, 0.01)
 
     def counters(self) -> dict:
         for arr in reversed(self.diags):

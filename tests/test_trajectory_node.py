@@ -6,18 +6,9 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, installed_executable, start_process, stop_process
+from hexapod_testing import installed_executable, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
-
-
-def _spin_until(ex, cond, timeout_s, what):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if cond():
-            return
-        ex.spin_once(timeout_sec=0.02)
-    raise AssertionError(f'timed out waiting for {what}')
 
 
 @pytest.fixture
@@ -63,13 +54,13 @@ def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
                           '-p', 'preview_steps:=5', '-p', f'scenario_file:={scenario}'],
                          ros_env, tmp_path / 'trajectory_node.log')
     try:
-        _spin_until(ex, lambda: clock_pub.get_subscription_count() > 0 and
+        spin_until(ex, lambda: clock_pub.get_subscription_count() > 0 and
                     node.count_publishers('/hexapod/setpoint') > 0, 20, 'trajectory_node')
         time.sleep(0.5)
         assert got == [], 'lockstep must not publish before the first /clock'
         for k in range(0, 40):
             clock_pub.publish(_clock(k))
-            _spin_until(ex, lambda: len(got) >= k + 6, 10, f'setpoints up to {k + 5}')
+            spin_until(ex, lambda: len(got) >= k + 6, 10, f'setpoints up to {k + 5}')
         time.sleep(0.2)
         ex.spin_once(timeout_sec=0.05)
         assert [m.sequence for m in got] == list(range(45))
@@ -91,7 +82,7 @@ def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env,
     try:
         # Duration 0.5 s at 2 ms: sequences 0..250, then silence. The node holds t = 0
         # until this subscriber has matched (wait_for_subscribers), so nothing is missed.
-        _spin_until(ex, lambda: got and got[-1].sequence == 250, 30, 'sequence 250')
+        spin_until(ex, lambda: got and got[-1].sequence == 250, 30, 'sequence 250')
         time.sleep(0.3)
         ex.spin_once(timeout_sec=0.05)
         assert [m.sequence for m in got] == list(range(251))
