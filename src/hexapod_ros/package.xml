@@ -7,6 +7,7 @@
   <maintainer email="hexapod@example.com">Hexapod maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

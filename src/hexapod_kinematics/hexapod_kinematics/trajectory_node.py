@@ -23,7 +23,6 @@ controller, its bounds and the disturbance onset that reports need.)
 from __future__ import annotations
 
 import math
-import pathlib
 
 import yaml
 from rclpy.node import Node
@@ -32,9 +31,10 @@ from rosgraph_msgs.msg import Clock
 from hexapod_msgs.msg import CartesianSetpoint
 from hexapod_ros import topics
 from hexapod_ros.gate import MatchGate, parse_counts
-from hexapod_ros.params import declare
+from hexapod_ros.params import declare, read_scenario_file
 from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
+from hexapod_ros.stamps import set_stamp
 
 from .trajectories import make_trajectory
 
@@ -44,13 +44,9 @@ CLOCK_MODES = ('realtime', 'lockstep')
 def load_trajectory_spec(scenario_file: str, spec_yaml: str, traj_type: str, ramp_s: float):
     """The trajectory spec dict and the scenario dict it came from (or None)."""
     if scenario_file:
-        path = pathlib.Path(scenario_file)
-        if not path.is_file():
-            raise ValueError(f'scenario_file {scenario_file!r} does not exist')
-        scenario = yaml.safe_load(path.read_text()) or {}
+        scenario = read_scenario_file(scenario_file)
         if 'trajectory' not in scenario:
             raise ValueError(f'scenario_file {scenario_file!r} has no trajectory: section')
-        scenario.setdefault('name', path.stem)
         return dict(scenario['trajectory']), scenario
     if spec_yaml:
         spec = yaml.safe_load(spec_yaml)
@@ -110,8 +106,7 @@ class TrajectoryNode(Node):
         t = k * self.period_s
         X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
         msg = CartesianSetpoint()
-        msg.header.stamp.sec = int(t)
-        msg.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+        set_stamp(msg.header.stamp, t)
         msg.header.frame_id = 'base'
         msg.sequence = k
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd

@@ -28,11 +28,9 @@ logged (throttled) with its reason and counted in ``/diagnostics``.
 from __future__ import annotations
 
 import math
-import pathlib
 import time
 
 import numpy as np
-import yaml
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -41,19 +39,14 @@ from hexapod_kinematics import DEFAULT_PARAMS, Geometry
 from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
-from hexapod_ros.params import declare, declare_group
+from hexapod_ros.params import declare, declare_group, read_scenario_file
 from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
+from hexapod_ros.stamps import set_stamp
 
 from .scenario import plant_from_scenario
 
 CLOCK_MODES = ('realtime', 'lockstep')
-
-
-def _stamp(msg_stamp, t_s: float) -> None:
-    sec = int(math.floor(t_s))
-    msg_stamp.sec = sec
-    msg_stamp.nanosec = min(int(round((t_s - sec) * 1e9)), 999_999_999)
 
 
 class PlantNode(Node):
@@ -91,10 +84,7 @@ class PlantNode(Node):
         geom = Geometry.from_params(declare_group(self, 'geometry', DEFAULT_PARAMS,
                                                   'Joint geometry (read-only)', read_only=True))
         if scenario_file:
-            path = pathlib.Path(scenario_file)
-            if not path.is_file():
-                raise ValueError(f'scenario_file {scenario_file!r} does not exist')
-            scenario = yaml.safe_load(path.read_text()) or {}
+            scenario = read_scenario_file(scenario_file)
         else:
             scenario = {'plant': {'profile': profile}, 'disturbance': disturbance, 'seed': seed}
         self.plant = plant_from_scenario(scenario, geometry=geom)
@@ -158,12 +148,12 @@ class PlantNode(Node):
         t = k * self.period_s
         if self.mode == 'lockstep':
             c = Clock()
-            _stamp(c.clock, t)
+            set_stamp(c.clock, t)
             self.clock_pub.publish(c)
         m = self.plant.measure()
         msg = LegState()
         if self.mode == 'lockstep':
-            _stamp(msg.header.stamp, t)
+            set_stamp(msg.header.stamp, t)
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = 'base'
