@@ -510,23 +510,60 @@ class HexapodPlant:
             self._update_sensors(0.0)
         return self.truth()
 
-    def step(self, u, dt_s: float = 0.002):
-        """Integrate one control period with u (6,) held; returns nothing (see measure/truth)."""
-        if not dt_s > 0.0:
-            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+    def _clipped(self, u) -> list:
         ul = np.asarray(u, dtype=float).reshape(6).tolist()
         if not math.isfinite(sum(ul)):
             raise ValueError("step: u must be finite")
+        um = self.params.u_max
+        return [um if v > um else (-um if v < -um else v) for v in ul]
+
+    def step(self, u, dt_s: float = 0.002):
+        """Integrate one control period with u (6,) held; returns nothing (see measure/truth)."""
+        self.step_schedule([(0.0, u)], dt_s)
+
+    def step_schedule(self, schedule, dt_s: float = 0.002):
+        """Integrate one sample period with piecewise-constant valve inputs.
+
+        What a DAQ's analog outputs do on the rig: a command written at some moment
+        within the period holds from then on.  ``step(u, dt)`` is
+        ``step_schedule([(0, u)], dt)``.
+
+        Parameters
+        ----------
+        schedule : sequence of (offset_s, u)
+            ``u`` (6,) V held from ``offset_s`` (s after the period's start) until the next
+            entry's offset or the period's end.  Offsets ascending, the first 0,
+            all in ``[0, dt_s)``.
+        dt_s : float
+            Period length (s), > 0.
+
+        Notes
+        -----
+        Each piece gets ``max(1, round(substeps * len / dt_s))`` sub-steps, so two pieces
+        cost what one does (a sub-step is then at most 1.5x the nominal ``dt_s / substeps``;
+        the realtime plant runs this every period and its CPU time is the graph's on a
+        small machine); pieces on the sub-step grid integrate exactly as :meth:`step`.
+        The integrator's end-of-piece cache does not depend on the valve input, so pieces
+        chain exactly.  Sensors are updated once, at the period's end.
+        """
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        pieces = [(float(off), self._clipped(u)) for off, u in schedule]
+        offs = [off for off, _ in pieces]
+        if not pieces or offs[0] != 0.0 or any(b <= a for a, b in zip(offs, offs[1:])) or not offs[-1] < dt_s:
+            raise ValueError(f"step_schedule: offsets must start at 0, ascend and stay below dt_s, got {offs}")
         p = self.params
-        um = p.u_max
-        ul = [um if v > um else (-um if v < -um else v) for v in ul]
-        self._u = np.array(ul)
-        n = p.substeps
-        te = self._t + dt_s
         g = self._kqka if not self._valve2 else self._ka
-        y, self._cache = self._fast.period(self._t, self._y.tolist(), [g * v for v in ul], dt_s / n, n,
-                                           self._cache, te)
-        self._t = te
+        t0 = self._t
+        y, cache = self._y.tolist(), self._cache
+        ends = offs[1:] + [dt_s]
+        for (off, ul), end in zip(pieces, ends):
+            n = p.substeps if len(pieces) == 1 else max(1, round(p.substeps * (end - off) / dt_s))
+            te = t0 + dt_s if end == dt_s else t0 + end
+            y, cache = self._fast.period(t0 + off, y, [g * v for v in ul], (end - off) / n, n, cache, te)
+        self._cache = cache
+        self._u = np.array(pieces[-1][1])
+        self._t = t0 + dt_s
         self._diag = None
         if not math.isfinite(sum(y)):
             self._y = np.array(y)

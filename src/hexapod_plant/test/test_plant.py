@@ -460,6 +460,56 @@ def test_step_rejects_bad_input(geom, inertia):
         pl.step(np.zeros(6), 0.0)
 
 
+# ---------------------------------------------------------------- commands within a period
+@pytest.mark.parametrize("profile", ["paper", "realistic"])
+def test_schedule_pieces_chain_exactly(geom, inertia, profile):
+    """One command split into pieces on sub-step boundaries is the same integration as step()."""
+    a, b = make(geom, inertia, profile, dist="paper"), make(geom, inertia, profile, dist="paper")
+    a.reset(t0=60.0)
+    b.reset(t0=60.0)
+    for k in range(50):
+        u = sine_u(k * DT, 1.5, 3.0)
+        a.step(u, DT)
+        b.step_schedule([(0.0, u), (0.0005, u), (0.0015, u)], DT)
+    np.testing.assert_allclose(b.state, a.state, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(b.truth().load_force_n, a.truth().load_force_n, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("switch_s", [0.00037, 0.001, 0.0019])
+def test_schedule_switches_at_the_offset(geom, inertia, switch_s):
+    """A command arriving switch_s into the period: converges to a fine integration of the
+    same piecewise input (64 sub-steps), and differs from holding either command throughout
+    by the share of the period each was held (first order in the hold time)."""
+    u0, u1 = np.full(6, -1.0), np.full(6, 2.0)
+    runs = {}
+    for name, n, sched in [("coarse", 4, [(0.0, u0), (switch_s, u1)]), ("fine", 64, [(0.0, u0), (switch_s, u1)]),
+                           ("u0", 64, [(0.0, u0)]), ("u1", 64, [(0.0, u1)])]:
+        pl = make(geom, inertia, substeps=n)
+        pl.reset()
+        P0 = pl.state[12:24].copy()
+        pl.step_schedule(sched, DT)
+        runs[name] = pl.state[12:24] - P0
+    scale = np.abs(runs["u1"] - runs["u0"]).max()
+    assert np.abs(runs["coarse"] - runs["fine"]).max() < 1e-5 * scale   # 4 sub-steps: ~1e-6
+    w = switch_s / DT           # share of the period u0 was held
+    blend = w * runs["u0"] + (1 - w) * runs["u1"]
+    assert np.abs(runs["fine"] - blend).max() < 0.05 * scale, (runs["fine"], blend)
+
+
+def test_schedule_rejects_bad_offsets(geom, inertia):
+    pl = make(geom, inertia)
+    pl.reset()
+    y0 = pl.state.copy()
+    for sched in ([], [(0.001, np.zeros(6))], [(0.0, np.zeros(6)), (0.002, np.zeros(6))],
+                  [(0.0, np.zeros(6)), (0.001, np.zeros(6)), (0.0005, np.zeros(6))],
+                  [(0.0, np.zeros(6)), (float("nan"), np.zeros(6))]):
+        with pytest.raises(ValueError, match="offsets"):
+            pl.step_schedule(sched, DT)
+    with pytest.raises(ValueError, match="finite"):
+        pl.step_schedule([(0.0, np.zeros(6)), (0.001, np.full(6, np.inf))], DT)
+    np.testing.assert_array_equal(pl.state, y0)   # nothing integrated
+
+
 # ---------------------------------------------------------------- determinism / sensors
 def _meas_run(geom, inertia, seed, n=200):
     pl = make(geom, inertia, "realistic", dist="random", seed=seed)
