@@ -125,11 +125,43 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
         rig.cmd_pub.publish(_command(0, np.full(6, 1.0)))
         rig.spin_until(lambda: int(rig.counters().get('stale_steps', '0')) > 10, 10, 'stale steps')
         assert proc.poll() is None
-        seqs = [m.sequence for m in rig.states]
-        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), 'realtime sequence must not skip'
+        seqs = np.array([m.sequence for m in rig.states])
+        assert np.all(np.diff(seqs) >= 1), 'realtime sequence must increase'
+        # a jump only where a late tick was caught up (simulated time keeps to the wall clock)
+        rig.spin_until(lambda: 'caught_up_periods' in rig.counters(), 5, 'diagnostics')
+        assert int(np.sum(np.diff(seqs) - 1)) <= int(rig.counters()['caught_up_periods'])
     finally:
         stop_process(proc)
     assert 'stale command' in (tmp_path / 'plant_node.log').read_text()
+
+
+def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
+    """Realtime, hold on arrival: every LegState answered at once; the plant reports the
+    arrival offsets within the period (diagnostics) and integrates without stale steps."""
+    from hexapod_msgs.msg import LegState
+    from hexapod_ros import topics
+    from hexapod_ros.qos import STEP_QOS
+
+    proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', 'clock_mode:=realtime'],
+                         ros_env, tmp_path / 'plant_node.log')
+    answered = []
+
+    def answer(msg):
+        rig.cmd_pub.publish(_command(msg.sequence, np.full(6, 0.2)))
+        answered.append(msg.sequence)
+
+    try:
+        rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0 and len(rig.states) > 5, 30,
+                       'plant running')
+        rig.node.create_subscription(LegState, topics.LEG_STATE, answer, STEP_QOS)
+        rig.spin_until(lambda: 'command_offset_p50_ms' in rig.counters(), 20, 'arrival offsets')
+        c = rig.counters()
+        assert 0.0 < float(c['command_offset_p50_ms']) < 2.0
+        assert float(c['command_offset_max_ms']) <= 0.999 * 2.0 + 1e-9
+        assert int(c['commands']) >= 500 and proc.poll() is None
+    finally:
+        stop_process(proc)
 
 
 def test_bad_scenario_refused_with_reason(ros_env, tmp_path):

@@ -11,8 +11,19 @@ truth), both with ``sequence`` = plant step k, t_k = k * control_period_s, and
 
 Clock modes (read-only ``clock_mode``):
 
-* ``realtime``: a wall-clock timer steps the plant every period with the newest
-  command; a command older than ``command_timeout_periods`` periods is stale.
+* ``realtime``: a wall-clock timer steps the plant every period. With
+  ``realtime.command_hold = arrival`` (default) a command holds from the moment it
+  arrived, as a DAQ's analog output does: arriving delta after LegState k was
+  published, it takes effect at t_k + delta, the one before it holding until then
+  (:class:`hexapod_plant.command_hold.CommandHold`, :meth:`HexapodPlant.step_schedule`).
+  With ``tick`` the period runs on the newest command at the timer tick (a DAQ that
+  updates its outputs only at the sample instant: up to one period more delay). A
+  period with no command newer than ``command_timeout_periods`` periods runs with
+  u = 0 (stale). ``/diagnostics`` gives the arrival offsets (``command_offset_*_ms``).
+  Simulated time keeps to the wall clock: after a late tick the periods due are
+  integrated at once (up to ``realtime.max_catch_up_periods``, the newest command held)
+  and only the last state is published, so ``sequence`` then jumps (counted in
+  ``caught_up_periods``; beyond the limit ``lost_periods``).
 * ``lockstep``: the plant is the clock. It publishes ``/clock`` = t_k with the state
   of step k, then waits for the ValveCommand with sequence k, integrates exactly one
   period with it and publishes step k + 1. Start: once the topics in
@@ -44,6 +55,7 @@ from hexapod_ros.qos import STEP_QOS
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
+from .command_hold import HOLDS, CommandHold
 from .scenario import plant_from_scenario
 
 CLOCK_MODES = ('realtime', 'lockstep')
@@ -73,6 +85,13 @@ class PlantNode(Node):
         self.timeout_periods = declare(self, 'command_timeout_periods', 3,
                                        'Realtime: a command older than this many periods is stale.',
                                        read_only=True, min_value=1, max_value=1000)
+        self.command_hold = declare(self, 'realtime.command_hold', 'arrival',
+                                    'Realtime: a command holds from its arrival (arrival) or from the '
+                                    'next timer tick (tick).', read_only=True, choices=HOLDS)
+        self.max_catch_up = declare(self, 'realtime.max_catch_up_periods', 10,
+                                    'Realtime: after a late tick integrate up to this many due periods '
+                                    'at once (0: one period per tick, simulated time falls behind).',
+                                    read_only=True, min_value=0, max_value=1000)
         self.publish_truth = declare(self, 'publish_truth', True, 'Publish /hexapod/plant/truth.',
                                      read_only=True)
         self.requirements = list(parse_counts(declare(
@@ -97,7 +116,7 @@ class PlantNode(Node):
 
         self.diag = diagnostics.DiagnosticsReporter(self, 'plant')
         for key in ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range',
-                    'stale_steps', 'out_of_sequence', 'step_overruns'):
+                    'stale_steps', 'out_of_sequence', 'step_overruns', 'caught_up_periods', 'lost_periods'):
             self.diag.set(key, 0)
         self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
             'Hold publications until these topics have this many matched subscribers '
@@ -107,7 +126,9 @@ class PlantNode(Node):
                           if self.publish_truth else None)
         self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, STEP_QOS)
         self._refusal_loggers = {}
-        self._latest_cmd = None          # (u, receive time in steady ns) for realtime
+        self.hold = CommandHold(self.period_s, self.timeout_periods, self.command_hold)
+        self._origin_s = None            # realtime: steady time of t = 0 of the simulated clock
+        self._offsets_s: list[float] = []
         self._publish_ns: dict[int, int] = {}
         self._latency_s: list[float] = []
         if self.mode == 'lockstep':
@@ -163,7 +184,8 @@ class PlantNode(Node):
         msg.rod_pressure_pa = m.rod_pressure_pa
         msg.load_force_n = m.load_force_n
         msg.supply_pressure_pa = float(m.supply_pressure_pa)
-        self._publish_ns[k] = self.steady.now().nanoseconds
+        self._publish_ns[k] = now_ns = self.steady.now().nanoseconds
+        self.hold.period_started(1e-9 * now_ns)
         if len(self._publish_ns) > 1000:
             self._publish_ns.pop(next(iter(self._publish_ns)))
         self.state_pub.publish(msg)
@@ -179,15 +201,19 @@ class PlantNode(Node):
             tr.load_force_n, tr.disturbance_n = s.load_force_n, s.disturbance_n
             self.truth_pub.publish(tr)
 
-    def _advance(self, u: np.ndarray) -> None:
+    def _advance(self, u: np.ndarray | None, schedule=None, publish: bool = True) -> None:
         t0 = time.perf_counter()
-        self.plant.step(u, self.period_s)
+        if schedule is None:
+            self.plant.step(u, self.period_s)
+        else:
+            self.plant.step_schedule(schedule, self.period_s)
         dt = time.perf_counter() - t0
         if dt > self.period_s:
             self.diag.increment('step_overruns')
         self.k += 1
         self.diag.increment('steps')
-        self._publish_step()
+        if publish or self.k >= self.last_k:
+            self._publish_step()
         if self.k >= self.last_k:
             self.get_logger().info(f'duration reached at step {self.k} (t = {self.k * self.period_s:.3f} s)')
             if self.exit_at_end:
@@ -231,7 +257,12 @@ class PlantNode(Node):
             u, kind, reason = self._valid_input(msg)
             if reason:
                 self._refuse(kind, f'command {msg.sequence} refused: {reason}')
-            self._latest_cmd = (u, self.steady.now().nanoseconds)
+            self._offsets_s.append(self.hold.command(u, 1e-9 * self.steady.now().nanoseconds))
+            if len(self._offsets_s) >= 500:
+                off = np.array(self._offsets_s)
+                self.diag.set('command_offset_p50_ms', round(1e3 * float(np.percentile(off, 50)), 4))
+                self.diag.set('command_offset_max_ms', round(1e3 * float(off.max()), 4))
+                self._offsets_s.clear()
             return
         if self.k >= self.last_k:
             return   # the run is over: the answer to the last state is not integrated
@@ -250,16 +281,29 @@ class PlantNode(Node):
     def _on_timer(self) -> None:
         if self.k >= self.last_k:
             return
-        u = np.zeros(6)
-        cmd = self._latest_cmd
-        if cmd is not None:
-            age_s = 1e-9 * (self.steady.now().nanoseconds - cmd[1])
-            if age_s <= self.timeout_periods * self.period_s:
-                u = cmd[0]
-            else:
-                self.diag.increment('stale_steps')
-                self._refuse('stale', f'stale command ({1e3 * age_s:.1f} ms old)')
-        self._advance(u)
+        now_s = 1e-9 * self.steady.now().nanoseconds
+        inp = self.hold.inputs(now_s)
+        if inp.stale:
+            self.diag.increment('stale_steps')
+            self._refuse('stale', f'stale command ({1e3 * inp.age_s:.1f} ms old)')
+        # Simulated time keeps to the wall clock, as the rig's physics does: after a late
+        # tick (a loaded machine) the periods that are due are integrated at once, with
+        # the newest command held, and only the last state is published (the controller
+        # sees a sample gap). Beyond max_catch_up_periods the run falls behind instead.
+        if self._origin_s is None:
+            self._origin_s = now_s - self.period_s * (self.k + 1)
+        behind = int((now_s - self._origin_s) / self.period_s + 1e-6) - (self.k + 1)
+        extra = min(max(behind, 0), self.max_catch_up)
+        if behind > self.max_catch_up:
+            self._origin_s += (behind - self.max_catch_up) * self.period_s
+            self.diag.increment('lost_periods', behind - self.max_catch_up)
+        if extra:
+            self.diag.increment('caught_up_periods', extra)
+        self._advance(None, inp.schedule, publish=extra == 0)
+        for i in range(extra):
+            if self.k >= self.last_k:
+                break
+            self._advance(None, self.hold.inputs(now_s).schedule, publish=i == extra - 1)
 
 
 def main(args=None):
