@@ -16,12 +16,19 @@ saturates at ``u_max``.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional, Protocol, runtime_checkable
 
 import numpy as np
 
 from . import _validation as _v
+
+
+def _all_finite(arrays) -> bool:
+    # one ufunc over the concatenation: per-array np.all(np.isfinite()) costs ~4 us each
+    # here, and this runs on every 2 ms control step
+    return bool(np.isfinite(np.concatenate(arrays)).all())
 
 
 def _arr(obj, name, optional=False):
@@ -79,10 +86,10 @@ class LegSensors:
 
     def is_finite(self) -> bool:
         """True iff every value present is finite."""
-        arrays = [self.stroke_m, self.cap_pressure_pa, self.rod_pressure_pa, self.load_force_n,
-                  self.stroke_velocity_m_s, self.stroke_acceleration_m_s2, self.load_force_rate_n_s]
-        return bool(np.isfinite(self.supply_pressure_pa)) and all(
-            a is None or bool(np.all(np.isfinite(a))) for a in arrays)
+        arrays = [a for a in (self.stroke_m, self.cap_pressure_pa, self.rod_pressure_pa, self.load_force_n,
+                              self.stroke_velocity_m_s, self.stroke_acceleration_m_s2,
+                              self.load_force_rate_n_s) if a is not None]
+        return math.isfinite(self.supply_pressure_pa) and _all_finite(arrays)
 
 
 @dataclass(frozen=True)
@@ -111,8 +118,7 @@ class LegReference:
         return cls(x_L, z, z, z)
 
     def is_finite(self) -> bool:
-        return all(bool(np.all(np.isfinite(a))) for a in
-                   (self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3))
+        return _all_finite((self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3))
 
 
 def _ro(a, shape, dtype=float):
@@ -171,9 +177,32 @@ class ControlOutput:
         s(self, "theta_hat", _ro(self.theta_hat, (6, 4)))
         s(self, "saturated", _ro(self.saturated, (6,), bool))
         s(self, "theta_at_bound", _ro(self.theta_at_bound, (6, 4), bool))
-        for name in ("u", "e", "s", "theta_hat", "load_force_used_n"):
-            if not np.all(np.isfinite(getattr(self, name))):
-                raise ValueError(f"ControlOutput.{name} must be finite")
+        self._check_finite()
+
+    def _check_finite(self) -> None:
+        names = ("u", "e", "s", "theta_hat", "load_force_used_n")
+        if not _all_finite([getattr(self, n).reshape(-1) for n in names]):
+            bad = next(n for n in names if not np.isfinite(getattr(self, n)).all())
+            raise ValueError(f"ControlOutput.{bad} must be finite")
+
+    @classmethod
+    def from_owned(cls, *, u, e, s, theta_hat, load_force_used_n, saturated, theta_at_bound,
+                   **flags) -> "ControlOutput":
+        """Build from new float/bool arrays of the right shapes that the caller gives
+        away (a controller's hot path): made read-only in place instead of copied;
+        finiteness is still checked.  ``flags``: the remaining fields."""
+        out = object.__new__(cls)
+        fields = dict(u=u, e=e, s=s, theta_hat=theta_hat, load_force_used_n=load_force_used_n,
+                      saturated=saturated, theta_at_bound=theta_at_bound)
+        defaults = dict(adaptation_active=False, safe_state=False, input_rejected=False, mode="", message="")
+        defaults.update(flags)
+        for name, a in fields.items():
+            a.setflags(write=False)
+            object.__setattr__(out, name, a)
+        for name, v in defaults.items():
+            object.__setattr__(out, name, v)
+        out._check_finite()
+        return out
 
 
 def safe_output(mode: str, message: str, theta_hat=None) -> ControlOutput:

@@ -65,7 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validation as _v
+from . import _scalar, _validation as _v
 from .estimators import AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
 from .hydraulics import HydraulicConstants, Regressors, raw_leg_acceleration, regressors
 from .interface import ControlOutput, LegReference, LegSensors, check_inputs, safe_output
@@ -245,6 +245,9 @@ class _SlidingModeController:
     """Shared machinery of NCFS and NCFO (not part of the public API)."""
 
     mode = ""
+    #: Run :mod:`._scalar` (the same arithmetic on floats, several times faster) where it
+    #: applies; False forces this module's numpy formulation (the reference).
+    use_scalar_path = True
 
     def __init__(self, params: SlidingModeParams, hydraulics: HydraulicConstants,
                  estimators: EstimatorParams) -> None:
@@ -327,6 +330,8 @@ class _SlidingModeController:
         if why:
             return safe_output(self.mode, why, self.theta_hat)
         dt = float(dt_s)
+        if self.use_scalar_path and _scalar.applicable(self, sensors):
+            return _scalar.step(self, t_s, dt, sensors, ref)
         clip = lambda a: _v.bounded(a, _v.INPUT_CLIP)  # noqa: E731
         x_L, P1, P2 = clip(sensors.stroke_m), clip(sensors.cap_pressure_pa), clip(sensors.rod_pressure_pa)
         ps = float(np.clip(sensors.supply_pressure_pa, 0.0, _v.INPUT_CLIP))
@@ -429,19 +434,24 @@ class NCFOController(_SlidingModeController):
         # the observer needs the velocity first: use its acceleration of the previous step
         return self._last_raw_acceleration
 
-    def _load_force(self, sensors, x_L, x_L_d, dt):
+    def _observe(self, x_L, x_L_d, P1, P2):
+        """(F_d_hat, raw leg acceleration) of the observer at clipped inputs; the state
+        that the next step's velocity estimate uses is updated here."""
         try:
             with np.errstate(all="ignore"):
-                F_hat, acc_raw = self.observer.from_pressures(
-                    x_L, x_L_d, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
-                    _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP))
+                F_hat, acc_raw = self.observer.from_pressures(x_L, x_L_d, P1, P2)
         except np.linalg.LinAlgError:  # singular Jacobian: keep the last estimate
             F_hat = self.last_force_n
             acc_raw = self.acceleration.value
         F_hat = _v.bounded(F_hat, _v.INPUT_CLIP)
         acc_raw = _v.bounded(acc_raw)
         self.last_force_n = F_hat
+        self._last_raw_acceleration = acc_raw
+        return F_hat, acc_raw
+
+    def _load_force(self, sensors, x_L, x_L_d, dt):
+        F_hat, acc_raw = self._observe(x_L, x_L_d, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
+                                       _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP))
         F_rate = self.force_rate.update(F_hat, dt)
         acc = self.acceleration.update(acc_raw - self._acceleration_bias(), dt)
-        self._last_raw_acceleration = acc_raw
         return F_hat, F_rate, acc
