@@ -261,7 +261,7 @@ class _Progress:
 
 def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = None, seed: int | None = None,
                  progress: bool = False, *, hook: Callable | None = None, timing: dict | None = None,
-                 sensors_fn: Callable | None = None, controller_obj=None):
+                 sensors_fn: Callable | None = None, controller_obj=None, command_delay_s: float = 0.0):
     """Run one closed loop; returns ``(RunRecord, wall_time_s)``.
 
     Parameters
@@ -278,6 +278,10 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         (diagnostics only, e.g. ideal velocity from ``plant.truth()``).
     controller_obj : LegController, optional
         Use this controller object instead of building the variant's (tuning, tests).
+    command_delay_s : float
+        Sample-to-command delay in ``[0, control_period_s)`` (s): ``u_k`` holds from
+        ``t_k + command_delay_s``, ``u_{k-1}`` until then (what the realtime graph does:
+        transport plus compute time; 0, the default, is the lockstep graph's ZOH).
     hook : callable, optional
         ``hook(k, t_k, meas, sensors, ref, out, plant)`` after the controller step
         (before ``plant.step``); for diagnostics and tests.
@@ -304,6 +308,9 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         raise ValueError(f"duration_s must be > 0, got {duration_s!r}")
     seed = int(sc["seed"] if seed is None else seed)
     n = int(round(T / dt))
+    delay = float(command_delay_s)
+    if not 0.0 <= delay < dt:
+        raise ValueError(f"command_delay_s must be in [0, control_period_s = {dt}), got {command_delay_s!r}")
     geom = _geometry()
     inertia = hk.PlatformInertia()
     # The plant node builds its plant with the same function: a lockstep graph run
@@ -325,6 +332,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     tp = tc = tk = tr = 0.0
     pc = time.perf_counter
     bar = _Progress(n, f"{sc.get('name', '?')}/{controller}", progress)
+    u_prev = np.zeros(6)
     wall0 = pc()
     for k in range(n):
         t = k * dt
@@ -356,7 +364,11 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         rec["disturbance_n"][k] = tru.disturbance_n
         th_rec[k] = out.theta_hat
         e = pc()
-        plant.step(out.u, dt)                                       # 5. plant.step(u_k), ZOH
+        if delay > 0.0:                                             # 5. plant.step(u_k), ZOH
+            plant.step_schedule([(0.0, u_prev), (delay, out.u)], dt)
+            u_prev = out.u
+        else:
+            plant.step(out.u, dt)
         f = pc()
         tp += (b - a) + (f - e)
         tk += c - b
@@ -397,7 +409,8 @@ def _table(metrics_list) -> str:
 def _run_one(sc, name, args, out_dir: pathlib.Path):
     from .figures import write_figures
     from .results import compute_metrics, save_npz
-    rec, wall = run_scenario(sc, name, args.duration, args.seed, progress=not args.quiet)
+    rec, wall = run_scenario(sc, name, args.duration, args.seed, progress=not args.quiet,
+                             command_delay_s=1e-3 * args.command_delay_ms)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = compute_metrics(rec, wall)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
@@ -416,6 +429,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--command-delay-ms", type=float, default=0.0,
+                    help="sample-to-command delay, as in the realtime graph (ms, below the period)")
     args = ap.parse_args(argv)
     try:
         sc = load_scenario(args.scenario)
@@ -424,6 +439,10 @@ def main(argv=None) -> int:
         return 2
     if args.duration is not None and not args.duration > 0:
         print("simulate: --duration must be > 0", file=sys.stderr)
+        return 2
+    period_ms = 1e3 * float(sc.get("control_period_s", 0.002))
+    if not 0.0 <= args.command_delay_ms < period_ms:
+        print(f"simulate: --command-delay-ms must be in [0, {period_ms:g})", file=sys.stderr)
         return 2
     names = list(sc["_controller_configs"]) if args.controller == "all" else [args.controller]
     for nm in names:

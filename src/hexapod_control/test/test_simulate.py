@@ -162,3 +162,25 @@ def test_bench_reports_rtf_and_split():
     assert r["steps"] == 50 and r["real_time_factor"] > 0
     assert set(r["per_step_us"]) == {"plant", "controller", "kinematics", "record"}
     assert abs(sum(r["fraction"].values()) - 1.0) < 0.01
+
+
+def test_command_delay_is_validated_and_felt(tmp_path, capsys):
+    """command_delay_s (the realtime graph's sample-to-command delay) holds u_{k-1} for
+    that long into period k: refused outside [0, dt); NCFS, whose law cancels the stiff
+    hydraulic term assuming the hold starts at the sample, loses accuracy with it, the
+    PID hardly (measured here: 10 s of paper_sim, 1 ms: NCFS 0.13 -> 0.58 mm, PID
+    0.030 -> 0.034 mm)."""
+    sc = load_scenario("paper_sim")
+    for bad in (-1e-4, 0.002, float("nan")):
+        with pytest.raises(ValueError, match="command_delay_s"):
+            run_scenario(sc, "pid", duration_s=0.1, command_delay_s=bad)
+    assert main(["paper_sim", "--controller", "pid", "--duration", "0.1", "--command-delay-ms", "2",
+                 "--out", str(tmp_path), "--quiet"]) == 2
+    assert "command-delay-ms" in capsys.readouterr().err
+    err = {}
+    for law in ("ncfs", "pid"):
+        for d in (0.0, 1e-3):
+            rec, _ = run_scenario(sc, law, duration_s=4.0, command_delay_s=d)
+            err[law, d] = _leg_err(rec)
+    assert err["ncfs", 1e-3] > 2.0 * err["ncfs", 0.0], err
+    assert err["pid", 1e-3] < 1.5 * err["pid", 0.0], err
