@@ -10,14 +10,24 @@ Subscribes ``/hexapod/leg_state`` (LegState) and ``/hexapod/leg_reference``
 
 Clock modes (``clock_mode``, read-only):
 
-* ``realtime``: a wall-clock timer of ``control_period_s`` (the node's clock,
-  ``use_sim_time`` must be false); each tick steps the controller with the newest
-  LegState and the newest LegReference.  Watchdog: if the newest LegState or the newest
+* ``realtime`` (the node's clock, ``use_sim_time`` must be false), with the newest
+  LegReference.  ``realtime.trigger = sample`` (default): each LegState is answered the
+  moment it arrives, as the xPC target's DAQ interrupt reads, computes and writes in one
+  tick, so the sample-to-command delay is the transport plus the compute time; a
+  wall-clock timer of ``control_period_s`` only runs the watchdog.  ``timer``: the
+  timer steps with the newest LegState (the two nodes' clocks then add an unsynchronised
+  delay of up to a period).  Watchdog: if the newest LegState or the newest
   LegReference was received more than ``watchdog_periods`` periods ago (steady clock),
   the valves go to the safe state (``u = 0``, ``controller = 'safe'``,
   ``status.safe_state`` with the reason), logged (throttled) and counted; fresh data
   ends it by itself, the controller being re-initialised from the measurements (no
   kick).  Nothing is published before the first LegState and LegReference arrive.
+  ``realtime.align_reference`` (default true): the reference is moved to the
+  LegState's stamp by its own derivatives (:meth:`LegReference.shifted`; both stamps
+  are wall-clock sampling instants), so the error is taken at one instant, not between
+  two unsynchronised timers; stamps further apart than the watchdog limit (clocks not
+  synchronised) are counted in ``reference_stamp_mismatch`` and the reference is used
+  as received.
 * ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
   LegState.  On LegState ``k`` the node waits for LegReference ``k`` (references are
   buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
@@ -30,11 +40,11 @@ Clock modes (``clock_mode``, read-only):
 
 In both modes, ``t_s = sequence * control_period_s`` (the LegState's step), and
 ``dt_s`` is the plant's sample time between the LegStates the controller steps on:
-always ``control_period_s`` in lockstep; in realtime the two nodes' timers are not
-synchronised, so a tick that finds no new LegState does not step (the plant keeps the
-last command) and one that finds the sample after a skipped one steps over both
-periods (counted as ``ticks_without_new_sample`` and ``samples_skipped``). The
-measured wall-clock period is reported, not used.
+always ``control_period_s`` in lockstep; in realtime a step on the sample after a
+missing one steps over both periods (counted as ``samples_skipped``), and with the
+``timer`` trigger a tick that finds no new LegState does not step (the plant keeps the
+last command; counted as ``ticks_without_new_sample``). The measured wall-clock period
+is reported, not used.
 A NaN/Inf sample (or one the library refuses) gives the safe output with the
 library's reason, counted in ``rejected_inputs``; the node never raises on input.
 
@@ -97,6 +107,11 @@ from .node_config import DYNAMIC_SECTIONS, SECTIONS, build_section, choices, fla
 from .params import ControllerConfig, load_controller_config
 
 CLOCK_MODES = ('realtime', 'lockstep')
+TRIGGERS = ('sample', 'timer')
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
 
 
 def default_controllers_file() -> str:
@@ -158,6 +173,14 @@ class ControllerNode(Node):
                                         'realtime: safe state when the newest LegState or LegReference '
                                         'is older than this many periods.', read_only=True,
                                         min_value=1, max_value=10000)
+        self.align_reference = declare(
+            self, 'realtime.align_reference', True,
+            'realtime: move the newest LegReference to the LegState\'s stamp by its own derivatives '
+            '(both wall-clock stamps; at most watchdog_periods periods).', read_only=True)
+        self.trigger = declare(self, 'realtime.trigger', 'sample',
+                               'realtime: step on each LegState as it arrives (sample) or on a '
+                               'wall-clock timer with the newest one (timer).', read_only=True,
+                               choices=TRIGGERS)
         import hexapod_kinematics as hk
         geom = hk.Geometry.from_params(declare_group(
             self, 'geometry', hk.DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
@@ -212,6 +235,7 @@ class ControllerNode(Node):
         self.latency = RollingStats()
         self.diag = _Diagnostics(self, 'controller', self._refresh_diagnostics)
         for key in ('steps', 'safe_steps', 'rejected_inputs', 'watchdog_trips', 'references_missing',
+                    'reference_stamp_mismatch',
                     'duplicate_leg_states', 'mode_switches', 'gain_updates', 'restarts'):
             self.diag.set(key, 0)
         self.diag.set('mode', mode)
@@ -328,6 +352,8 @@ class ControllerNode(Node):
         now = time.perf_counter()
         if self.clock_mode == 'realtime':
             self._state = (msg, now)
+            if self.trigger == 'sample':
+                self._realtime_step(now)
             return
         last = self._pending[-1][0].sequence if self._pending else self._last_seq
         if msg.sequence == 0 and last >= 0:
@@ -369,9 +395,15 @@ class ControllerNode(Node):
             self._step(state, t_recv, ref, reason)
 
     def _on_tick(self):
+        now = time.perf_counter()
+        if self.trigger == 'timer':
+            self._realtime_step(now)
+        elif self._state is not None and now - self._state[1] > self.watchdog_periods * self.period_s:
+            self._realtime_step(now)   # no sample for too long: the watchdog's safe output
+
+    def _realtime_step(self, now: float):
         if self._state is None or self._ref is None:
             return
-        now = time.perf_counter()
         state, t_state = self._state
         ref, t_ref = self._ref
         limit = self.watchdog_periods * self.period_s
@@ -392,10 +424,11 @@ class ControllerNode(Node):
             self.get_logger().info('fresh data again: controller re-initialised, resuming')
             self._watchdog_reason = ''
             self._rt_last_seq = None
-        # The plant's and this node's timers are not synchronised: a tick may find no new
-        # sample (then the plant keeps the last command, which is fresh for the plant's
-        # timeout) or two (then the estimators must integrate over both periods). The
-        # step's dt is therefore the sample time between the LegStates actually used.
+        # With the timer trigger the plant's and this node's timers are not synchronised: a
+        # tick may find no new sample (then the plant keeps the last command, which is fresh
+        # for the plant's timeout) or two (then the estimators must integrate over both
+        # periods); with either trigger a lost sample means two. The step's dt is therefore
+        # the sample time between the LegStates actually used.
         if self._rt_last_seq is not None:
             gap = state.sequence - self._rt_last_seq
             if gap <= 0:
@@ -407,11 +440,23 @@ class ControllerNode(Node):
         else:
             dt = self.period_s
         self._rt_last_seq = state.sequence
-        self._step(state, t_state, ref, '', dt_s=dt)
+        shift = 0.0
+        if self.align_reference:
+            # both stamped on the wall clock at their sampling instants (plant, trajectory)
+            shift = _stamp_s(state.header.stamp) - _stamp_s(ref.header.stamp)
+            if abs(shift) > self.watchdog_periods * self.period_s:
+                # fresher than the watchdog limit by receive time, yet stamped further
+                # apart: the two clocks disagree (hosts not synchronised); do not guess
+                n = self.diag.increment('reference_stamp_mismatch')
+                self.get_logger().warning(
+                    f'leg_reference stamped {1e3 * shift:.1f} ms from the leg_state: clocks not '
+                    f'synchronised? reference used as received ({n} so far)', throttle_duration_sec=5.0)
+                shift = 0.0
+        self._step(state, t_state, ref, '', dt_s=dt, ref_shift_s=shift)
 
     # --- the step ---------------------------------------------------------------
     def _step(self, state: LegState, t_recv: float, ref_msg, reason: str, stale: bool = False,
-              dt_s: float | None = None):
+              dt_s: float | None = None, ref_shift_s: float = 0.0):
         self.loop_timer.start(time.perf_counter())
         if reason:
             so = self.sup.safe(reason)
@@ -421,6 +466,8 @@ class ControllerNode(Node):
                                      state.load_force_n, state.supply_pressure_pa)
                 ref = LegReference(ref_msg.stroke_m, ref_msg.velocity_m_s, ref_msg.acceleration_m_s2,
                                    ref_msg.jerk_m_s3)
+                if ref_shift_s:
+                    ref = ref.shifted(ref_shift_s)
                 so = self.sup.step(state.sequence * self.period_s,
                                    self.period_s if dt_s is None else dt_s, sensors, ref)
             except Exception as exc:  # noqa: BLE001  (never die on input; the reason is reported)

@@ -120,6 +120,20 @@ class LegReference:
     def is_finite(self) -> bool:
         return _all_finite((self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3))
 
+    def shifted(self, dt_s: float) -> "LegReference":
+        """The reference ``dt_s`` (s) later, by its own derivatives (jerk held):
+        ``x + v dt + a dt^2/2 + j dt^3/6``, ``v + a dt + j dt^2/2``, ``a + j dt``, ``j``.
+
+        For aligning a reference sampled at one instant with a measurement taken at
+        another (the realtime graph's nodes run on unsynchronised timers); the error is
+        the snap times ``dt^4/24``.
+        """
+        d = float(dt_s)
+        if not math.isfinite(d):
+            raise ValueError(f"dt_s must be finite, got {dt_s!r}")
+        x, v, a, j = self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3
+        return LegReference(x + d * (v + d * (a / 2.0 + d * j / 6.0)), v + d * (a + d * j / 2.0), a + d * j, j)
+
 
 def _ro(a, shape, dtype=float):
     a = np.array(a, dtype=dtype).reshape(shape)

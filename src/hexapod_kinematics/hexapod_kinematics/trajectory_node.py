@@ -1,16 +1,20 @@
 """trajectory_node: the host side's reference source, CartesianSetpoint at 500 Hz.
 
 Publishes ``/hexapod/setpoint`` with the pose and its first three derivatives of a
-reference trajectory (analytic, :mod:`.trajectories`), sequence k at t_k = k * period.
+reference trajectory (analytic, :mod:`.trajectories`), sequence k.
 
 Clock modes (read-only parameter ``clock_mode``):
 
 * ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks,
   from the first tick at which ``wait_for_subscribers`` subscribers are matched and
   the topic ``start_when_published`` (the valve commands) has a publisher, so the
-  reference starts when the loop can follow it.
-* ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): on each clock
-  tick at t = k * period it publishes every setpoint up to ``k + preview_steps`` not
+  reference starts when the loop can follow it.  The trajectory runs on the steady
+  clock from that tick (t = time since it, not k * period, so a late tick does not
+  stretch it), and ``header.stamp`` is the wall-clock time of that instant, so that a
+  consumer can align the setpoint with a measurement stamped on the same clock (the
+  controller node does).
+* ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): setpoint k is
+  at t_k = k * period, stamped t_k; on each clock tick at t = k * period it publishes every setpoint up to ``k + preview_steps`` not
   yet published. The reference does not depend on the plant, so running ahead keeps
   the trajectory and kinematics hops off the plant-controller critical path.
 
@@ -23,6 +27,7 @@ controller, its bounds and the disturbance onset that reports need.)
 from __future__ import annotations
 
 import math
+import time
 
 import yaml
 from rclpy.node import Node
@@ -102,11 +107,15 @@ class TrajectoryNode(Node):
             self.create_subscription(Clock, topics.CLOCK, self._on_clock, STEP_QOS)
         self.get_logger().info(f'{spec} in {self.mode} mode at {1.0 / self.period_s:.0f} Hz')
 
-    def _publish(self, k: int) -> None:
-        t = k * self.period_s
-        X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
+    def _publish(self, k: int, t: float | None = None) -> None:
+        """Setpoint k at trajectory time t (default k * period, stamped with it)."""
         msg = CartesianSetpoint()
-        set_stamp(msg.header.stamp, t)
+        if t is None:
+            t = k * self.period_s
+            set_stamp(msg.header.stamp, t)
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
+        X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
         msg.header.frame_id = 'base'
         msg.sequence = k
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
@@ -121,7 +130,10 @@ class TrajectoryNode(Node):
         if self.next_k == 0 and not self._ready():
             return
         if self.next_k <= self.last_k:
-            self._publish(self.next_k)
+            now = time.monotonic()
+            if self.next_k == 0:
+                self._t0 = now
+            self._publish(self.next_k, now - self._t0)
             self.next_k += 1
 
     def _on_clock(self, msg: Clock) -> None:
