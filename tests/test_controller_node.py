@@ -477,6 +477,56 @@ def test_realtime_watchdog_nan_and_resume(controller):
     assert float(_diag_value(d, 'period_p50_ms')) > 0.0 and _diag_value(d, 'latency_p99_ms') is not None
 
 
+def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
+    """realtime, trigger sample: every LegState gets exactly one command with its
+    sequence, whatever the spacing; the reference is moved to the state's stamp by its
+    derivatives (tracking_error_m = x - (x_d + v dt)); stamps further apart than the
+    watchdog limit are used unshifted and counted."""
+    h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=pid')
+    st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
+              F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
+    rf = dict(stroke=np.full((1, 6), 0.26), vel=np.full((1, 6), 0.1), acc=np.zeros((1, 6)),
+              jerk=np.zeros((1, 6)))
+    base_ns = time.time_ns()
+
+    def exchange(k, ref_lag_ns):
+        # the reference first (as the graph delivers it), then the sample, stamped on one clock
+        ns = base_ns + 2_000_000 * k
+        r = _ref_msg(0, rf)
+        r.header.stamp.sec, r.header.stamp.nanosec = divmod(ns - ref_lag_ns, 1_000_000_000)
+        h.ref_pub.publish(r)
+        h.spin_for(0.001)
+        m = _state_msg(0, st, stamp_ns=ns)
+        m.sequence = k
+        h.ls_pub.publish(m)
+        h.wait(lambda: any(s.sequence == k for s in h.status[-5:]), 5.0, f'the answer to state {k}')
+        return next(s for s in reversed(h.status) if s.sequence == k)
+
+    checked, answered = 0, []
+    for k in range(1, 40):                 # irregular spacing: 1 to 4 ms
+        s = exchange(k, 2_000_000)
+        h.spin_for(0.0005 * (k % 7))
+        if s.safe_state:                   # this test's own loop was starved past 6 ms
+            assert 'watchdog' in s.message, s.message
+            continue
+        # x_d moved forward by 2 ms at 0.1 m/s: 0.26 + 0.0002
+        np.testing.assert_allclose(s.tracking_error_m, 0.25 - 0.2602, rtol=0, atol=1e-12)
+        checked += 1
+        answered.append(k)
+    assert checked >= 30, checked
+    # (the watchdog's safe outputs between these slow samples repeat the last sequence)
+    seqs = [c.sequence for c in h.cmds if c.controller == 'pid']
+    assert sorted(seqs) == answered, 'exactly one command per sample'
+    s = exchange(40, 50_000_000)           # 50 ms apart but freshly received: clocks disagree
+    if s.safe_state:
+        s = exchange(41, 50_000_000)
+    np.testing.assert_allclose(s.tracking_error_m, 0.25 - 0.26, rtol=0, atol=1e-12)
+    h.wait(lambda: any(_diag_value(d, 'reference_stamp_mismatch') == '1' for d in h.diags[-2:]),
+           timeout_s=5.0, what='the mismatch counted')
+    assert proc.poll() is None
+    assert 'clocks not synchronised' in log.read_text()
+
+
 def _diag_value(arr, key):
     for st in arr.status:
         for kv in st.values:

@@ -110,8 +110,10 @@ CLOCK_MODES = ('realtime', 'lockstep')
 TRIGGERS = ('sample', 'timer')
 
 
-def _stamp_s(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
+def _stamp_diff_s(a, b) -> float:
+    """a - b (s) of two stamps, in integers first (a float of epoch seconds resolves
+    only ~0.2 us)."""
+    return (a.sec - b.sec) + 1e-9 * (a.nanosec - b.nanosec)
 
 
 def default_controllers_file() -> str:
@@ -443,7 +445,7 @@ class ControllerNode(Node):
         shift = 0.0
         if self.align_reference:
             # both stamped on the wall clock at their sampling instants (plant, trajectory)
-            shift = _stamp_s(state.header.stamp) - _stamp_s(ref.header.stamp)
+            shift = _stamp_diff_s(state.header.stamp, ref.header.stamp)
             if abs(shift) > self.watchdog_periods * self.period_s:
                 # fresher than the watchdog limit by receive time, yet stamped further
                 # apart: the two clocks disagree (hosts not synchronised); do not guess
