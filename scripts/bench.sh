@@ -2,6 +2,7 @@
 # Benchmarks (not tests): each prints ONE JSON line with its figures beside the
 # baseline it is compared to, measured in the same run.
 #   scripts/bench.sh kinematics|plant|closed_loop|graph|all
+#   scripts/bench.sh graph --realtime-controller pid    (extra arguments go to bench_graph.py)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -9,12 +10,13 @@ scripts/setup.sh >&2
 # shellcheck source=env.sh
 source scripts/env.sh
 run_one() {
-  case "$1" in
+  local name="$1"; shift
+  case "$name" in
     kinematics) python -m hexapod_kinematics.bench ;;
     plant) python -m hexapod_plant.bench ;;
     closed_loop) python -m hexapod_control.bench ;;
-    graph) python "$ROOT/scripts/bench_graph.py" ;;
-    *) echo "unknown benchmark '$1': kinematics, plant, closed_loop, graph or all" >&2; return 2 ;;
+    graph) python "$ROOT/scripts/bench_graph.py" "$@" ;;   # e.g. --realtime-controller pid
+    *) echo "unknown benchmark '$name': kinematics, plant, closed_loop, graph or all" >&2; return 2 ;;
   esac
 }
 if [[ $# -eq 0 ]]; then
@@ -24,5 +26,5 @@ fi
 if [[ "$1" == all ]]; then
   for b in kinematics plant closed_loop graph; do run_one "$b"; done
 else
-  run_one "$1"
+  run_one "$@"
 fi

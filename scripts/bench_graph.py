@@ -11,9 +11,13 @@ Measured in the same run, side by side:
   ControllerStatus), the sensor-to-command latency p50/p99 (LegState publish at the
   plant -> ValveCommand arrival at the plant, steady clock, from the plant's
   diagnostics), beside a bare rclpy 500 Hz timer's period error under the same
-  executor in its own process.
+  executor in its own process; and the tracking error (max/p99 over legs and steps of
+  ControllerStatus.tracking_error_m, after a 2.5 s warm-up past the start ramp) beside
+  the offline simulator's (= the lockstep graph's) over the same span of the scenario.
+  ``--realtime-controller`` picks the law (default ncfs).
 
-Targets (issue 5): lockstep >= 3x real time; latency p99 <= 0.5 ms on an idle machine.
+Targets (issue 5): lockstep >= 3x real time; latency p99 <= 0.5 ms on an idle machine;
+realtime at 500 Hz within 1 %, under 1 % overruns, tracking error within 2x lockstep.
 """
 from __future__ import annotations
 
@@ -168,18 +172,28 @@ def graph_lockstep(domain: int, duration_s: float, workdir: pathlib.Path) -> dic
             'real_time_factor': duration_s / (t_end - t_start)}
 
 
-def offline(duration_s: float) -> dict:
+WARMUP_S = 2.5     # realtime statistics start after the reference's 2 s start-up ramp
+
+
+def offline(duration_s: float, controller: str = 'ncfs') -> dict:
+    """The offline simulator (= the lockstep graph, step for step) over duration_s; its
+    max leg error over the window the realtime run measures, [WARMUP_S, WARMUP_S + s]."""
     import yaml
 
     from hexapod_control.simulate import run_scenario
 
     scenario = yaml.safe_load((ROOT / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
-    record, wall = run_scenario(scenario, 'ncfs', duration_s=duration_s)
-    return {'sim_s': duration_s, 'wall_s': wall, 'real_time_factor': duration_s / wall}
+    record, wall = run_scenario(scenario, controller, duration_s=duration_s + WARMUP_S)
+    m = record.t_s >= WARMUP_S
+    err = np.abs(record.stroke_measured_m[m] - record.stroke_desired_m[m]).max(axis=1)
+    return {'sim_s': duration_s + WARMUP_S, 'wall_s': wall,
+            'real_time_factor': (duration_s + WARMUP_S) / wall, 'controller': controller,
+            'leg_error_max_mm': 1e3 * float(err.max()), 'leg_error_p99_mm': 1e3 * float(np.percentile(err, 99))}
 
 
-def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path) -> dict:
-    """Run the realtime graph and collect ControllerStatus timing and plant latency."""
+def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs') -> dict:
+    """Run the realtime graph and collect ControllerStatus timing, tracking error and plant
+    latency."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
@@ -189,7 +203,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path) -> dic
 
     env = _child_env(domain)
     proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'graph.sh'), '--mode', 'realtime',
-                             '--controller', 'ncfs', '--scenario', 'paper_sim',
+                             '--controller', controller, '--scenario', 'paper_sim',
                              '--log-dir', str(workdir / 'realtime_logs')],
                             env=env, start_new_session=True)
     ctx = Context()
@@ -199,7 +213,9 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path) -> dic
         node = rclpy.create_node('bench_listener', context=ctx)
         node.create_subscription(ControllerStatus, '/hexapod/controller/status',
                                  lambda m: status.append((m.period_s, m.compute_time_s, m.overruns,
-                                                          m.safe_state)), STEP_QOS)
+                                                          m.safe_state,
+                                                          float(np.abs(m.tracking_error_m).max()))),
+                                 STEP_QOS)
 
         def on_diag(arr):
             for st in arr.status:
@@ -213,7 +229,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path) -> dic
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         deadline = time.monotonic() + 60
-        while len(status) < 500:           # warm-up: the graph is up and controlling
+        while len(status) < WARMUP_S / 0.002:   # warm-up: the graph is up and past the ramp
             ex.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline:
                 raise RuntimeError('realtime graph never produced controller status')
@@ -237,6 +253,9 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path) -> dic
             'compute_p50_ms': 1e3 * float(np.percentile(a[:, 1], 50)),
             'overrun_fraction': float((a[-1, 2] - a[0, 2]) / max(len(a), 1)),
             'safe_state_fraction': float(a[:, 3].mean()),
+            'controller': controller,
+            'leg_error_max_mm': 1e3 * float(a[a[:, 3] == 0, 4].max()),
+            'leg_error_p99_mm': 1e3 * float(np.percentile(a[a[:, 3] == 0, 4], 99)),
             'sensor_to_command_latency_p50_ms': float(np.median(lat50)) if lat50 else None,
             'sensor_to_command_latency_p99_ms': float(np.median(lat99)) if lat99 else None}
 
@@ -246,6 +265,7 @@ def main(argv=None) -> int:
     ap.add_argument('--lockstep-s', type=float, default=10.0)
     ap.add_argument('--realtime-s', type=float, default=20.0)
     ap.add_argument('--domain', type=int, default=77)
+    ap.add_argument('--realtime-controller', default='ncfs', choices=('ncfs', 'ncfo', 'pid'))
     args = ap.parse_args(argv)
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
     result = {'bench': 'graph', 'machine_cpus': os.cpu_count(),
@@ -253,16 +273,23 @@ def main(argv=None) -> int:
     result['ping_pong_floor'] = ping_pong_floor(args.domain)
     result['lockstep_graph'] = graph_lockstep(args.domain, args.lockstep_s, work)
     result['offline_simulator'] = offline(args.lockstep_s)
+    rc = args.realtime_controller
+    result['offline_realtime_window'] = offline(args.realtime_s, rc)
     result['bare_timer_events'] = bare_timer(args.domain, 'events')
     result['bare_timer_single'] = bare_timer(args.domain, 'single')
-    result['realtime_graph'] = graph_realtime(args.domain, args.realtime_s, work)
+    result['realtime_graph'] = graph_realtime(args.domain, args.realtime_s, work, rc)
     rt = result['realtime_graph']
+    rt['leg_error_max_vs_lockstep'] = rt['leg_error_max_mm'] / result['offline_realtime_window']['leg_error_max_mm']
     result['targets'] = {
         'lockstep_rtf_min': 3.0,
         'lockstep_rtf_met': result['lockstep_graph']['real_time_factor'] >= 3.0,
         'latency_p99_ms_max': 0.5,
         'latency_p99_met': (rt['sensor_to_command_latency_p99_ms'] is not None
-                            and rt['sensor_to_command_latency_p99_ms'] <= 0.5)}
+                            and rt['sensor_to_command_latency_p99_ms'] <= 0.5),
+        'realtime_error_vs_lockstep_max': 2.0,
+        'realtime_error_met': rt['leg_error_max_vs_lockstep'] <= 2.0,
+        'realtime_rate_within_1pct': abs(rt['mean_rate_hz'] / 500.0 - 1.0) <= 0.01,
+        'realtime_overruns_below_1pct': rt['overrun_fraction'] < 0.01}
     print(json.dumps(result))
     return 0
 

@@ -4,6 +4,7 @@
 #   scripts/graph.sh [--scenario NAME|FILE] [--controller ncfs|ncfo|pid]
 #                    [--mode lockstep|realtime] [--duration S] [--bag DIR]
 #                    [--role all|target|host] [--expect-recorder] [--log-dir DIR]
+#                    [--rt-priority auto|off|N]
 #
 # target: plant_node, kinematics_node, controller_node (the real-time side);
 # host:   trajectory_node and, with --bag, recorder_node (reference source, recording,
@@ -17,6 +18,11 @@
 #
 # With --duration the plant stops after that much (simulated, in lockstep) time and the
 # script ends the graph; without it, the graph runs until Ctrl-C.
+#
+# Realtime: the target nodes run under the SCHED_FIFO real-time policy (chrt; plant N,
+# controller N-1, kinematics N-2; auto = 50 where permitted, e.g. as root or with
+# CAP_SYS_NICE / an rtprio limit, else the normal policy), as the paper's target PC ran
+# its loop under a real-time kernel; the host side keeps the normal policy.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -29,7 +35,8 @@ BAG=""
 ROLE=all
 LOGDIR=""
 EXPECT_RECORDER=0
-usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
+RT_PRIORITY=auto
+usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "[graph] ERROR: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -41,6 +48,7 @@ while [[ $# -gt 0 ]]; do
     --role) ROLE="${2:?}"; shift 2 ;;
     --log-dir) LOGDIR="${2:?}"; shift 2 ;;
     --expect-recorder) EXPECT_RECORDER=1; shift ;;
+    --rt-priority) RT_PRIORITY="${2:?}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown option $1" ;;
   esac
@@ -48,6 +56,15 @@ done
 case "$CONTROLLER" in ncfs|ncfo|pid) ;; *) die "--controller must be ncfs, ncfo or pid" ;; esac
 case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime" ;; esac
 case "$ROLE" in all|target|host) ;; *) die "--role must be all, target or host" ;; esac
+case "$RT_PRIORITY" in auto|off) ;; *) [[ "$RT_PRIORITY" =~ ^[0-9]+$ && "$RT_PRIORITY" -ge 3 && "$RT_PRIORITY" -le 99 ]] \
+  || die "--rt-priority must be auto, off or 3..99" ;; esac
+RT=0
+if [[ "$MODE" == realtime && "$RT_PRIORITY" != off ]] && command -v chrt >/dev/null 2>&1; then
+  [[ "$RT_PRIORITY" == auto ]] && RT_PRIORITY=50
+  if chrt -f "$RT_PRIORITY" true 2>/dev/null; then RT=1
+  else echo "[graph] SCHED_FIFO not permitted here: the target nodes run with the normal policy" >&2; fi
+fi
+[[ "$RT" == 1 ]] || RT_PRIORITY=0
 if [[ -f "$SCENARIO" ]]; then SCENARIO_FILE="$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")"
 elif [[ -f "config/scenarios/$SCENARIO.yaml" ]]; then SCENARIO_FILE="$ROOT/config/scenarios/$SCENARIO.yaml"
 else die "no scenario '$SCENARIO' (a file, or one of: $(ls config/scenarios | sed 's/\.yaml$//' | tr '\n' ' '))"; fi
@@ -93,11 +110,14 @@ wait_or_kill() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
-launch() {  # launch PKG EXE ARGS...
+launch() {  # [PRIO=N] launch PKG EXE ARGS...: PRIO > 0 runs it under SCHED_FIFO N (when RT=1)
   local pkg=$1 exe=$2; shift 2
-  local cmd
-  if command -v ros2 >/dev/null 2>&1; then cmd=(ros2 run "$pkg" "$exe")
-  else cmd=("$ROOT/install/$pkg/lib/$pkg/$exe"); [[ -x "${cmd[0]}" ]] || die "${cmd[0]} not built: run scripts/setup.sh"; fi
+  local cmd prefix=()
+  [[ "$RT" == 1 && "${PRIO:-0}" -gt 0 ]] && prefix=(chrt -f "$PRIO")
+  if command -v ros2 >/dev/null 2>&1; then
+    cmd=(ros2 run); [[ ${#prefix[@]} -gt 0 ]] && cmd+=(--prefix "${prefix[*]}"); cmd+=("$pkg" "$exe")
+  else cmd=("${prefix[@]}" "$ROOT/install/$pkg/lib/$pkg/$exe")
+    [[ -x "$ROOT/install/$pkg/lib/$pkg/$exe" ]] || die "$ROOT/install/$pkg/lib/$pkg/$exe not built: run scripts/setup.sh"; fi
   echo "[graph] ${cmd[*]} $*" >&2
   if [[ -n "$LOGDIR" ]]; then "${cmd[@]}" "$@" >"$LOGDIR/$exe.log" 2>&1 &
   else "${cmd[@]}" "$@" & fi
@@ -127,13 +147,13 @@ if [[ "$MODE" == lockstep ]]; then
 fi
 
 if [[ "$ROLE" != host ]]; then
-  launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \
+  PRIO=$RT_PRIORITY launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \
     -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}" -p "lockstep.required_subscribers:=$REQ" "${GATE_PLANT[@]}"
   PLANT_PID=${PIDS[-1]}
-  launch hexapod_kinematics kinematics_node --ros-args "${COMMON[@]}" -p use_sim_time:=$SIM "${GATE_KIN[@]}"
+  PRIO=$((RT_PRIORITY - 2)) launch hexapod_kinematics kinematics_node --ros-args "${COMMON[@]}" -p use_sim_time:=$SIM "${GATE_KIN[@]}"
   CTRL_ARGS=(--ros-args "${COMMON[@]}")
   [[ -f "$ROOT/config/controller_node.yaml" ]] && CTRL_ARGS+=(--params-file "$ROOT/config/controller_node.yaml")
-  launch hexapod_control controller_node "${CTRL_ARGS[@]}" -p use_sim_time:=$SIM \
+  PRIO=$((RT_PRIORITY - 1)) launch hexapod_control controller_node "${CTRL_ARGS[@]}" -p use_sim_time:=$SIM \
     -p clock_mode:=$MODE -p mode:=$CONTROLLER -p "scenario_file:=$SCENARIO_FILE" "${GATE_CTRL[@]}"
 fi
 if [[ "$ROLE" != target ]]; then
