@@ -36,7 +36,7 @@ ROLE=all
 LOGDIR=""
 EXPECT_RECORDER=0
 RT_PRIORITY=auto
-usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "[graph] ERROR: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
