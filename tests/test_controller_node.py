@@ -481,7 +481,7 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     """realtime, trigger sample: every LegState gets exactly one command with its
     sequence, whatever the spacing; the reference is moved to the state's stamp by its
     derivatives (tracking_error_m = x - (x_d + v dt)); stamps further apart than the
-    watchdog limit are used unshifted and counted."""
+    watchdog limit give the safe output, counted."""
     h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=pid')
     st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
               F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
@@ -517,12 +517,16 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     # (the watchdog's safe outputs between these slow samples repeat the last sequence)
     seqs = [c.sequence for c in h.cmds if c.controller == 'pid']
     assert sorted(seqs) == answered, 'exactly one command per sample'
-    s = exchange(40, 50_000_000)           # 50 ms apart but freshly received: clocks disagree
-    if s.safe_state:
-        s = exchange(41, 50_000_000)
-    np.testing.assert_allclose(s.tracking_error_m, 0.25 - 0.26, rtol=0, atol=1e-12)
-    h.wait(lambda: any(_diag_value(d, 'reference_stamp_mismatch') == '1' for d in h.diags[-2:]),
+    # sampled 50 ms apart but freshly received (old data replayed, or clocks that disagree):
+    # not a valid pair, so the safe output with the reason, never a guess
+    s = exchange(40, 50_000_000)
+    assert s.safe_state and 'sampled 50.0 ms from the leg_state' in s.message, s.message
+    cmd = next(c for c in reversed(h.cmds) if c.sequence == 40)
+    assert cmd.controller == 'safe' and not np.any(np.asarray(cmd.input))
+    h.wait(lambda: any(_diag_value(d, 'reference_stamp_mismatch') not in (None, '0') for d in h.diags[-2:]),
            timeout_s=5.0, what='the mismatch counted')
+    s = exchange(41, 2_000_000)            # a valid pair again: controlling
+    assert not s.safe_state or 'watchdog' in s.message, s.message
     assert proc.poll() is None
     assert 'clocks not synchronised' in log.read_text()
 

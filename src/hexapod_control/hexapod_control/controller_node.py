@@ -26,8 +26,9 @@ Clock modes (``clock_mode``, read-only):
   LegState's stamp by its own derivatives (:meth:`LegReference.shifted`; both stamps
   are wall-clock sampling instants), so the error is taken at one instant, not between
   two unsynchronised timers; stamps further apart than the watchdog limit (clocks not
-  synchronised) are counted in ``reference_stamp_mismatch`` and the reference is used
-  as received.
+  synchronised, or old data) give the safe output, counted in
+  ``reference_stamp_mismatch``.  Realtime subscriptions are VOLATILE
+  (``REALTIME_INPUT_QOS``): a late-matched publisher's history is not replayed.
 * ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
   LegState.  On LegState ``k`` the node waits for LegReference ``k`` (references are
   buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
@@ -97,7 +98,7 @@ from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, 
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
-from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
+from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
 
 from .interface import LegReference, LegSensors
@@ -251,8 +252,9 @@ class ControllerNode(Node):
             '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
         self.cmd_pub = self.gate.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
         self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STEP_QOS)
-        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, STEP_QOS)
-        self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, STEP_QOS)
+        in_qos = STEP_QOS if self.clock_mode == 'lockstep' else REALTIME_INPUT_QOS   # no history replay
+        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, in_qos)
+        self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, in_qos)
 
         self._state = None            # realtime: (msg, receive time)
         self._ref = None
@@ -447,13 +449,15 @@ class ControllerNode(Node):
             # both stamped on the wall clock at their sampling instants (plant, trajectory)
             shift = _stamp_diff_s(state.header.stamp, ref.header.stamp)
             if abs(shift) > self.watchdog_periods * self.period_s:
-                # fresher than the watchdog limit by receive time, yet stamped further
-                # apart: the two clocks disagree (hosts not synchronised); do not guess
+                # fresh by receive time, yet sampled further apart than the watchdog allows:
+                # one of them is old (a replayed history) or the hosts' clocks disagree.
+                # Either way the pair is not a valid sample: safe output, say why.
                 n = self.diag.increment('reference_stamp_mismatch')
-                self.get_logger().warning(
-                    f'leg_reference stamped {1e3 * shift:.1f} ms from the leg_state: clocks not '
-                    f'synchronised? reference used as received ({n} so far)', throttle_duration_sec=5.0)
-                shift = 0.0
+                reason = (f'leg_reference sampled {1e3 * shift:.1f} ms from the leg_state (old data, '
+                          f'or clocks not synchronised): safe output')
+                self.get_logger().warning(f'{reason} ({n} so far)', throttle_duration_sec=5.0)
+                self._step(state, t_state, ref, reason)
+                return
         self._step(state, t_state, ref, '', dt_s=dt, ref_shift_s=shift)
 
     # --- the step ---------------------------------------------------------------

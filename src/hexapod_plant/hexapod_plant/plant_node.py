@@ -51,7 +51,7 @@ from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare, declare_group, read_scenario_file
-from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -124,7 +124,9 @@ class PlantNode(Node):
         self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
         self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, STEP_QOS)
                           if self.publish_truth else None)
-        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, STEP_QOS)
+        # realtime: never apply a replayed history of old commands (VOLATILE)
+        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command,
+                                 STEP_QOS if self.mode == 'lockstep' else REALTIME_INPUT_QOS)
         self._refusal_loggers = {}
         self.hold = CommandHold(self.period_s, self.timeout_periods, self.command_hold)
         self._origin_s = None            # realtime: steady time of t = 0 of the simulated clock

@@ -7,9 +7,11 @@ each publisher/subscriber pair on its own, and on this 2-core machine a pair bet
 two busy processes was seen to match more than a second after the ROS graph already
 listed both ends (a recorder then missed the first 700 leg references of a lockstep
 run). With transient-local durability a late-matched subscriber still receives the
-publisher's last ``depth`` samples, so nothing of a run is lost. Realtime consumers use
-the newest sample, so a history burst at start-up is harmless there. A VOLATILE
-subscriber (``ros2 topic echo`` by default) is compatible and just gets no history.
+publisher's last ``depth`` samples, so nothing of a run is lost. Realtime consumers
+must not act on such a history (a controller answering each sample as it arrives would
+answer two seconds of old samples at start-up): they subscribe with
+``REALTIME_INPUT_QOS``, VOLATILE, as ``ros2 topic echo`` does by default; a VOLATILE
+subscriber is compatible with the transient-local publishers and just gets no history.
 ``/hexapod/run_info`` is latched (TRANSIENT_LOCAL, depth 1).
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -26,4 +28,11 @@ LATCHED_QOS = QoSProfile(
     depth=1,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+REALTIME_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
 )
