@@ -102,8 +102,9 @@ def _filters(ctl, F, raw_acc, dt):
     return nder, nval
 
 
-def _regressors(hc, x, P1, P2, up, floor, ps, cl):
-    """(phi1, phi2, phi4) of one leg, as :func:`hexapod_control.hydraulics.regressors`."""
+def _area_ratios(hc, x, P1, P2, cl):
+    """(A1/V1, A2/V2) of one leg, a chamber at or below ``cl`` dropped, as in
+    :func:`hexapod_control.hydraulics.regressors`; ``cl`` None: no clamp."""
     xc = min(max(x, 0.0), hc.stroke_m)
     a1v1 = hc.cap_area_m2 / (hc.cap_dead_volume_m3 + hc.cap_area_m2 * xc)
     a2v2 = hc.rod_area_m2 / (hc.rod_dead_volume_m3 + hc.rod_area_m2 * (hc.stroke_m - xc))
@@ -112,11 +113,18 @@ def _regressors(hc, x, P1, P2, up, floor, ps, cl):
             a1v1 = 0.0
         if P2 <= cl:
             a2v2 = 0.0
+    return a1v1, a2v2
+
+
+def _phi12(hc, a1v1, a2v2):
+    return hc.cap_area_m2 * a1v1 + hc.rod_area_m2 * a2v2, a1v1 + a2v2
+
+
+def _phi4(hc, a1v1, a2v2, P1, P2, up, floor, ps):
     pr = hc.return_pressure_pa
     dp1 = max(ps - P1 if up else P1 - pr, floor)
     dp2 = max(P2 - pr if up else ps - P2, floor)
-    return (hc.cap_area_m2 * a1v1 + hc.rod_area_m2 * a2v2, a1v1 + a2v2,
-            a1v1 * math.sqrt(dp1) + a2v2 * math.sqrt(dp2))
+    return a1v1 * math.sqrt(dp1) + a2v2 * math.sqrt(dp2)
 
 
 def step(ctl, t_s: float, dt: float, sensors, ref):
@@ -182,16 +190,20 @@ def step(ctl, t_s: float, dt: float, sensors, ref):
         eddi = xdd[i] - ra[i]
         si = eddi + lam2 * edi + lamsq * ei
         dP = P1[i] - P2[i]
-        phi1, phi2, _ = _regressors(hc, x[i], P1[i], P2[i], True, floor, ps, cl)
+        a1v1, a2v2 = _area_ratios(hc, x[i], P1[i], P2[i], cl)
+        phi1, phi2 = _phi12(hc, a1v1, a2v2)
         x2c = xd[i] + lead * (ra[i] if lead_ref else xdd[i]) if lead > 0.0 else xd[i]
         f_hat = -t0 * phi1 * x2c - t1 * phi2 * dP - t2 * Fr[i]
         u_hat = -f_hat + rj[i] - lam2 * eddi - lamsq * edi
         v = -k * min(max(si / phi_b, -1.0), 1.0)
         num = u_hat + v
         up = num >= 0.0
-        p1, p2, phi4 = _regressors(hc, x[i], P1[i], P2[i], up, floor, ps, cl)
+        p1, p2 = phi1, phi2
+        phi4 = _phi4(hc, a1v1, a2v2, P1[i], P2[i], up, floor, ps)
         if cl is not None and phi4 <= 0.0:   # both chambers clamped: the unclamped model
-            p1, p2, phi4 = _regressors(hc, x[i], P1[i], P2[i], up, floor, ps, None)
+            a1v1, a2v2 = _area_ratios(hc, x[i], P1[i], P2[i], None)
+            p1, p2 = _phi12(hc, a1v1, a2v2)
+            phi4 = _phi4(hc, a1v1, a2v2, P1[i], P2[i], up, floor, ps)
         uu = num / (t3 * phi4)
         ui = min(max(uu, -umax), umax)
         u[i], e[i], s[i], sat[i] = ui, ei, si, abs(uu) > umax
