@@ -16,6 +16,7 @@ saturates at ``u_max``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Optional, Protocol, runtime_checkable
@@ -206,15 +207,17 @@ class ControlOutput:
         away (a controller's hot path): made read-only in place instead of copied;
         finiteness is still checked.  ``flags``: the remaining fields."""
         out = object.__new__(cls)
-        fields = dict(u=u, e=e, s=s, theta_hat=theta_hat, load_force_used_n=load_force_used_n,
+        arrays = dict(u=u, e=e, s=s, theta_hat=theta_hat, load_force_used_n=load_force_used_n,
                       saturated=saturated, theta_at_bound=theta_at_bound)
-        defaults = dict(adaptation_active=False, safe_state=False, input_rejected=False, mode="", message="")
-        defaults.update(flags)
-        for name, a in fields.items():
-            a.setflags(write=False)
-            object.__setattr__(out, name, a)
-        for name, v in defaults.items():
-            object.__setattr__(out, name, v)
+        unknown = set(flags) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise TypeError(f"ControlOutput.from_owned: unknown fields {sorted(unknown)}")
+        for f in dataclasses.fields(cls):
+            if f.name in arrays:
+                arrays[f.name].setflags(write=False)
+                object.__setattr__(out, f.name, arrays[f.name])
+            else:
+                object.__setattr__(out, f.name, flags.get(f.name, f.default))
         out._check_finite()
         return out
 
