@@ -176,6 +176,7 @@ class ControllerNode(Node):
                                         'realtime: safe state when the newest LegState or LegReference '
                                         'is older than this many periods.', read_only=True,
                                         min_value=1, max_value=10000)
+        self._watchdog_s = self.watchdog_periods * self.period_s
         self.align_reference = declare(
             self, 'realtime.align_reference', True,
             'realtime: move the newest LegReference to the LegState\'s stamp by its own derivatives '
@@ -402,7 +403,7 @@ class ControllerNode(Node):
         now = time.perf_counter()
         if self.trigger == 'timer':
             self._realtime_step(now)
-        elif self._state is not None and now - self._state[1] > self.watchdog_periods * self.period_s:
+        elif self._state is not None and now - self._state[1] > self._watchdog_s:
             self._realtime_step(now)   # no sample for too long: the watchdog's safe output
 
     def _realtime_step(self, now: float):
@@ -410,7 +411,7 @@ class ControllerNode(Node):
             return
         state, t_state = self._state
         ref, t_ref = self._ref
-        limit = self.watchdog_periods * self.period_s
+        limit = self._watchdog_s
         reason = ''
         if now - t_state > limit:
             reason = f'watchdog: no fresh leg_state for {1e3 * (now - t_state):.1f} ms'
@@ -448,7 +449,7 @@ class ControllerNode(Node):
         if self.align_reference:
             # both stamped on the wall clock at their sampling instants (plant, trajectory)
             shift = _stamp_diff_s(state.header.stamp, ref.header.stamp)
-            if abs(shift) > self.watchdog_periods * self.period_s:
+            if abs(shift) > limit:
                 # fresh by receive time, yet sampled further apart than the watchdog allows:
                 # one of them is old (a replayed history) or the hosts' clocks disagree.
                 # Either way the pair is not a valid sample: safe output, say why.

@@ -14,8 +14,8 @@ Clock modes (read-only parameter ``clock_mode``):
   consumer can align the setpoint with a measurement stamped on the same clock (the
   controller node does).
 * ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): setpoint k is
-  at t_k = k * period, stamped t_k; on each clock tick at t = k * period it publishes every setpoint up to ``k + preview_steps`` not
-  yet published. The reference does not depend on the plant, so running ahead keeps
+  at t_k = k * period, stamped t_k; on each clock tick at t = k * period it publishes
+  every setpoint up to ``k + preview_steps`` not yet published. The reference does not depend on the plant, so running ahead keeps
   the trajectory and kinematics hops off the plant-controller critical path.
 
 The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when set,
