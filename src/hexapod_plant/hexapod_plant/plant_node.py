@@ -226,15 +226,20 @@ class PlantNode(Node):
         self.get_logger().info('exiting at the end of the run')
         self.context.try_shutdown()
 
+    def _window_stats(self, samples: list, prefix: str, percentiles: dict) -> None:
+        """Once ``samples`` (s) holds 500: ``/diagnostics`` ``{prefix}_{name}_ms`` for each
+        ``name: percentile`` of that window (100 = max), and a new window."""
+        if len(samples) >= 500:
+            ms = 1e3 * np.array(samples)
+            for name, q in percentiles.items():
+                self.diag.set(f'{prefix}_{name}_ms', round(float(np.percentile(ms, q)), 4))
+            samples.clear()
+
     def _record_latency(self, seq: int) -> None:
         sent = self._publish_ns.get(seq)
         if sent is not None:
             self._latency_s.append(1e-9 * (self.steady.now().nanoseconds - sent))
-            if len(self._latency_s) >= 500:
-                lat = np.array(self._latency_s)
-                self.diag.set('command_latency_p50_ms', round(1e3 * float(np.percentile(lat, 50)), 4))
-                self.diag.set('command_latency_p99_ms', round(1e3 * float(np.percentile(lat, 99)), 4))
-                self._latency_s.clear()
+            self._window_stats(self._latency_s, 'command_latency', {'p50': 50, 'p99': 99})
 
     # --- callbacks ---------------------------------------------------------------
     def _check_gate(self) -> None:
@@ -260,11 +265,7 @@ class PlantNode(Node):
             if reason:
                 self._refuse(kind, f'command {msg.sequence} refused: {reason}')
             self._offsets_s.append(self.hold.command(u, 1e-9 * self.steady.now().nanoseconds))
-            if len(self._offsets_s) >= 500:
-                off = np.array(self._offsets_s)
-                self.diag.set('command_offset_p50_ms', round(1e3 * float(np.percentile(off, 50)), 4))
-                self.diag.set('command_offset_max_ms', round(1e3 * float(off.max()), 4))
-                self._offsets_s.clear()
+            self._window_stats(self._offsets_s, 'command_offset', {'p50': 50, 'max': 100})
             return
         if self.k >= self.last_k:
             return   # the run is over: the answer to the last state is not integrated
@@ -284,10 +285,6 @@ class PlantNode(Node):
         if self.k >= self.last_k:
             return
         now_s = 1e-9 * self.steady.now().nanoseconds
-        inp = self.hold.inputs(now_s)
-        if inp.stale:
-            self.diag.increment('stale_steps')
-            self._refuse('stale', f'stale command ({1e3 * inp.age_s:.1f} ms old)')
         # Simulated time keeps to the wall clock, as the rig's physics does: after a late
         # tick (a loaded machine) the periods that are due are integrated at once, with
         # the newest command held, and only the last state is published (the controller
@@ -301,11 +298,19 @@ class PlantNode(Node):
             self.diag.increment('lost_periods', behind - self.max_catch_up)
         if extra:
             self.diag.increment('caught_up_periods', extra)
-        self._advance(None, inp.schedule, publish=extra == 0)
-        for i in range(extra):
-            if self.k >= self.last_k:
+        for i in range(1 + extra):
+            if i and self.k >= self.last_k:
                 break
-            self._advance(None, self.hold.inputs(now_s).schedule, publish=i == extra - 1)
+            self._advance(None, self._period_schedule(now_s), publish=i == extra)
+
+    def _period_schedule(self, now_s: float) -> list:
+        """The realtime inputs of the period that closes at ``now_s``; a stale one is
+        counted and logged (u = 0 throughout)."""
+        inp = self.hold.inputs(now_s)
+        if inp.stale:
+            self.diag.increment('stale_steps')
+            self._refuse('stale', f'stale command ({1e3 * inp.age_s:.1f} ms old)')
+        return inp.schedule
 
 
 def main(args=None):
