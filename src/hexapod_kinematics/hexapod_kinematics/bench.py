@@ -143,17 +143,23 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
     ts = np.arange(1, int(round(traj_s / DT_S)) + 1) * DT_S
     traj_truth = np.array([tr.evaluate(t)[0] for t in ts])
     traj_q = np.array([inverse_kinematics(geom, X) for X in traj_truth])
-    prev = tr.evaluate(0.0)[0]
-    t_traj, it_traj, traj_fail = [], [], 0
-    for q, X in zip(traj_q, traj_truth):
-        t0 = time.perf_counter_ns()
-        r = forward_kinematics(geom, q, prev)
-        t1 = time.perf_counter_ns()
-        t_traj.append(t1 - t0)
-        it_traj.append(r.iterations)
-        if not r.success or np.abs(r.pose - X).max() > 1e-9:
-            traj_fail += 1
-        prev = r.pose if r.success else X
+    def track(solve):
+        """solve(q, guess) along the trajectory, the previous solution as the guess:
+        times (ns), iterations, failures."""
+        prev = tr.evaluate(0.0)[0]
+        times, its, fails = [], [], 0
+        for q, X in zip(traj_q, traj_truth):
+            t0 = time.perf_counter_ns()
+            r = solve(q, prev)
+            t1 = time.perf_counter_ns()
+            times.append(t1 - t0)
+            its.append(r.iterations)
+            if not r.success or np.abs(r.pose - X).max() > 1e-9:
+                fails += 1
+            prev = r.pose if r.success else X
+        return times, its, fails
+
+    t_traj, it_traj, traj_fail = track(lambda q, guess: forward_kinematics(geom, q, guess))
     tmed, tp99 = _percentiles(t_traj)
 
     # Same trajectory, stateful solver (warm-up on the first 200 samples, then reset).
@@ -162,17 +168,7 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
     for q, X in zip(traj_q[:200], traj_truth[:200]):
         prev = solver.solve(q, prev).pose
     solver.reset()
-    prev = tr.evaluate(0.0)[0]
-    t_st, it_st, st_fail = [], [], 0
-    for q, X in zip(traj_q, traj_truth):
-        t0 = time.perf_counter_ns()
-        r = solver.solve(q, prev)
-        t1 = time.perf_counter_ns()
-        t_st.append(t1 - t0)
-        it_st.append(r.iterations)
-        if not r.success or np.abs(r.pose - X).max() > 1e-9:
-            st_fail += 1
-        prev = r.pose if r.success else X
+    t_st, it_st, st_fail = track(solver.solve)
     smed_st, sp99_st = _percentiles(t_st)
     traj_prev = np.vstack([tr.evaluate(0.0)[0], traj_truth[:-1]])
     t_sp_traj, _, _, _ = _run_scipy(geom, traj_q, traj_prev, traj_truth, root)
