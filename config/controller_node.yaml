@@ -13,4 +13,6 @@ controller_node:
     # mode: ncfs                 # dynamic: ncfs | ncfo | pid (bumpless switch)
     switch_blend_s: 0.05         # dynamic: blend into ncfs/ncfo after a switch or a safe state (s)
     watchdog_periods: 3          # read-only, realtime: safe state after this many periods without fresh data
+    realtime:
+      delay_compensation: true   # dynamic: NCFS/NCFO predict over the estimated sample-to-command delay
     # controllers_file: /path/to/controllers.yaml   # read-only; default: the workspace's config/controllers.yaml

@@ -531,6 +531,60 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     assert 'clocks not synchronised' in log.read_text()
 
 
+def test_realtime_estimates_the_command_delay_and_compensation_toggles(controller):
+    """realtime NCFS fed samples stamped at publication (as the plant stamps them): the
+    node's sample-to-command delay estimate reaches /diagnostics and agrees with the
+    round trip this test measures (stamp -> command received here); the dynamic
+    realtime.delay_compensation switches it off and on; a wrong type is refused."""
+    from hexapod_msgs.msg import ValveCommand
+    from hexapod_ros import topics
+
+    h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=ncfs')
+    st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
+              F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
+    rf = dict(stroke=np.full((1, 6), 0.25), vel=np.zeros((1, 6)), acc=np.zeros((1, 6)), jerk=np.zeros((1, 6)))
+    sent = {}
+    state = {'k': 0}
+
+    def tick():
+        k = state['k'] = state['k'] + 1
+        ns = time.time_ns()
+        r = _ref_msg(0, rf)
+        r.header.stamp.sec, r.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        h.ref_pub.publish(r)
+        m = _state_msg(0, st, stamp_ns=time.time_ns())
+        m.sequence = k
+        sent[k] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        h.ls_pub.publish(m)
+
+    round_trip = []
+    h.node.create_subscription(
+        ValveCommand, topics.VALVE_COMMAND,
+        lambda c: round_trip.append(1e-9 * (time.time_ns() - sent[c.sequence])) if c.sequence in sent else None,
+        10)
+    h.node.create_timer(DT, tick)
+
+    def estimate():
+        vals = [_diag_value(d, 'command_delay_estimate_ms') for d in h.diags[-1:]]
+        return float(vals[0]) if vals and vals[0] is not None else 0.0
+
+    h.wait(lambda: estimate() > 0.0, timeout_s=10.0, what='a delay estimate in the diagnostics')
+    est_ms, rt_ms = estimate(), 1e3 * float(np.median(round_trip))
+    print(f'delay estimate {est_ms:.3f} ms, round trip measured by the test {rt_ms:.3f} ms '
+          f'({len(round_trip)} commands)')
+    assert 0.0 < est_ms < 2.0
+    assert 0.25 * rt_ms < est_ms < 4.0 * rt_ms, (est_ms, rt_ms)
+    assert _diag_value(h.diags[-1], 'delay_compensation') == 'True'
+    assert h.set_param('realtime.delay_compensation', False).successful
+    assert not h.set_param('realtime.delay_compensation', 'yes').successful
+    n = len(h.diags)
+    h.wait(lambda: len(h.diags) > n, timeout_s=5.0, what='diagnostics after the switch')
+    assert _diag_value(h.diags[-1], 'delay_compensation') == 'False'
+    assert h.set_param('realtime.delay_compensation', True).successful
+    assert 'delay compensation off' in log.read_text()
+    assert proc.poll() is None
+
+
 def _diag_value(arr, key):
     for st in arr.status:
         for kv in st.values:

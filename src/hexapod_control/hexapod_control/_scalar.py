@@ -170,7 +170,7 @@ def step(ctl, t_s: float, dt: float, sensors, ref):
     th = ctl.theta_hat.tolist()
     lam, k, phi_b, umax = gains.lambda_1_s, gains.switching_gain_m_s3, gains.boundary_layer_m_s2, gains.u_max_v
     lam2, lamsq = 2.0 * lam, lam * lam
-    lead = gains.velocity_lead_s
+    lead = gains.velocity_lead_s + ctl.command_delay_s
     lead_ref = gains.velocity_lead_source != "measured"
     cl = gains.cavitation_clamp_pa if gains.cavitation_clamp_pa > 0.0 else None
     floor = gains.dp_floor_pa

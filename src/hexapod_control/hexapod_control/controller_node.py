@@ -29,6 +29,13 @@ Clock modes (``clock_mode``, read-only):
   synchronised, or old data) give the safe output, counted in
   ``reference_stamp_mismatch``.  Realtime subscriptions are VOLATILE
   (``REALTIME_INPUT_QOS``): a late-matched publisher's history is not replayed.
+  ``realtime.delay_compensation`` (default true, dynamic): the sliding-mode laws
+  predict the cancelled hydraulic term over the loop's sample-to-command delay
+  (:meth:`Supervisor.set_command_delay`), estimated by
+  :class:`.loop_timing.CommandDelayEstimator` from the sample stamps and this node's
+  receive and publish times (the return hop taken equal to the inbound one); the
+  estimate is in ``/diagnostics`` (``command_delay_estimate_ms``) beside the plant's
+  measured ``command_offset_p50_ms``.
 * ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
   LegState.  On LegState ``k`` the node waits for LegReference ``k`` (references are
   buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
@@ -102,7 +109,7 @@ from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
 
 from .interface import LegReference, LegSensors
-from .loop_timing import LoopTimer, RollingStats
+from .loop_timing import CommandDelayEstimator, LoopTimer, RollingStats
 from .mode_switch import MODES, ReferenceBuffer, Supervisor, build_controllers
 from .node_config import DYNAMIC_SECTIONS, SECTIONS, build_section, choices, flatten, parameter_range
 from .params import ControllerConfig, load_controller_config
@@ -181,6 +188,10 @@ class ControllerNode(Node):
             self, 'realtime.align_reference', True,
             'realtime: move the newest LegReference to the LegState\'s stamp by its own derivatives '
             '(both wall-clock stamps; at most watchdog_periods periods).', read_only=True)
+        self.delay_compensation = declare(
+            self, 'realtime.delay_compensation', True,
+            'realtime: NCFS/NCFO predict the cancelled hydraulic term over the estimated '
+            'sample-to-command delay (diagnostics: command_delay_estimate_ms).')
         self.trigger = declare(self, 'realtime.trigger', 'sample',
                                'realtime: step on each LegState as it arrives (sample) or on a '
                                'wall-clock timer with the newest one (timer).', read_only=True,
@@ -237,6 +248,7 @@ class ControllerNode(Node):
         self.sup = Supervisor(build_controllers(self.config, geom), mode, self.period_s, blend_s)
         self.loop_timer = LoopTimer(self.period_s, period_overruns=self.clock_mode == 'realtime')
         self.latency = RollingStats()
+        self.delay = CommandDelayEstimator(self.period_s) if self.clock_mode == 'realtime' else None
         self.diag = _Diagnostics(self, 'controller', self._refresh_diagnostics)
         for key in ('steps', 'safe_steps', 'rejected_inputs', 'watchdog_trips', 'references_missing',
                     'reference_stamp_mismatch',
@@ -258,6 +270,7 @@ class ControllerNode(Node):
         self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, in_qos)
 
         self._state = None            # realtime: (msg, receive time)
+        self._state_wall_ns = 0       # realtime: its receive time on the stamps' clock
         self._ref = None
         self._watchdog_reason = ''
         self._safe_reason = ''
@@ -315,6 +328,9 @@ class ControllerNode(Node):
             elif p.name == 'switch_blend_s':
                 if not (isinstance(p.value, float) and math.isfinite(p.value) and p.value >= 0.0):
                     return reject('switch_blend_s must be a finite float >= 0 (s)')
+            elif p.name == 'realtime.delay_compensation':
+                if not isinstance(p.value, bool):
+                    return reject('realtime.delay_compensation must be a bool')
             elif p.name == 'use_sim_time':
                 if bool(p.value) != (self.clock_mode == 'lockstep'):
                     return reject(f'use_sim_time must stay {self.clock_mode == "lockstep"} '
@@ -342,6 +358,11 @@ class ControllerNode(Node):
                     self._publish_run_info(p.value)
             elif p.name == 'switch_blend_s':
                 self.sup.set_blend(p.value)
+            elif p.name == 'realtime.delay_compensation':
+                self.delay_compensation = p.value
+                if self.delay is not None:
+                    self.sup.set_command_delay(self.delay.estimate_s if p.value else 0.0)
+                    self.get_logger().info(f'delay compensation {"on" if p.value else "off"}')
             else:
                 section, _, key = p.name.partition('.')
                 if section in DYNAMIC_SECTIONS and key in self._flat.get(section, {}):
@@ -357,6 +378,7 @@ class ControllerNode(Node):
         now = time.perf_counter()
         if self.clock_mode == 'realtime':
             self._state = (msg, now)
+            self._state_wall_ns = time.time_ns()
             if self.trigger == 'sample':
                 self._realtime_step(now)
             return
@@ -501,6 +523,8 @@ class ControllerNode(Node):
         t_pub = time.perf_counter()
         if not stale:
             self.latency.add(t_pub - t_recv)
+            if self.delay is not None and not so.safe_state:
+                self._update_delay(state.header.stamp)
         timing = self.loop_timer.stop(t_pub)
 
         out = so.output
@@ -524,12 +548,24 @@ class ControllerNode(Node):
         st.overruns = self.loop_timer.overruns
         self.status_pub.publish(st)
 
+    def _update_delay(self, stamp) -> None:
+        """Feed the delay estimator (stamps are wall-clock sampling instants in realtime);
+        a new estimate goes to the laws when compensation is on."""
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        if self.delay.add(1e-9 * (self._state_wall_ns - stamp_ns), 1e-9 * (time.time_ns() - stamp_ns)) \
+                and self.delay_compensation:
+            self.sup.set_command_delay(self.delay.estimate_s)
+
     def _refresh_diagnostics(self):
         for k, v in self.loop_timer.summary().items():
             self.diag.set(k, v)
         for k, v in self.latency.summary('latency', 1e3, '_ms').items():
             self.diag.set(k, v)
         self.diag.set('active_mode', self.sup.mode)
+        if self.delay is not None:
+            self.diag.set('command_delay_estimate_ms', round(1e3 * self.delay.estimate_s, 4))
+            self.diag.set('delay_compensation', self.delay_compensation)
+            self.diag.set('delay_samples_rejected', self.delay.rejected)
         self.diag.set('safe_state', bool(self._safe_reason))
         if self.clock_mode == 'lockstep':
             self.diag.set('pending_leg_states', len(self._pending))

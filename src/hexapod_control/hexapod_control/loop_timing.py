@@ -7,6 +7,8 @@ a step whose period exceeds ``overrun_factor`` (1.5) times the nominal period, o
 whose compute time exceeds the nominal period (the step could not have finished in
 its slot).  ``period_overruns=False`` counts only the latter: in lockstep the period is
 set by the plant, not by this loop.  :class:`RollingStats` is the window itself (also used for latencies).
+:class:`CommandDelayEstimator` estimates a realtime loop's sample-to-command delay from
+its own timestamps (for the law's delay compensation).
 
 Times are seconds; the caller supplies them (``time.perf_counter()`` or
 ``time.monotonic()``), which keeps this module deterministic under test.
@@ -14,6 +16,7 @@ Times are seconds; the caller supplies them (``time.perf_counter()`` or
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass
 
@@ -111,3 +114,69 @@ class LoopTimer:
         out.update(self.period.summary('period', 1e3, '_ms'))
         out.update(self.compute.summary('compute', 1e3, '_ms'))
         return out
+
+
+class CommandDelayEstimator:
+    """Sample-to-command delay of a realtime loop, from the controller's own clock.
+
+    The command computed from the sample stamped ``t_k`` reaches the valves at
+    ``t_k + d`` with ``d = h_in + c + h_out``: the inbound transport ``h_in`` (stamp to
+    receipt), the compute time ``c`` (receipt to publication) and the return transport
+    ``h_out``, which the controller cannot see.  Estimate:
+    ``d = median(publish - stamp) + median(receive - stamp)``, i.e. ``h_out`` taken
+    equal to ``h_in`` (the same DDS path, the same message size order; the bench
+    compares the estimate with the plant's measured arrival offsets).
+
+    The medians are taken over consecutive blocks of ``window`` samples (the estimate
+    changes once per block, cheap and steady); a sample whose ``receive - stamp`` or
+    ``publish - stamp`` is negative or not below the period (clocks not synchronised,
+    an old sample) is not used and is counted in :attr:`rejected`.
+
+    Parameters
+    ----------
+    period_s : float
+        Control period (s), > 0.
+    window : int
+        Samples per block, >= 1.
+
+    Attributes
+    ----------
+    estimate_s : float
+        The current estimate (s), in ``[0, period_s)``; 0 until the first block is full.
+    rejected : int
+    """
+
+    def __init__(self, period_s: float, window: int = 50) -> None:
+        if not (math.isfinite(period_s) and period_s > 0.0):
+            raise ValueError(f'period_s must be finite and > 0, got {period_s}')
+        if not (isinstance(window, int) and window >= 1):
+            raise ValueError(f'window must be an int >= 1, got {window!r}')
+        self.period_s = float(period_s)
+        self.window = window
+        self.estimate_s = 0.0
+        self.rejected = 0
+        self._receive: list[float] = []
+        self._publish: list[float] = []
+
+    def reset(self) -> None:
+        """Forget the samples and the estimate (back to 0)."""
+        self.estimate_s = 0.0
+        self._receive.clear()
+        self._publish.clear()
+
+    def add(self, receive_after_stamp_s: float, publish_after_stamp_s: float) -> bool:
+        """One answered sample: its receipt and its command's publication, each measured
+        from the sample's stamp (s). Returns True when the estimate was updated."""
+        h_in, out = float(receive_after_stamp_s), float(publish_after_stamp_s)
+        if not (0.0 <= h_in <= out < self.period_s):   # NaN fails too
+            self.rejected += 1
+            return False
+        self._receive.append(h_in)
+        self._publish.append(out)
+        if len(self._receive) < self.window:
+            return False
+        d = statistics.median(self._publish) + statistics.median(self._receive)
+        self._receive.clear()
+        self._publish.clear()
+        self.estimate_s = min(d, 0.999 * self.period_s)
+        return True

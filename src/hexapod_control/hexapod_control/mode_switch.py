@@ -174,6 +174,15 @@ class Supervisor:
     def blend_steps(self) -> int:
         return int(round(self.blend_s / self.period_s))
 
+    def set_command_delay(self, delay_s: float) -> None:
+        """The loop's sample-to-command delay (s) for every controller that predicts over
+        it (the sliding-mode laws' ``set_command_delay``; the PID has none). Immediate:
+        call it between steps. ``ValueError`` for a non-finite or out-of-range value."""
+        for ctl in self.controllers.values():
+            setter = getattr(ctl, 'set_command_delay', None)
+            if setter is not None:
+                setter(delay_s)
+
     def request_mode(self, mode: str) -> None:
         if mode not in MODES:
             raise ValueError(f'mode {mode!r}: must be one of {", ".join(MODES)}')

@@ -261,7 +261,8 @@ class _Progress:
 
 def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = None, seed: int | None = None,
                  progress: bool = False, *, hook: Callable | None = None, timing: dict | None = None,
-                 sensors_fn: Callable | None = None, controller_obj=None, command_delay_s: float = 0.0):
+                 sensors_fn: Callable | None = None, controller_obj=None, command_delay_s: float = 0.0,
+                 compensate_delay: bool = False):
     """Run one closed loop; returns ``(RunRecord, wall_time_s)``.
 
     Parameters
@@ -282,6 +283,10 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         Sample-to-command delay in ``[0, control_period_s)`` (s): ``u_k`` holds from
         ``t_k + command_delay_s``, ``u_{k-1}`` until then (what the realtime graph does:
         transport plus compute time; 0, the default, is the lockstep graph's ZOH).
+    compensate_delay : bool
+        Tell the controller the delay (``set_command_delay``, the sliding-mode laws: the
+        realtime controller node's ``realtime.delay_compensation`` with a perfect
+        estimate); the PID has nothing to compensate and ignores it.
     hook : callable, optional
         ``hook(k, t_k, meas, sensors, ref, out, plant)`` after the controller step
         (before ``plant.step``); for diagnostics and tests.
@@ -319,6 +324,8 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     traj = hk.make_trajectory(dict(sc["trajectory"]))
     refgen = LegReferenceGenerator(geom, stroke_margin_m=0.0)
     ctl = build_controller(law, cfg, geom) if controller_obj is None else controller_obj
+    if compensate_delay and hasattr(ctl, "set_command_delay"):
+        ctl.set_command_delay(delay)
     q0 = geom.q0_m
 
     meas0 = plant.measure()
@@ -410,7 +417,8 @@ def _run_one(sc, name, args, out_dir: pathlib.Path):
     from .figures import write_figures
     from .results import compute_metrics, save_npz
     rec, wall = run_scenario(sc, name, args.duration, args.seed, progress=not args.quiet,
-                             command_delay_s=1e-3 * args.command_delay_ms)
+                             command_delay_s=1e-3 * args.command_delay_ms,
+                             compensate_delay=args.compensate_delay)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = compute_metrics(rec, wall)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
@@ -431,6 +439,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument("--command-delay-ms", type=float, default=0.0,
                     help="sample-to-command delay, as in the realtime graph (ms, below the period)")
+    ap.add_argument("--compensate-delay", action="store_true",
+                    help="the sliding-mode laws predict over that delay (the realtime controller node's "
+                         "realtime.delay_compensation)")
     args = ap.parse_args(argv)
     try:
         sc = load_scenario(args.scenario)

@@ -50,6 +50,10 @@ the measurements that motivated them):
 * ``SlidingModeParams.velocity_lead_s``: the cancelled ``theta_hat1 phi1 x2`` uses
   ``x2 + T_lead a`` (``a`` the reference acceleration by default): ``T_lead = dt/2``
   is the mid-point of the zero-order hold (plus the valve lag on a real valve).
+* :meth:`_SlidingModeController.set_command_delay`: a known sample-to-command delay
+  ``d`` (a realtime loop: transport and compute) moves the interval the command acts
+  over to ``[t_k + d, t_{k+1} + d)``, so the lead becomes ``T_lead + d`` (0 by
+  default: the lockstep loop's command acts from the sample).
 * ``SlidingModeParams.cavitation_clamp_pa``: a chamber at the anti-cavitation limit
   drops out of the regressors (:func:`~hexapod_control.hydraulics.regressors`).
 * ``AdaptationParams.theta_before_start``: the estimate before ``start_time_s``; the
@@ -61,6 +65,7 @@ previous ``theta_hat`` -> adaptation update with the applied ``u``.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -272,6 +277,28 @@ class _SlidingModeController:
         self._switched_on = False
         self.last_u = np.zeros(6)
         self._last_raw_acceleration = np.zeros(6)
+        self.command_delay_s = 0.0
+
+    def set_command_delay(self, delay_s: float) -> None:
+        """Sample-to-command delay ``d`` (s) of the loop this controller runs in.
+
+        The command computed from the sample at ``t_k`` acts over ``[t_k + d, t_{k+1} + d)``;
+        the cancelled ``theta_hat1 phi1 x2`` is predicted ``velocity_lead_s + d`` ahead
+        (the mid-point of that interval with ``velocity_lead_s = dt/2``).  Kept across
+        :meth:`reset`, hand-overs and gain updates (it describes the loop, not the law).
+
+        Parameters
+        ----------
+        delay_s : float
+            Finite, in ``[0, 1]`` s; anything else raises ``ValueError``.
+        """
+        try:
+            d = float(delay_s)
+        except (TypeError, ValueError):
+            d = math.nan
+        if not (math.isfinite(d) and 0.0 <= d <= 1.0):
+            raise ValueError(f"command_delay_s must be finite and in [0, 1] s, got {delay_s!r}")
+        self.command_delay_s = d
 
     def _initial_theta(self) -> np.ndarray:
         ad = self.params.adaptation
@@ -354,7 +381,7 @@ class _SlidingModeController:
                 self.theta_hat = np.tile(ad.theta_hat0, (6, 1))
         if sensors.stroke_acceleration_m_s2 is not None:
             x_L_dd = clip(sensors.stroke_acceleration_m_s2)
-        lead = self.params.velocity_lead_s
+        lead = self.params.velocity_lead_s + self.command_delay_s
         x2c = None
         if lead > 0.0:
             a_lead = x_L_dd if self.params.velocity_lead_source == "measured" else ref.acceleration_m_s2
