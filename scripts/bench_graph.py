@@ -14,7 +14,11 @@ Measured in the same run, side by side:
   executor in its own process; and the tracking error (max/p99 over legs and steps of
   ControllerStatus.tracking_error_m, after a 2.5 s warm-up past the start ramp) beside
   the offline simulator's (= the lockstep graph's) over the same span of the scenario.
-  ``--realtime-controller`` picks the law (default ncfs).
+  ``--realtime-controller`` picks the law (default ncfs).  Beside the measured
+  sample-to-command delay (the plant's command arrival offsets, p50) the controller's
+  own estimate of it, which the sliding-mode laws compensate
+  (``realtime.delay_compensation``; ``--no-delay-compensation`` switches it off
+  through the parameter service before the measurement, for comparison).
 
 Targets (issue 5): lockstep >= 3x real time; latency p99 <= 0.5 ms on an idle machine;
 realtime at 500 Hz within 1 %, under 1 % overruns, tracking error within 2x lockstep.
@@ -191,9 +195,10 @@ def offline(duration_s: float, controller: str = 'ncfs') -> dict:
             'leg_error_max_mm': 1e3 * float(err.max()), 'leg_error_p99_mm': 1e3 * float(np.percentile(err, 99))}
 
 
-def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs') -> dict:
-    """Run the realtime graph and collect ControllerStatus timing, tracking error and plant
-    latency."""
+def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs',
+                   delay_compensation: bool = True) -> dict:
+    """Run the realtime graph and collect ControllerStatus timing, tracking error, plant
+    latency and arrival offsets, and the controller's delay estimate."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
@@ -208,7 +213,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                             env=env, start_new_session=True)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    status, lat50, lat99 = [], [], []
+    status, lat50, lat99, offset50, estimate = [], [], [], [], []
     try:
         node = rclpy.create_node('bench_listener', context=ctx)
         node.create_subscription(ControllerStatus, '/hexapod/controller/status',
@@ -224,16 +229,37 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                     if 'command_latency_p50_ms' in kv:
                         lat50.append(float(kv['command_latency_p50_ms']))
                         lat99.append(float(kv['command_latency_p99_ms']))
+                    if 'command_offset_p50_ms' in kv:
+                        offset50.append(float(kv['command_offset_p50_ms']))
+                elif 'controller' in st.name:
+                    kv = {v.key: v.value for v in st.values}
+                    if 'command_delay_estimate_ms' in kv:
+                        estimate.append([float(kv[k]) for k in ('command_delay_estimate_ms',
+                                                                'sample_to_receive_p50_ms',
+                                                                'sample_to_publish_p50_ms')])
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
         from rclpy.executors import SingleThreadedExecutor
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         deadline = time.monotonic() + 60
+        if not delay_compensation:
+            from rclpy.parameter import Parameter
+            from rclpy.parameter_client import AsyncParameterClient
+            client = AsyncParameterClient(node, '/controller_node')
+            while not client.services_are_ready():
+                ex.spin_once(timeout_sec=0.05)
+                if time.monotonic() > deadline:
+                    raise RuntimeError('controller_node parameter service not up')
+            fut = client.set_parameters([Parameter('realtime.delay_compensation', value=False)])
+            ex.spin_until_future_complete(fut, timeout_sec=10.0)
+            if not (fut.done() and fut.result().results[0].successful):
+                raise RuntimeError('could not switch the delay compensation off')
         while len(status) < WARMUP_S / 0.002:   # warm-up: the graph is up and past the ramp
             ex.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline:
                 raise RuntimeError('realtime graph never produced controller status')
-        status.clear(); lat50.clear(); lat99.clear()
+        for series in (status, lat50, lat99, offset50, estimate):
+            series.clear()
         t_end = time.monotonic() + duration_s
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
@@ -257,7 +283,12 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             'leg_error_max_mm': 1e3 * float(a[a[:, 3] == 0, 4].max()),
             'leg_error_p99_mm': 1e3 * float(np.percentile(a[a[:, 3] == 0, 4], 99)),
             'sensor_to_command_latency_p50_ms': float(np.median(lat50)) if lat50 else None,
-            'sensor_to_command_latency_p99_ms': float(np.median(lat99)) if lat99 else None}
+            'sensor_to_command_latency_p99_ms': float(np.median(lat99)) if lat99 else None,
+            'command_arrival_offset_p50_ms': float(np.median(offset50)) if offset50 else None,
+            'controller_delay_estimate_ms': float(np.median([e[0] for e in estimate])) if estimate else None,
+            'controller_sample_to_receive_p50_ms': float(np.median([e[1] for e in estimate])) if estimate else None,
+            'controller_sample_to_publish_p50_ms': float(np.median([e[2] for e in estimate])) if estimate else None,
+            'delay_compensation': delay_compensation}
 
 
 def main(argv=None) -> int:
@@ -266,6 +297,8 @@ def main(argv=None) -> int:
     ap.add_argument('--realtime-s', type=float, default=20.0)
     ap.add_argument('--domain', type=int, default=77)
     ap.add_argument('--realtime-controller', default='ncfs', choices=('ncfs', 'ncfo', 'pid'))
+    ap.add_argument('--no-delay-compensation', action='store_true',
+                    help='realtime: the controller does not compensate its sample-to-command delay')
     args = ap.parse_args(argv)
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
     result = {'bench': 'graph', 'machine_cpus': os.cpu_count(),
@@ -277,7 +310,8 @@ def main(argv=None) -> int:
     result['offline_realtime_window'] = offline(args.realtime_s, rc)
     result['bare_timer_events'] = bare_timer(args.domain, 'events')
     result['bare_timer_single'] = bare_timer(args.domain, 'single')
-    result['realtime_graph'] = graph_realtime(args.domain, args.realtime_s, work, rc)
+    result['realtime_graph'] = graph_realtime(args.domain, args.realtime_s, work, rc,
+                                              not args.no_delay_compensation)
     rt = result['realtime_graph']
     rt['leg_error_max_vs_lockstep'] = rt['leg_error_max_mm'] / result['offline_realtime_window']['leg_error_max_mm']
     result['targets'] = {

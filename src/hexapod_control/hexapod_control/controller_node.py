@@ -564,6 +564,8 @@ class ControllerNode(Node):
         self.diag.set('active_mode', self.sup.mode)
         if self.delay is not None:
             self.diag.set('command_delay_estimate_ms', round(1e3 * self.delay.estimate_s, 4))
+            self.diag.set('sample_to_receive_p50_ms', round(1e3 * self.delay.inbound_s, 4))
+            self.diag.set('sample_to_publish_p50_ms', round(1e3 * self.delay.sample_to_publish_s, 4))
             self.diag.set('delay_compensation', self.delay_compensation)
             self.diag.set('delay_samples_rejected', self.delay.rejected)
         self.diag.set('safe_state', bool(self._safe_reason))

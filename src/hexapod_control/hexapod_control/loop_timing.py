@@ -143,6 +143,9 @@ class CommandDelayEstimator:
     ----------
     estimate_s : float
         The current estimate (s), in ``[0, period_s)``; 0 until the first block is full.
+    inbound_s, sample_to_publish_s : float
+        The last block's medians of ``receive - stamp`` and ``publish - stamp`` (s); NaN
+        before the first block.
     rejected : int
     """
 
@@ -154,6 +157,7 @@ class CommandDelayEstimator:
         self.period_s = float(period_s)
         self.window = window
         self.estimate_s = 0.0
+        self.inbound_s = self.sample_to_publish_s = math.nan
         self.rejected = 0
         self._receive: list[float] = []
         self._publish: list[float] = []
@@ -161,6 +165,7 @@ class CommandDelayEstimator:
     def reset(self) -> None:
         """Forget the samples and the estimate (back to 0)."""
         self.estimate_s = 0.0
+        self.inbound_s = self.sample_to_publish_s = math.nan
         self._receive.clear()
         self._publish.clear()
 
@@ -175,8 +180,9 @@ class CommandDelayEstimator:
         self._publish.append(out)
         if len(self._receive) < self.window:
             return False
-        d = statistics.median(self._publish) + statistics.median(self._receive)
+        self.inbound_s = statistics.median(self._receive)
+        self.sample_to_publish_s = statistics.median(self._publish)
         self._receive.clear()
         self._publish.clear()
-        self.estimate_s = min(d, 0.999 * self.period_s)
+        self.estimate_s = min(self.sample_to_publish_s + self.inbound_s, 0.999 * self.period_s)
         return True

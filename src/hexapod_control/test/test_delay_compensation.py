@@ -113,6 +113,7 @@ def test_estimator_is_the_median_publish_plus_median_receive_per_block():
     updates = [est.add(r, p) for r, p in zip(rx, pub)]
     assert updates == [False] * 4 + [True]
     assert est.estimate_s == pytest.approx(np.median(pub) + np.median(rx), rel=1e-12)
+    assert (est.inbound_s, est.sample_to_publish_s) == (np.median(rx), np.median(pub))
     first = est.estimate_s
     for _ in range(4):                        # the next block is not complete: unchanged
         assert not est.add(2e-4, 9e-4)
@@ -134,7 +135,7 @@ def test_estimator_clamps_below_the_period_and_resets():
     assert est.add(1.5e-3, 1.9e-3)          # 3.4 ms: the command lands in the next period
     assert est.estimate_s == pytest.approx(0.999 * 0.002)
     est.reset()
-    assert est.estimate_s == 0.0
+    assert est.estimate_s == 0.0 and math.isnan(est.inbound_s)
 
 
 @pytest.mark.parametrize("kw", [dict(period_s=0.0), dict(period_s=math.nan), dict(period_s=0.002, window=0),

@@ -177,8 +177,6 @@ class PlantNode(Node):
         msg = LegState()
         if self.mode == 'lockstep':
             set_stamp(msg.header.stamp, t)
-        else:
-            msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = 'base'
         msg.sequence = k
         msg.stroke_m = m.leg_length_m - self.q0
@@ -186,6 +184,10 @@ class PlantNode(Node):
         msg.rod_pressure_pa = m.rod_pressure_pa
         msg.load_force_n = m.load_force_n
         msg.supply_pressure_pa = float(m.supply_pressure_pa)
+        if self.mode != 'lockstep':
+            # the wall-clock stamp and the period origin of the command hold: one instant,
+            # just before the publication (a consumer measures its delay from the stamp)
+            msg.header.stamp = self.get_clock().now().to_msg()
         self._publish_ns[k] = now_ns = self.steady.now().nanoseconds
         self.hold.period_started(1e-9 * now_ns)
         if len(self._publish_ns) > 1000:
