@@ -11,7 +11,8 @@ Measured in the same run, side by side:
   ControllerStatus), the sensor-to-command latency p50/p99 (LegState publish at the
   plant -> ValveCommand arrival at the plant, steady clock, from the plant's
   diagnostics), beside a bare rclpy 500 Hz timer's period error under the same
-  executor in its own process; and the tracking error (max/p99 over legs and steps of
+  executor in its own process and the bare transport of the two hops (the paced
+  ping-pong's inbound + return p50: the latency with a controller that takes no time); and the tracking error (max/p99 over legs and steps of
   ControllerStatus.tracking_error_m, after a 2.5 s warm-up past the start ramp) beside
   the offline simulator's (= the lockstep graph's) over the same span of the scenario.
   ``--realtime-controller`` picks the law (default ncfs).  Beside the measured
@@ -52,6 +53,7 @@ def _child_env(domain: int) -> dict:
 # Bare rclpy floors
 # ---------------------------------------------------------------------------------
 _ECHO = r'''
+import time
 import rclpy
 from hexapod_msgs.msg import LegState, ValveCommand
 from hexapod_ros.qos import STEP_QOS
@@ -61,7 +63,10 @@ rclpy.init()
 node = rclpy.create_node('bench_echo')
 pub = node.create_publisher(ValveCommand, '/bench/cmd', STEP_QOS)
 def cb(m):
-    c = ValveCommand(); c.sequence = m.sequence; pub.publish(c)
+    # stamp = the LegState's arrival here (wall clock), so the sender splits the round trip
+    c = ValveCommand(); c.sequence = m.sequence
+    c.header.stamp.sec, c.header.stamp.nanosec = divmod(time.time_ns(), 1_000_000_000)
+    pub.publish(c)
 node.create_subscription(LegState, '/bench/state', cb, STEP_QOS)
 ex = make_executor('events'); ex.add_node(node)
 try:
@@ -92,8 +97,11 @@ print(json.dumps({'p50_ms': 1e3 * float(np.percentile(err, 50)), 'p99_ms': 1e3 *
 '''
 
 
-def ping_pong_floor(domain: int, n: int = 3000) -> dict:
-    """Round trips per second between two rclpy processes (EventsExecutor both sides)."""
+def ping_pong_floor(domain: int, n: int = 3000, paced_n: int = 2500) -> dict:
+    """Round trips per second between two rclpy processes (EventsExecutor both sides),
+    back to back; then the same exchange paced at 500 Hz by a timer with full-size
+    LegStates stamped at publication, split into the inbound (LegState) and the return
+    (ValveCommand) hop on the wall clock: the realtime latency's transport floor."""
     import rclpy
     from rclpy.context import Context
 
@@ -127,10 +135,12 @@ def ping_pong_floor(domain: int, n: int = 3000) -> dict:
                 ex.spin_once(timeout_sec=1.0)
             rtts.append(time.perf_counter() - t0)
         rtt = np.array(rtts[100:])
-        return {'round_trip_p50_ms': 1e3 * float(np.median(rtt)),
-                'round_trip_p99_ms': 1e3 * float(np.percentile(rtt, 99)),
-                'steps_per_s': float(1.0 / rtt.mean()),
-                'real_time_factor': float(1.0 / rtt.mean() * 0.002)}
+        result = {'round_trip_p50_ms': 1e3 * float(np.median(rtt)),
+                  'round_trip_p99_ms': 1e3 * float(np.percentile(rtt, 99)),
+                  'steps_per_s': float(1.0 / rtt.mean()),
+                  'real_time_factor': float(1.0 / rtt.mean() * 0.002)}
+        result.update(_paced_hops(ex, node, pub, paced_n))
+        return result
     finally:
         ctx.try_shutdown()
         echo.send_signal(signal.SIGINT)
@@ -138,6 +148,45 @@ def ping_pong_floor(domain: int, n: int = 3000) -> dict:
             echo.wait(timeout=10)
         except subprocess.TimeoutExpired:
             echo.kill()
+
+
+def _paced_hops(ex, node, pub, n: int) -> dict:
+    from rclpy.clock import Clock, ClockType
+
+    from hexapod_msgs.msg import LegState, ValveCommand
+    from hexapod_ros.qos import STEP_QOS
+
+    def ns_of(stamp):
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+    msg = LegState()
+    for name in ('stroke_m', 'cap_pressure_pa', 'rod_pressure_pa', 'load_force_n'):
+        setattr(msg, name, np.full(6, 1.0))
+    sent, hops = {}, []
+    k0 = 10_000_000            # above the back-to-back exchange's sequences
+
+    def tick():
+        k = k0 + len(sent)
+        msg.sequence = k
+        sent[k] = time.time_ns()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(sent[k], 1_000_000_000)
+        pub.publish(msg)
+
+    def on_reply(c):
+        if c.sequence in sent:
+            hops.append((ns_of(c.header.stamp) - sent[c.sequence], time.time_ns() - ns_of(c.header.stamp)))
+
+    node.create_subscription(ValveCommand, '/bench/cmd', on_reply, STEP_QOS)
+    timer = node.create_timer(0.002, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    deadline = time.monotonic() + 60
+    while len(hops) < n and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.1)
+    timer.cancel()
+    h = 1e-6 * np.array(hops[100:], dtype=float)
+    return {'paced_inbound_p50_ms': float(np.median(h[:, 0])),
+            'paced_inbound_p99_ms': float(np.percentile(h[:, 0], 99)),
+            'paced_return_p50_ms': float(np.median(h[:, 1])),
+            'paced_return_p99_ms': float(np.percentile(h[:, 1], 99))}
 
 
 def bare_timer(domain: int, executor: str, n: int = 5000) -> dict:
@@ -314,6 +363,8 @@ def main(argv=None) -> int:
                                               not args.no_delay_compensation)
     rt = result['realtime_graph']
     rt['leg_error_max_vs_lockstep'] = rt['leg_error_max_mm'] / result['offline_realtime_window']['leg_error_max_mm']
+    pp = result['ping_pong_floor']
+    rt['bare_transport_p50_ms'] = pp['paced_inbound_p50_ms'] + pp['paced_return_p50_ms']   # the latency's floor
     result['targets'] = {
         'lockstep_rtf_min': 3.0,
         'lockstep_rtf_met': result['lockstep_graph']['real_time_factor'] >= 3.0,

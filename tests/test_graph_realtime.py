@@ -6,7 +6,7 @@ One graph, several checks in sequence (starting a realtime graph costs seconds):
    and tracks. Timing is reported, not asserted tightly (machines here are shared
    and noisy; the precise figures are scripts/bench.sh graph's): the assertions are
    loose functional bounds, the measured numbers go to the test's output.
-2. ``mode`` switched (pid -> ncfs) through the parameter service: the valve commands change
+2. ``mode`` switched (ncfs -> pid) through the parameter service: the valve commands change
    controller without a jump; an invalid mode is refused with a reason.
 3. The watchdog: the plant process is stopped (SIGSTOP), the controller goes to its
    safe state and says why; the plant continues (SIGCONT), the controller resumes.
@@ -25,11 +25,10 @@ from hexapod_testing import REPO, spin_until
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
-# The graph starts with the PID and switches to NCFS. (Realtime NCFS on this 2-core
-# machine is much worse than in lockstep: the two nodes' unsynchronised timers add a
-# variable delay of one to two periods that the law's cancellation of the stiff
-# hydraulic term does not tolerate; README "Realtime" has the numbers.)
-START, SWITCH_TO = 'pid', 'ncfs'
+# The graph starts with NCFS, the paper's law (with its sample-to-command delay
+# compensated, realtime.delay_compensation), and switches to the PID. The blend into a
+# sliding-mode law is checked over DDS by tests/test_controller_node.py.
+START, SWITCH_TO = 'ncfs', 'pid'
 
 
 def _plant_pid(pgid: int) -> int:
@@ -149,13 +148,13 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         typical = du[max(0, k - 200):k - 1].max()
         print(f'[realtime] switch {START}->{SWITCH_TO}: |du| at switch {du[k - 1]:.4f} V, '
               f'largest before {typical:.4f} V')
-        # The blend's own bound (mode_switch: a linear ramp from the last input over
-        # N = switch_blend_s / period steps): a step at the switch of at most
-        # 2 u_max / N (the widest possible gap, spread) plus the law's own variation,
-        # taken as 10 x the largest step-to-step change before it. Without the blend the
-        # whole gap (here ~2-3 V) would come at once.
-        n_blend = round(0.05 / 0.002)
-        assert du[k - 1] <= 2 * 10.0 / n_blend + 10.0 * typical + 1e-3, 'the valve command jumped at the switch'
+        # Into the PID the hand-over is exact (its integrator takes the last input): the
+        # step at the switch is the law's own variation, bounded by 10 x the largest
+        # step-to-step change before it. Into a sliding-mode law the blend (a linear ramp
+        # from the last input over N = switch_blend_s / period steps) adds at most
+        # 2 u_max / N (the widest possible gap, spread).
+        blend_step = 0.0 if SWITCH_TO == 'pid' else 2 * 10.0 / round(0.05 / 0.002)
+        assert du[k - 1] <= blend_step + 10.0 * typical + 1e-3, 'the valve command jumped at the switch'
 
         # --- 3. watchdog: stop the plant, then continue it ------------------------
         plant = _plant_pid(os.getpgid(graph.pid))
