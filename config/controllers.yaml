@@ -33,7 +33,7 @@ estimators:
 # Nonlinear control with force sensors: the paper's law (23)-(31), (34)-(38); gains
 # chosen for the 2 ms ZOH loop (the paper's k = 1.2, phi = 0.1 are the variant
 # ncfs_paper_gains of the scenarios).  Reason, measured along paper_sim (nominal theta,
-# estimated signals, mismatch d = s' - v from the true states, /tmp study 2026-12-14):
+# estimated signals, mismatch d = s' - v from the true states, studies of 2026-12-14):
 # * eq. (19) needs k > F = sup |f - f_hat|.  Measured max |d| = 31-48 m/s^3 (paper gains
 #   with the default estimators: ~2700 m/s^3), so k = 1.2 (or 3) can never hold s in the
 #   layer; k = 1250 m/s^3 exceeds the bound ~25x.
@@ -41,7 +41,21 @@ estimators:
 #   s_{k+1} ~ (1 - (k/phi) dt) s_k, deadbeat at k/phi = 1/dt = 500 1/s and unstable beyond
 #   2/dt.  Runs (4 s, paper plant): k/phi = 20 -> 6 mm, 60 -> 1.9 mm, 100 -> 1.0 mm,
 #   150 -> 0.58 mm, 250 -> 0.31 mm, 400 -> 0.17 mm, 600 -> 0.11 mm max leg error;
-#   k/phi = 500 (phi = 2.5 m/s^2) is the deadbeat choice.  Residual |s| <= d phi / k.
+#   k/phi = 500 would be the deadbeat choice (undisturbed: the smallest error).
+#   Residual |s| <= d phi / k.
+# * but under the load disturbance the load-cell F_d' closes a loop through the law's own
+#   output: the cell answers the leg's own command within a sample (the platform is
+#   ~27x the 20 kg piston) and the filtered derivative lags it.  At the deadbeat gain
+#   that loop has no margin: at the trajectory's turning points (valve near null, no
+#   flow-pressure damping) all legs self-oscillate at ~12.5 Hz, |s| leaves the layer
+#   and the error bursts to ~1.5 mm once per 16 s period (not cavitation, not valve
+#   saturation: |u| <= 5.3 V; a lag-free F_d' or a lower k/phi removes it).  Measured on
+#   paper_sim_nominal with the onset at 12 s, 30 s runs, max leg error before / after the
+#   onset (mm), k = 1250: phi 2.5 (k/phi 500) 0.040 / 1.49; 3.0 0.051 / 0.48;
+#   3.5 0.062 / 0.38; 4.0 0.073 / 0.44; 5.0 0.100 / 0.58; 7.5 0.19 / 0.96 (k/phi = 500
+#   with k = 625 or 2500: 1.19, 1.94).  phi = 3.5 m/s^2 (k/phi = 357 1/s,
+#   (k/phi) dt = 0.71) is kept: the margin costs undisturbed accuracy (full 100 s run:
+#   0.068 -> 0.095 mm), and removes the bursts (1.58 -> 0.38 mm after the onset).
 # * cavitation_clamp_pa: at P_s = 2 MPa a leg extending under tension cavitates
 #   (P1 = P_s - (A1/A2)^2 P2 < 0: the anti-cavitation valve holds P1 = 0); the law as
 #   printed keeps cancelling A1^2/V1 x2, a stiffness the clamped chamber no longer has,
@@ -54,8 +68,8 @@ estimators:
 #   without it a mismatch theta1 phi1 x_L'' dt/2 ~ 35 m/s^3 remains).
 ncfs:
   lambda_1_s: 20.0              # lambda (24), the paper's
-  boundary_layer_m_s2: 2.5      # phi (30); paper 0.1
-  switching_gain_m_s3: 1250.0   # k (30); paper 1.2 (simulation), 3 (experiment); k/phi = 500 1/s
+  boundary_layer_m_s2: 3.5      # phi (30); paper 0.1
+  switching_gain_m_s3: 1250.0   # k (30); paper 1.2 (simulation), 3 (experiment); k/phi = 357 1/s
   u_max_v: 10.0                 # valve input limit, the plant's u_max
   dp_floor_pa: 1.0e4            # floor on the orifice pressure drops in phi4 (g_hat > 0)
   velocity_lead_s: 0.001        # dt/2: ZOH mid-point of theta1 phi1 x2 (0 = the law as printed)
@@ -74,7 +88,7 @@ ncfs:
 # Nonlinear control with the force observer (3): the same law and gains, F_d observed.
 ncfo:
   lambda_1_s: 20.0
-  boundary_layer_m_s2: 2.5
+  boundary_layer_m_s2: 3.5
   switching_gain_m_s3: 1250.0
   u_max_v: 10.0
   dp_floor_pa: 1.0e4

@@ -87,8 +87,7 @@ def test_compensation_recovers_the_lockstep_accuracy_in_closed_loop():
     """paper_sim (nominal theta), 4 s, NCFS, the realtime graph's delay of 0.65 ms:
     uncompensated the cancelled stiffness is evaluated 0.65 ms early and the error grows;
     told the delay, the law is back to (here: better than) its zero-delay accuracy.
-    Measured when written (10 s runs): 0 ms 0.133 mm; 0.65 ms 0.377 mm, compensated
-    0.056 mm."""
+    Measured when written: 0 ms 0.199 mm; 0.65 ms 0.546 mm, compensated 0.082 mm."""
     sc = load_scenario("paper_sim_nominal")
     zero, _ = run_scenario(sc, "ncfs", duration_s=4.0)
     late, _ = run_scenario(sc, "ncfs", duration_s=4.0, command_delay_s=0.65e-3)

@@ -168,8 +168,8 @@ def test_command_delay_is_validated_and_felt(tmp_path, capsys):
     """command_delay_s (the realtime graph's sample-to-command delay) holds u_{k-1} for
     that long into period k: refused outside [0, dt); NCFS, whose law cancels the stiff
     hydraulic term assuming the hold starts at the sample, loses accuracy with it, the
-    PID hardly (measured here: 10 s of paper_sim, 1 ms: NCFS 0.13 -> 0.58 mm, PID
-    0.030 -> 0.034 mm)."""
+    PID hardly (measured here: 10 s of paper_sim, 1 ms: NCFS 0.20 -> 0.85 mm, PID
+    0.030 -> 0.034 mm; test_delay_compensation.py has the compensated law)."""
     sc = load_scenario("paper_sim")
     for bad in (-1e-4, 0.002, float("nan")):
         with pytest.raises(ValueError, match="command_delay_s"):
