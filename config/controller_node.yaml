@@ -15,4 +15,5 @@ controller_node:
     watchdog_periods: 3          # read-only, realtime: safe state after this many periods without fresh data
     realtime:
       delay_compensation: true   # dynamic: NCFS/NCFO predict over the estimated sample-to-command delay
+      max_reference_shift_s: 0.03  # read-only: LegState/LegReference stamps further apart give the safe output
     # controllers_file: /path/to/controllers.yaml   # read-only; default: the workspace's config/controllers.yaml

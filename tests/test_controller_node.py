@@ -480,8 +480,9 @@ def test_realtime_watchdog_nan_and_resume(controller):
 def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     """realtime, trigger sample: every LegState gets exactly one command with its
     sequence, whatever the spacing; the reference is moved to the state's stamp by its
-    derivatives (tracking_error_m = x - (x_d + v dt)); stamps further apart than the
-    watchdog limit give the safe output, counted."""
+    derivatives (tracking_error_m = x - (x_d + v dt)), also a reference delayed beyond
+    the watchdog's 3 periods; stamps further apart than realtime.max_reference_shift_s
+    give the safe output, counted."""
     h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=pid')
     st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
               F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
@@ -498,12 +499,14 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
         h.spin_for(0.001)
         m = _state_msg(0, st, stamp_ns=ns)
         m.sequence = k
+        i0 = len(h.status)
         h.ls_pub.publish(m)
-        h.wait(lambda: any(s.sequence == k for s in h.status[-5:]), 5.0, f'the answer to state {k}')
-        return next(s for s in reversed(h.status) if s.sequence == k)
+        h.wait(lambda: any(s.sequence == k for s in h.status[i0:]), 5.0, f'the answer to state {k}')
+        # the first: the answer itself (the watchdog's later safe outputs repeat the sequence)
+        return next(s for s in h.status[i0:] if s.sequence == k)
 
     checked, answered = 0, []
-    for k in range(1, 40):                 # irregular spacing: 1 to 4 ms
+    for k in range(1, 39):                 # irregular spacing: 1 to 4 ms
         s = exchange(k, 2_000_000)
         h.spin_for(0.0005 * (k % 7))
         if s.safe_state:                   # this test's own loop was starved past 6 ms
@@ -517,15 +520,31 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     # (the watchdog's safe outputs between these slow samples repeat the last sequence)
     seqs = [c.sequence for c in h.cmds if c.controller == 'pid']
     assert sorted(seqs) == answered, 'exactly one command per sample'
-    # sampled 50 ms apart but freshly received (old data replayed, or clocks that disagree):
-    # not a valid pair, so the safe output with the reason, never a guess
-    s = exchange(40, 50_000_000)
-    assert s.safe_state and 'sampled 50.0 ms from the leg_state' in s.message, s.message
-    cmd = next(c for c in reversed(h.cmds) if c.sequence == 40)
-    assert cmd.controller == 'safe' and not np.any(np.asarray(cmd.input))
+    # a reference delayed upstream, sampled 10 ms (5 periods, beyond the watchdog's 3)
+    # before the state yet freshly received: bridged by its derivatives, not refused
+    s = exchange(39, 10_000_000)
+    if not s.safe_state:                   # (unless this loop itself was starved)
+        np.testing.assert_allclose(s.tracking_error_m, 0.25 - 0.261, rtol=0, atol=1e-12)
+    else:
+        assert 'watchdog' in s.message, s.message
+    # sampled 50 ms apart (beyond realtime.max_reference_shift_s = 30 ms) but freshly
+    # received (old data replayed, or clocks that disagree): not a valid pair, so the
+    # safe output with the reason, never a guess. (Two topics are not ordered with each
+    # other: a state may overtake its reference and pair with the previous one, so state
+    # 40 may meet the bridged reference of 39; from 41 on every pairing is refused.)
+    mismatched = 0
+    for k in range(40, 46):
+        s = exchange(k, 50_000_000)
+        if k > 40:
+            assert s.safe_state, f'state {k} controlled with a reference sampled >= 50 ms before it'
+            mismatched += 'ms from the leg_state (old data' in s.message
+    assert mismatched >= 1, 'no pair refused for its stamps'
+    cmds = [c for c in h.cmds if 41 <= c.sequence <= 45]
+    assert cmds and all(c.controller == 'safe' and not np.any(np.asarray(c.input)) for c in cmds)
     h.wait(lambda: any(_diag_value(d, 'reference_stamp_mismatch') not in (None, '0') for d in h.diags[-2:]),
            timeout_s=5.0, what='the mismatch counted')
-    s = exchange(41, 2_000_000)            # a valid pair again: controlling
+    exchange(46, 2_000_000)                # valid pairs again (46 may still meet 45's reference)
+    s = exchange(47, 2_000_000)            # controlling
     assert not s.safe_state or 'watchdog' in s.message, s.message
     assert proc.poll() is None
     assert 'clocks not synchronised' in log.read_text()

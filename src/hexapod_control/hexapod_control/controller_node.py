@@ -25,9 +25,10 @@ Clock modes (``clock_mode``, read-only):
   ``realtime.align_reference`` (default true): the reference is moved to the
   LegState's stamp by its own derivatives (:meth:`LegReference.shifted`; both stamps
   are wall-clock sampling instants), so the error is taken at one instant, not between
-  two unsynchronised timers; stamps further apart than the watchdog limit (clocks not
-  synchronised, or old data) give the safe output, counted in
-  ``reference_stamp_mismatch``.  Realtime subscriptions are VOLATILE
+  two unsynchronised timers (a reference delayed upstream, e.g. a starved reference
+  source, is bridged the same way); stamps further apart than
+  ``realtime.max_reference_shift_s`` (clocks not synchronised, or replayed old data)
+  give the safe output, counted in ``reference_stamp_mismatch``.  Realtime subscriptions are VOLATILE
   (``REALTIME_INPUT_QOS``): a late-matched publisher's history is not replayed.
   ``realtime.delay_compensation`` (default true, dynamic): the sliding-mode laws
   predict the cancelled hydraulic term over the loop's sample-to-command delay
@@ -187,11 +188,17 @@ class ControllerNode(Node):
         self.align_reference = declare(
             self, 'realtime.align_reference', True,
             'realtime: move the newest LegReference to the LegState\'s stamp by its own derivatives '
-            '(both wall-clock stamps; at most watchdog_periods periods).', read_only=True)
+            '(both wall-clock stamps; at most realtime.max_reference_shift_s).', read_only=True)
         self.delay_compensation = declare(
             self, 'realtime.delay_compensation', True,
             'realtime: NCFS/NCFO predict the cancelled hydraulic term over the estimated '
             'sample-to-command delay (diagnostics: command_delay_estimate_ms).')
+        self.max_shift_s = declare(
+            self, 'realtime.max_reference_shift_s', 0.03,
+            'realtime: the largest stamp difference between a LegState and the LegReference it is '
+            'paired with that the reference\'s derivatives bridge (s); beyond it the pair gives '
+            'the safe output (clocks not synchronised, old data).', read_only=True,
+            min_value=0.0, max_value=1.0)
         self.trigger = declare(self, 'realtime.trigger', 'sample',
                                'realtime: step on each LegState as it arrives (sample) or on a '
                                'wall-clock timer with the newest one (timer).', read_only=True,
@@ -471,10 +478,10 @@ class ControllerNode(Node):
         if self.align_reference:
             # both stamped on the wall clock at their sampling instants (plant, trajectory)
             shift = _stamp_diff_s(state.header.stamp, ref.header.stamp)
-            if abs(shift) > limit:
-                # fresh by receive time, yet sampled further apart than the watchdog allows:
-                # one of them is old (a replayed history) or the hosts' clocks disagree.
-                # Either way the pair is not a valid sample: safe output, say why.
+            if abs(shift) > self.max_shift_s:
+                # fresh by receive time, yet sampled much further apart than a delayed
+                # reference explains: one of them is old (a replayed history) or the hosts'
+                # clocks disagree. Either way not a valid pair: safe output, say why.
                 n = self.diag.increment('reference_stamp_mismatch')
                 reason = (f'leg_reference sampled {1e3 * shift:.1f} ms from the leg_state (old data, '
                           f'or clocks not synchronised): safe output')
