@@ -29,6 +29,10 @@ pytestmark = [pytest.mark.dds, pytest.mark.system]
 # compensated, realtime.delay_compensation), and switches to the PID. The blend into a
 # sliding-mode law is checked over DDS by tests/test_controller_node.py.
 START, SWITCH_TO = 'ncfs', 'pid'
+# paper_sim without the adaptation test: the switch comes ~45 s into the run, and from 40 s
+# on paper_sim's adaptation test drives NCFS into saturation (README), which would be the
+# "before" of the switch.
+SCENARIO = 'paper_sim_nominal'
 
 
 def _plant_pid(pgid: int) -> int:
@@ -89,7 +93,7 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
 
     logs = tmp_path / 'logs'
     graph = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',
-                              '--scenario', 'paper_sim', '--controller', START, '--log-dir', str(logs)],
+                              '--scenario', SCENARIO, '--controller', START, '--log-dir', str(logs)],
                              env=ros_env, start_new_session=True,
                              stdout=open(tmp_path / 'graph.out', 'w'), stderr=subprocess.STDOUT)
     lis = _Listener(rclpy_context)
@@ -111,7 +115,7 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         half_max_err = float(np.abs(err[len(err) // 2:]).max())
         p99_err = float(np.percentile(np.abs(err).max(axis=1), 99))
         rms_err = float(np.sqrt(np.mean(err ** 2)))
-        scenario = yaml.safe_load((REPO / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
+        scenario = yaml.safe_load((REPO / 'config' / 'scenarios' / f'{SCENARIO}.yaml').read_text())
         offline, _ = run_scenario(scenario, START, duration_s=25.0)
         offline_max_err = float(np.abs(offline.stroke_measured_m - offline.stroke_desired_m).max())
         print(f'\n[realtime] rate {rate_hz:.2f} Hz ({100 * (rate_hz / 500 - 1):+.2f} %), overruns '
