@@ -135,6 +135,9 @@ DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$(printf '%.6f' "
 extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
 # (quoted: in a YAML flow list an unquoted "a:3" would be a mapping)
 REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))','/hexapod/setpoint:$((1 + extra))','/clock:$((3 + extra))']"
+# Realtime: the clock starts once the controller and the kinematics node are matched to
+# LegState (DDS was seen to block the plant's publish ~330 ms while matching them).
+RT_REQ="['/hexapod/leg_state:2','/hexapod/leg_reference:1']"
 # And each node holds its publications until DDS has matched that many subscribers to
 # each of its publishers (hexapod_ros.gate), so a pair matched late loses nothing.
 GATE_PLANT=(); GATE_KIN=(); GATE_CTRL=(); GATE_TRAJ=()
@@ -148,7 +151,8 @@ fi
 
 if [[ "$ROLE" != host ]]; then
   PRIO=$RT_PRIORITY launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \
-    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}" -p "lockstep.required_subscribers:=$REQ" "${GATE_PLANT[@]}"
+    -p "scenario_file:=$SCENARIO_FILE" "${DUR_ARGS[@]}" -p "lockstep.required_subscribers:=$REQ" \
+    -p "realtime.required_subscribers:=$RT_REQ" "${GATE_PLANT[@]}"
   PLANT_PID=${PIDS[-1]}
   PRIO=$((RT_PRIORITY - 2)) launch hexapod_kinematics kinematics_node --ros-args "${COMMON[@]}" -p use_sim_time:=$SIM "${GATE_KIN[@]}"
   CTRL_ARGS=(--ros-args "${COMMON[@]}")

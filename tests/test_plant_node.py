@@ -164,6 +164,37 @@ def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
         stop_process(proc)
 
 
+def test_realtime_start_gate_waits_for_the_graph(rig, ros_env, tmp_path):
+    """realtime.required_subscribers: no LegState and no stepping until that many
+    LegState subscriptions are matched (and a ValveCommand publisher exists), then the
+    clock starts at step 0 after realtime.start_delay_s."""
+    from hexapod_msgs.msg import LegState
+    from hexapod_ros import topics
+    from hexapod_ros.qos import REALTIME_INPUT_QOS
+
+    log = tmp_path / 'plant_node.log'
+    proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', 'clock_mode:=realtime',
+                          '-p', "realtime.required_subscribers:=['/hexapod/leg_state:2']",
+                          '-p', 'realtime.start_delay_s:=0.3'], ros_env, log)
+    try:
+        rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0, 30, 'plant up')
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:
+            rig.ex.spin_once(timeout_sec=0.01)
+        assert not rig.states, 'published before the start gate opened'
+        assert 'starting the clock' not in log.read_text()
+        late = []
+        rig.node.create_subscription(LegState, topics.LEG_STATE, late.append, REALTIME_INPUT_QOS)
+        rig.spin_until(lambda: len(rig.states) > 10, 20, 'the clock started')
+        assert rig.states[0].sequence == 0
+        seqs = [m.sequence for m in rig.states]
+        assert all(b > a for a, b in zip(seqs, seqs[1:])), 'steps in order (a late tick may skip some)'
+        assert 'starting the clock' in log.read_text() and proc.poll() is None
+    finally:
+        stop_process(proc)
+
+
 def test_bad_scenario_refused_with_reason(ros_env, tmp_path):
     import subprocess
 

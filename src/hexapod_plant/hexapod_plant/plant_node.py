@@ -23,7 +23,12 @@ Clock modes (read-only ``clock_mode``):
   Simulated time keeps to the wall clock: after a late tick the periods due are
   integrated at once (up to ``realtime.max_catch_up_periods``, the newest command held)
   and only the last state is published, so ``sequence`` then jumps (counted in
-  ``caught_up_periods``; beyond the limit ``lost_periods``).
+  ``caught_up_periods``; beyond the limit ``lost_periods``). Start gate
+  (``realtime.required_subscribers``, empty by default; scripts/graph.sh sets it): the
+  clock starts once those subscribers and a ValveCommand publisher exist, plus
+  ``realtime.start_delay_s``. Measured here without it: the plant's LegState publish
+  blocked ~330 ms inside DDS while the controller's subscription was being matched
+  (lost periods, a 10-15 mm error when it fell in a measurement).
 * ``lockstep``: the plant is the clock. It publishes ``/clock`` = t_k with the state
   of step k, then waits for the ValveCommand with sequence k, integrates exactly one
   period with it and publishes step k + 1. Start: once the topics in
@@ -100,6 +105,16 @@ class PlantNode(Node):
         self.start_delay_s = declare(self, 'lockstep.start_delay_s', 0.5,
                                      'Lockstep: wait this long after the gate opens (s).',
                                      read_only=True, min_value=0.0, max_value=60.0)
+        rt_required = parse_counts(declare(
+            self, 'realtime.required_subscribers', [''],
+            'Realtime start gate: the clock starts once these "topic:count" subscribers and a '
+            'ValveCommand publisher exist, plus realtime.start_delay_s (empty: at once).',
+            read_only=True))
+        rt_delay_s = declare(self, 'realtime.start_delay_s', 0.5,
+                             'Realtime: wait this long after the start gate opens (s).',
+                             read_only=True, min_value=0.0, max_value=60.0)
+        if self.mode == 'realtime':
+            self.requirements, self.start_delay_s = list(rt_required.items()), rt_delay_s
         geom = Geometry.from_params(declare_group(self, 'geometry', DEFAULT_PARAMS,
                                                   'Joint geometry (read-only)', read_only=True))
         if scenario_file:
@@ -133,13 +148,14 @@ class PlantNode(Node):
         self._offsets_s: list[float] = []
         self._publish_ns: dict[int, int] = {}
         self._latency_s: list[float] = []
+        self._gate_open_ns = None
         if self.mode == 'lockstep':
             self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS)
-            self._gate_open_ns = None
+            self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
+        elif self.requirements:
             self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
         else:
-            self._publish_step()
-            self.create_timer(self.period_s, self._on_timer, clock=self.steady)
+            self._start_realtime()
         self.get_logger().info(
             f'{self.plant.params.name} plant, disturbance {self.plant.disturbance.kind}, '
             f'{self.mode} at {1.0 / self.period_s:.0f} Hz')
@@ -246,7 +262,7 @@ class PlantNode(Node):
     # --- callbacks ---------------------------------------------------------------
     def _check_gate(self) -> None:
         ready = (self.count_publishers(topics.VALVE_COMMAND) >= 1 and
-                 all(self.count_subscribers(t) >= n for t, n in self.requirements))
+                 all(self._subscribers(t) >= n for t, n in self.requirements))
         now = self.steady.now().nanoseconds
         if not ready:
             self._gate_open_ns = None
@@ -256,8 +272,23 @@ class PlantNode(Node):
         if now - self._gate_open_ns >= self.start_delay_s * 1e9:
             self._gate.cancel()
             self.destroy_timer(self._gate)
+            if self.mode == 'realtime':
+                self.get_logger().info('realtime: all participants present, starting the clock')
+                self._start_realtime()
+                return
             self.get_logger().info('lockstep: all participants present, publishing step 0')
             self._publish_step()
+
+    def _subscribers(self, topic: str) -> int:
+        # LegState: the subscriptions DDS has matched to this writer (what the blocking
+        # publish waited for); the others as the ROS graph lists them
+        if topic == topics.LEG_STATE:
+            return self.state_pub.get_subscription_count()
+        return self.count_subscribers(topic)
+
+    def _start_realtime(self) -> None:
+        self._publish_step()
+        self.create_timer(self.period_s, self._on_timer, clock=self.steady)
 
     def _on_command(self, msg: ValveCommand) -> None:
         self.diag.increment('commands')
