@@ -521,7 +521,7 @@ class ControllerNode(Node):
         self._safe_reason = so.reason if so.safe_state else ''
         self.diag.increment('steps')
 
-        cmd = ValveCommand()
+        cmd = ValveCommand()   # a new one: a closed MatchGate queues the object itself
         cmd.header.stamp = self.get_clock().now().to_msg() if stale else state.header.stamp
         cmd.sequence = state.sequence
         cmd.input = so.u

@@ -132,8 +132,20 @@ class LegReference:
         d = float(dt_s)
         if not math.isfinite(d):
             raise ValueError(f"dt_s must be finite, got {dt_s!r}")
-        x, v, a, j = self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3
-        return LegReference(x + d * (v + d * (a / 2.0 + d * j / 6.0)), v + d * (a + d * j / 2.0), a + d * j, j)
+        # on floats: the realtime controller shifts every sample, and numpy's per-call
+        # cost on 6-vectors is most of the time here (same formula, same rounding)
+        x, v, a, j = (self.stroke_m.tolist(), self.velocity_m_s.tolist(), self.acceleration_m_s2.tolist(),
+                      self.jerk_m_s3.tolist())
+        xs = [x[i] + d * (v[i] + d * (a[i] / 2.0 + d * j[i] / 6.0)) for i in range(6)]
+        vs = [v[i] + d * (a[i] + d * j[i] / 2.0) for i in range(6)]
+        acs = [a[i] + d * j[i] for i in range(6)]
+        out = object.__new__(LegReference)
+        for name, values in (("stroke_m", xs), ("velocity_m_s", vs), ("acceleration_m_s2", acs)):
+            arr = np.array(values)
+            arr.setflags(write=False)
+            object.__setattr__(out, name, arr)
+        object.__setattr__(out, "jerk_m_s3", self.jerk_m_s3)    # read-only already, shared
+        return out
 
 
 def _ro(a, shape, dtype=float):

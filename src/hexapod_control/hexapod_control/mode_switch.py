@@ -282,7 +282,9 @@ class Supervisor:
             self.in_safe = False
         elif switching:
             self._handover(self.mode, sensors, ref, self.u_applied)
-        out = ctl.step(t_s, dt_s, sensors, ref)
+        # checked above: the controller's own check would repeat it (step_checked skips it)
+        step = getattr(ctl, 'step_checked', ctl.step)
+        out = step(t_s, dt_s, sensors, ref)
         if out.safe_state:   # the controller refused the sample itself
             return self.safe(out.message or 'controller refused the sample', rejected=out.input_rejected)
         u = np.asarray(out.u, float)

@@ -89,6 +89,11 @@ class PIDController:
         why = check_inputs(t_s, dt_s, sensors, ref)
         if why:
             return safe_output(self.mode, why)
+        return self.step_checked(t_s, dt_s, sensors, ref)
+
+    def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
+        """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
+        has already accepted (the supervisor checks every sample once)."""
         p, dt = self.params, float(dt_s)
         x = _v.bounded(sensors.stroke_m, _v.INPUT_CLIP)
         e = _v.bounded(ref.stroke_m, _v.INPUT_CLIP) - x

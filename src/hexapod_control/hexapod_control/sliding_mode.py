@@ -356,6 +356,11 @@ class _SlidingModeController:
         why = check_inputs(t_s, dt_s, sensors, ref)
         if why:
             return safe_output(self.mode, why, self.theta_hat)
+        return self.step_checked(t_s, dt_s, sensors, ref)
+
+    def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
+        """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
+        has already accepted (the supervisor checks every sample once)."""
         dt = float(dt_s)
         if self.use_scalar_path and _scalar.applicable(self, sensors):
             return _scalar.step(self, t_s, dt, sensors, ref)

@@ -150,6 +150,36 @@ def test_safe_before_start_and_invalid_requests(cfg):
         sup.set_blend(-1.0)
 
 
+@pytest.mark.parametrize('mode', ['ncfs', 'ncfo', 'pid'])
+def test_each_sample_is_checked_once_and_a_bad_one_still_refused(cfg, mode, monkeypatch):
+    """The supervisor checks a sample and steps the controller's step_checked (the
+    controller's own step would check it again); a NaN sample is still refused."""
+    import hexapod_control.interface as interface
+    import hexapod_control.mode_switch as ms
+    import hexapod_control.pid as pid_mod
+    import hexapod_control.sliding_mode as sm
+
+    calls = []
+    real = interface.check_inputs
+
+    def counting(*a):
+        calls.append(1)
+        return real(*a)
+    for mod in (ms, sm, pid_mod):
+        monkeypatch.setattr(mod, 'check_inputs', counting)
+    import hexapod_kinematics as hk
+    geom = hk.Geometry()
+    sup = Supervisor(build_controllers(cfg), mode, DT, 0.05)
+    sens = LegSensors(np.full(6, 0.25), np.full(6, 1.2e6), np.full(6, 1e6), np.full(6, 500.0), 2e6)
+    for k in range(3):
+        out = sup.step(k * DT, DT, sens, _reference(geom, k * DT))
+        assert not out.safe_state
+    assert len(calls) == 3
+    bad = dataclasses.replace(sens, cap_pressure_pa=np.full(6, math.nan))
+    out = sup.step(3 * DT, DT, bad, _reference(geom, 3 * DT))
+    assert out.safe_state and 'non-finite' in out.reason
+
+
 def test_gain_updates_between_steps(cfg):
     s = LegSensors(np.full(6, 0.25), np.full(6, 1e6), np.full(6, 8e5), np.full(6, 2e3), 2e6)
     r = LegReference.hold(np.full(6, 0.251))
