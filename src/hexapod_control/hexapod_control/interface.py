@@ -17,6 +17,7 @@ saturates at ``u_max``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Optional, Protocol, runtime_checkable
@@ -221,17 +222,24 @@ class ControlOutput:
         out = object.__new__(cls)
         arrays = dict(u=u, e=e, s=s, theta_hat=theta_hat, load_force_used_n=load_force_used_n,
                       saturated=saturated, theta_at_bound=theta_at_bound)
-        unknown = set(flags) - {f.name for f in dataclasses.fields(cls)}
+        fields = _fields_of(cls)     # dataclasses.fields() walks the class on every call
+        unknown = set(flags).difference(name for name, _ in fields)
         if unknown:
             raise TypeError(f"ControlOutput.from_owned: unknown fields {sorted(unknown)}")
-        for f in dataclasses.fields(cls):
-            if f.name in arrays:
-                arrays[f.name].setflags(write=False)
-                object.__setattr__(out, f.name, arrays[f.name])
+        for name, default in fields:
+            if name in arrays:
+                arrays[name].setflags(write=False)
+                object.__setattr__(out, name, arrays[name])
             else:
-                object.__setattr__(out, f.name, flags.get(f.name, f.default))
+                object.__setattr__(out, name, flags.get(name, default))
         out._check_finite()
         return out
+
+
+@functools.lru_cache(maxsize=None)
+def _fields_of(cls) -> tuple:
+    """``((name, default), ...)`` of a dataclass, once per class."""
+    return tuple((f.name, f.default) for f in dataclasses.fields(cls))
 
 
 def safe_output(mode: str, message: str, theta_hat=None) -> ControlOutput:
