@@ -164,10 +164,12 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         plant = _plant_pid(os.getpgid(graph.pid))
         os.kill(plant, signal.SIGSTOP)
         try:
-            lis.spin_until(lambda: lis.status and lis.status[-1][1].safe_state, 10,
-                           'safe state with the plant stopped')
-            msg = lis.status[-1][1].message
-            assert 'leg_state' in msg, msg
+            # (the first safe status may be a reference hiccup of the same moment, seen once
+            # in a fresh-clone run: 'no fresh leg_reference for 6.8 ms'; the plant's own
+            # watchdog reason must follow)
+            lis.spin_until(lambda: lis.status and lis.status[-1][1].safe_state
+                           and 'leg_state' in lis.status[-1][1].message, 10,
+                           'safe state naming leg_state with the plant stopped')
             lis.spin_until(lambda: lis.cmds[-1][1].controller == 'safe', 5, 'a safe command')
             assert np.all(np.asarray(lis.cmds[-1][1].input) == 0.0)
         finally:
