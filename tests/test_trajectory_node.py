@@ -77,7 +77,7 @@ def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env,
     node, ex, got, info, clock_pub = harness
     proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
                           '--ros-args', '-p', 'duration_s:=0.5', '-p', 'trajectory.type:=paper_sim',
-                          '-p', 'start_when_published:=none'],
+                          '-p', 'start_when_published:=none', '-p', 'start_on_leg_state:=false'],
                          ros_env, tmp_path / 'trajectory_node.log')
     try:
         # Duration 0.5 s at 2 ms: sequences 0..250, then silence. The node holds t = 0
@@ -87,6 +87,32 @@ def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env,
         ex.spin_once(timeout_sec=0.05)
         assert [m.sequence for m in got] == list(range(251))
         assert proc.poll() is None
+    finally:
+        assert stop_process(proc) == 0
+
+
+def test_realtime_reference_starts_with_the_plants_clock(harness, ros_env, tmp_path):
+    """start_on_leg_state (default): t = 0 is held, nothing published, until a LegState
+    arrives; then the trajectory starts from sequence 0."""
+    from hexapod_msgs.msg import LegState
+    from hexapod_ros import topics
+    from hexapod_ros.qos import STEP_QOS
+
+    node, ex, got, info, clock_pub = harness
+    ls_pub = node.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
+    proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
+                          '--ros-args', '-p', 'trajectory.type:=paper_sim', '-p', 'start_when_published:=none'],
+                         ros_env, tmp_path / 'trajectory_node.log')
+    try:
+        spin_until(ex, lambda: ls_pub.get_subscription_count() > 0 and
+                   node.count_publishers('/hexapod/setpoint') > 0, 20, 'trajectory_node')
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.01)
+        assert got == [], 'the reference must not start before the plant does'
+        ls_pub.publish(LegState(sequence=0))
+        spin_until(ex, lambda: len(got) > 20, 20, 'setpoints after the first LegState')
+        assert got[0].sequence == 0 and proc.poll() is None
     finally:
         assert stop_process(proc) == 0
 

@@ -6,9 +6,12 @@ reference trajectory (analytic, :mod:`.trajectories`), sequence k.
 Clock modes (read-only parameter ``clock_mode``):
 
 * ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks,
-  from the first tick at which ``wait_for_subscribers`` subscribers are matched and
-  the topic ``start_when_published`` (the valve commands) has a publisher, so the
-  reference starts when the loop can follow it.  The trajectory runs on the steady
+  from the first tick at which ``wait_for_subscribers`` subscribers are matched, the
+  topic ``start_when_published`` (the valve commands) has a publisher and, with
+  ``start_on_leg_state`` (default), a LegState has arrived (the plant's clock runs;
+  it may start after a gate of its own), so the reference starts when the loop can
+  follow it (measured before this last condition: a reference started ~1 s before the
+  plant's clock gave 11-14 mm start-up errors).  The trajectory runs on the steady
   clock from that tick (t = time since it, not k * period, so a late tick does not
   stretch it), and ``header.stamp`` is the wall-clock time of that instant, so that a
   consumer can align the setpoint with a measurement stamped on the same clock (the
@@ -33,11 +36,11 @@ import yaml
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from hexapod_msgs.msg import CartesianSetpoint
+from hexapod_msgs.msg import CartesianSetpoint, LegState
 from hexapod_ros import topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare, read_scenario_file
-from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -81,6 +84,10 @@ class TrajectoryNode(Node):
             self, 'start_when_published', topics.VALVE_COMMAND,
             'Realtime: hold t = 0 until this topic has a publisher (the controller), so a '
             'ramped reference starts when the loop is closed; "none" disables.', read_only=True)
+        self.start_on_leg_state = declare(
+            self, 'start_on_leg_state', True,
+            'Realtime: hold t = 0 until a LegState arrives (the plant\'s clock is running).',
+            read_only=True)
         scenario_file = declare(self, 'scenario_file', '', 'Scenario YAML (trajectory: section).',
                                 read_only=True)
         spec_yaml = declare(self, 'trajectory.spec_yaml', '', 'Trajectory spec as YAML.',
@@ -99,7 +106,12 @@ class TrajectoryNode(Node):
         self.next_k = 0
         self.last_k = (math.inf if self.duration_s <= 0.0
                        else int(math.floor(self.duration_s / self.period_s + 1e-9)))
+        self._leg_state_seen = False
+        self._leg_state_sub = None
         if self.mode == 'realtime':
+            if self.start_on_leg_state:
+                self._leg_state_sub = self.create_subscription(
+                    LegState, topics.LEG_STATE, self._on_leg_state, REALTIME_INPUT_QOS)
             self.create_timer(self.period_s, self._on_timer)
         else:
             if not self.get_parameter('use_sim_time').value:
@@ -121,8 +133,13 @@ class TrajectoryNode(Node):
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
         self.pub.publish(msg)
 
+    def _on_leg_state(self, msg) -> None:
+        self._leg_state_seen = True
+
     def _ready(self) -> bool:
         if self.pub.get_subscription_count() < self.wait_for:
+            return False
+        if self.start_on_leg_state and not self._leg_state_seen:
             return False
         return self.start_when == 'none' or self.count_publishers(self.start_when) > 0
 
@@ -133,6 +150,9 @@ class TrajectoryNode(Node):
             now = time.monotonic()
             if self.next_k == 0:
                 self._t0 = now
+                if self._leg_state_sub is not None:   # needed only to start (not in its callback)
+                    self.destroy_subscription(self._leg_state_sub)
+                    self._leg_state_sub = None
             self._publish(self.next_k, now - self._t0)
             self.next_k += 1
 
