@@ -256,13 +256,13 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     from hexapod_ros.qos import STEP_QOS
 
     env = _child_env(domain)
-    proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'graph.sh'), '--mode', 'realtime',
-                             '--controller', controller, '--scenario', 'paper_sim',
-                             '--log-dir', str(workdir / 'realtime_logs')],
-                            env=env, start_new_session=True)
+    # This listener joins the domain before the graph starts: a participant joining a
+    # running graph was seen to stall a node's publish ~330 ms here (README, Known gaps),
+    # which would put the listener's own discovery into the measurement.
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     status, lat50, lat99, offset50, estimate = [], [], [], [], []
+    proc = None
     try:
         node = rclpy.create_node('bench_listener', context=ctx)
         node.create_subscription(ControllerStatus, '/hexapod/controller/status',
@@ -290,6 +290,13 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
         from rclpy.executors import SingleThreadedExecutor
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
+        settle = time.monotonic() + 1.0
+        while time.monotonic() < settle:
+            ex.spin_once(timeout_sec=0.05)
+        proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'graph.sh'), '--mode', 'realtime',
+                                 '--controller', controller, '--scenario', 'paper_sim',
+                                 '--log-dir', str(workdir / 'realtime_logs')],
+                                env=env, start_new_session=True)
         deadline = time.monotonic() + 60
         if not delay_compensation:
             from rclpy.parameter import Parameter
@@ -314,11 +321,12 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             ex.spin_once(timeout_sec=0.05)
     finally:
         ctx.try_shutdown()
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
+        if proc is not None:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
     a = np.array(status)
     err = np.abs(a[:, 0] - 0.002)
     return {'steps': int(len(a)), 'period_error_p50_ms': 1e3 * float(np.percentile(err, 50)),
