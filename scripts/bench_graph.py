@@ -12,7 +12,8 @@ Measured in the same run, side by side:
   plant -> ValveCommand arrival at the plant, steady clock, from the plant's
   diagnostics), beside a bare rclpy 500 Hz timer's period error under the same
   executor in its own process and the bare transport of the two hops (the paced
-  ping-pong's inbound + return p50: the latency with a controller that takes no time); and the tracking error (max/p99 over legs and steps of
+  ping-pong's inbound + return p50: the latency with a controller that takes no
+  time); and the tracking error (max/p99 over legs and steps of
   ControllerStatus.tracking_error_m, after a 2.5 s warm-up past the start ramp) beside
   the offline simulator's (= the lockstep graph's) over the same span of the scenario.
   ``--realtime-controller`` picks the law (default ncfs).  Beside the measured
@@ -155,9 +156,7 @@ def _paced_hops(ex, node, pub, n: int) -> dict:
 
     from hexapod_msgs.msg import LegState, ValveCommand
     from hexapod_ros.qos import STEP_QOS
-
-    def ns_of(stamp):
-        return stamp.sec * 1_000_000_000 + stamp.nanosec
+    from hexapod_ros.stamps import stamp_ns
 
     msg = LegState()
     for name in ('stroke_m', 'cap_pressure_pa', 'rod_pressure_pa', 'load_force_n'):
@@ -174,7 +173,8 @@ def _paced_hops(ex, node, pub, n: int) -> dict:
 
     def on_reply(c):
         if c.sequence in sent:
-            hops.append((ns_of(c.header.stamp) - sent[c.sequence], time.time_ns() - ns_of(c.header.stamp)))
+            echoed = stamp_ns(c.header.stamp)
+            hops.append((echoed - sent[c.sequence], time.time_ns() - echoed))
 
     node.create_subscription(ValveCommand, '/bench/cmd', on_reply, STEP_QOS)
     timer = node.create_timer(0.002, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -342,9 +342,9 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             'sensor_to_command_latency_p50_ms': float(np.median(lat50)) if lat50 else None,
             'sensor_to_command_latency_p99_ms': float(np.median(lat99)) if lat99 else None,
             'command_arrival_offset_p50_ms': float(np.median(offset50)) if offset50 else None,
-            'controller_delay_estimate_ms': float(np.median([e[0] for e in estimate])) if estimate else None,
-            'controller_sample_to_receive_p50_ms': float(np.median([e[1] for e in estimate])) if estimate else None,
-            'controller_sample_to_publish_p50_ms': float(np.median([e[2] for e in estimate])) if estimate else None,
+            **dict(zip(('controller_delay_estimate_ms', 'controller_sample_to_receive_p50_ms',
+                        'controller_sample_to_publish_p50_ms'),
+                       np.median(estimate, axis=0).tolist() if estimate else (None, None, None))),
             'delay_compensation': delay_compensation}
 
 

@@ -557,6 +557,7 @@ def test_realtime_estimates_the_command_delay_and_compensation_toggles(controlle
     realtime.delay_compensation switches it off and on; a wrong type is refused."""
     from hexapod_msgs.msg import ValveCommand
     from hexapod_ros import topics
+    from hexapod_ros.stamps import stamp_ns
 
     h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=ncfs')
     st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
@@ -573,7 +574,7 @@ def test_realtime_estimates_the_command_delay_and_compensation_toggles(controlle
         h.ref_pub.publish(r)
         m = _state_msg(0, st, stamp_ns=time.time_ns())
         m.sequence = k
-        sent[k] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        sent[k] = stamp_ns(m.header.stamp)
         h.ls_pub.publish(m)
 
     round_trip = []

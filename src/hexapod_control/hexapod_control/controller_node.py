@@ -28,8 +28,9 @@ Clock modes (``clock_mode``, read-only):
   two unsynchronised timers (a reference delayed upstream, e.g. a starved reference
   source, is bridged the same way); stamps further apart than
   ``realtime.max_reference_shift_s`` (clocks not synchronised, or replayed old data)
-  give the safe output, counted in ``reference_stamp_mismatch``.  Realtime subscriptions are VOLATILE
-  (``REALTIME_INPUT_QOS``): a late-matched publisher's history is not replayed.
+  give the safe output, counted in ``reference_stamp_mismatch``.  Realtime
+  subscriptions are VOLATILE (``REALTIME_INPUT_QOS``): a late-matched publisher's
+  history is not replayed.
   ``realtime.delay_compensation`` (default true, dynamic): the sliding-mode laws
   predict the cancelled hydraulic term over the loop's sample-to-command delay
   (:meth:`Supervisor.set_command_delay`), estimated by
@@ -108,6 +109,7 @@ from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
+from hexapod_ros.stamps import stamp_ns
 
 from .interface import LegReference, LegSensors
 from .loop_timing import CommandDelayEstimator, LoopTimer, RollingStats
@@ -120,9 +122,8 @@ TRIGGERS = ('sample', 'timer')
 
 
 def _stamp_diff_s(a, b) -> float:
-    """a - b (s) of two stamps, in integers first (a float of epoch seconds resolves
-    only ~0.2 us)."""
-    return (a.sec - b.sec) + 1e-9 * (a.nanosec - b.nanosec)
+    """a - b (s) of two stamps, in integer nanoseconds first."""
+    return 1e-9 * (stamp_ns(a) - stamp_ns(b))
 
 
 def default_controllers_file() -> str:
@@ -558,8 +559,8 @@ class ControllerNode(Node):
     def _update_delay(self, stamp) -> None:
         """Feed the delay estimator (stamps are wall-clock sampling instants in realtime);
         a new estimate goes to the laws when compensation is on."""
-        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-        if self.delay.add(1e-9 * (self._state_wall_ns - stamp_ns), 1e-9 * (time.time_ns() - stamp_ns)) \
+        t_ns = stamp_ns(stamp)
+        if self.delay.add(1e-9 * (self._state_wall_ns - t_ns), 1e-9 * (time.time_ns() - t_ns)) \
                 and self.delay_compensation:
             self.sup.set_command_delay(self.delay.estimate_s)
 

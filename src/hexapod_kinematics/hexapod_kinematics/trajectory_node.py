@@ -18,8 +18,9 @@ Clock modes (read-only parameter ``clock_mode``):
   controller node does).
 * ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): setpoint k is
   at t_k = k * period, stamped t_k; on each clock tick at t = k * period it publishes
-  every setpoint up to ``k + preview_steps`` not yet published. The reference does not depend on the plant, so running ahead keeps
-  the trajectory and kinematics hops off the plant-controller critical path.
+  every setpoint up to ``k + preview_steps`` not yet published. The reference does not
+  depend on the plant, so running ahead keeps the trajectory and kinematics hops off
+  the plant-controller critical path.
 
 The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when set,
 else from ``trajectory.spec_yaml`` (a YAML mapping, e.g. a sum of sines), else from

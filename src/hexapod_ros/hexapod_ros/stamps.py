@@ -13,3 +13,9 @@ def set_stamp(stamp, t_s: float) -> None:
     sec = int(math.floor(t_s))
     stamp.sec = sec
     stamp.nanosec = min(int(round((t_s - sec) * 1e9)), 999_999_999)
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds (exact: a float of epoch seconds
+    resolves only ~0.2 us, too coarse for sub-millisecond delays)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
