@@ -24,6 +24,7 @@ profiles:
     min_pressure_pa: 0.0            # cavitation floor: anti-cavitation check valves to tank
     relief_pressure_pa: 3.0e+6       # cross-port relief at 1.5 P_s
     u_max: 10.0                     # valve command saturation (V): x_v max 2.95 mm, 60 L/min at full drop
+    dac_bits: 0                     # valve command D/A converter resolution over +-u_max (0: continuous)
     viscous_n_s_m: 0.0              # b = 0 (paper eq. 14-18 assume b = 0)
     coulomb_n: 0.0
     coulomb_velocity_m_s: 1.0e-3    # tanh smoothing velocity (only used if coulomb_n > 0)
@@ -44,14 +45,15 @@ profiles:
     valve_dynamics: second_order    # x_v'' = w^2 (k_a u - x_v) - 2 zeta w x_v'
     valve_bandwidth_hz: 120.0       # Moog J661: -90 deg phase at roughly 100-160 Hz (40 % input), mid value
     valve_damping: 0.7              # usual 2nd-order fit of servo-valve data sheets
+    dac_bits: 12                    # paper Sec. 5: PCL-726, six 12-bit D/A outputs, +-10 V -> LSB 4.9 mV
     sensors:
       position_noise_std_m: 1.0e-5    # magnetostrictive transducer, ~10 um repeatability
       pressure_noise_std_pa: 5.0e+3    # 0.1 % of a 5 MPa transducer
       force_noise_std_n: 5.0          # 0.025 % of a 20 kN load cell + amplifier noise
-      adc_bits: 12                    # "DAQ cards" (paper Sec. 5): 12-bit
-      position_range_m: 0.5           # stroke 0..0.5 m -> LSB 0.122 mm
-      pressure_range_pa: 5.0e+6        # 0..5 MPa -> LSB 1.22 kPa
-      force_range_n: 2.0e+4            # -10..+10 kN -> LSB 4.9 N
+      adc_bits: 16                    # paper Sec. 5: two PCI-1716L 16-bit A/D cards carry the 25 signals (params.py)
+      position_range_m: 0.5           # stroke 0..0.5 m -> LSB 7.6 um
+      pressure_range_pa: 5.0e+6        # 0..5 MPa -> LSB 76 Pa
+      force_range_n: 2.0e+4            # -10..+10 kN -> LSB 0.31 N
       lpf_cutoff_hz: 100.0            # first-order anti-alias low-pass (paper: "all signals low-pass filtered")
 disturbances:
   none:

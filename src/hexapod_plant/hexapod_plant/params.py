@@ -45,8 +45,9 @@ comments in ``config/plant.yaml``, which is the authoritative profile file):
   ``A1 P1 - A2 P2 = F_static``.
 * ``substeps = 4`` RK4 sub-steps per 2 ms period (h = 0.5 ms), from the convergence
   study kept as a test (0.3 s sinusoidal run against 64 sub-steps): observed order
-  4.1-4.3, error at n = 4 about 6.5 nm in stroke and 15 Pa in pressure (sensor LSB
-  122 um / 1.2 kPa).  n = 2 is 2x faster with 0.13 um / 290 Pa (0.24 pressure LSB,
+  4.1-4.3, error at n = 4 about 6.5 nm in stroke and 15 Pa in pressure (a 12-bit LSB
+  of the ranges is 122 um / 1.2 kPa, the realistic 16-bit one 7.6 um / 76 Pa, the
+  pressure noise 5 kPa).  n = 2 is 2x faster with 0.13 um / 290 Pa (0.24 pressure LSB,
   over the test's 1e-3 / 2e-2 LSB bounds).  The chatter of a held end stop at n = 2 is
   gone in ``paper`` (integrating factor kept at active pressure limits, see plant.py);
   ``realistic`` at n = 2 still settles there at a spurious 5 um/s stroke rate.
@@ -55,6 +56,12 @@ comments in ``config/plant.yaml``, which is the authoritative profile file):
   input, depending on the spool/pilot option; 120 Hz is the middle), viscous
   ``b = 1000 N s/m`` and Coulomb ``F_c = 150 N`` smoothed by ``tanh(v / 1 mm/s)``
   (typical seal friction of a 63.5 mm bore servo cylinder at 2 MPa).
+* DAQ of the realistic profile, from the cards the paper names (Sec. 5): two
+  Advantech PCI-1716L (16-bit A/D, 32 single-ended inputs: enough for the 25 signals,
+  6 positions, 12 chamber pressures, the supply pressure, 6 load cells), a PCL-812PG
+  (12-bit A/D) and a PCL-726 (six 12-bit D/A outputs: the six valve commands).  So the
+  inputs are 16-bit (``sensors.adc_bits``) and the valve commands 12-bit over +-10 V
+  (``dac_bits``, LSB 4.9 mV; the plant applies ``round(u / LSB) LSB``).
 """
 from __future__ import annotations
 
@@ -134,6 +141,7 @@ class PlantParams:
     min_pressure_pa: float = 0.0
     relief_pressure_pa: float = 3e6
     u_max: float = 10.0
+    dac_bits: int = 0  # valve-command D/A resolution over [-u_max, u_max] (0: continuous)
     viscous_n_s_m: float = 0.0
     coulomb_n: float = 0.0
     coulomb_velocity_m_s: float = 1e-3
@@ -168,6 +176,8 @@ class PlantParams:
             raise ValueError("PlantParams.rest_rod_pressure_fraction must be < 1")
         if self.valve_dynamics not in ("none", "second_order"):
             raise ValueError(f"PlantParams.valve_dynamics must be 'none' or 'second_order', got {self.valve_dynamics!r}")
+        if not isinstance(self.dac_bits, int) or isinstance(self.dac_bits, bool) or not 0 <= self.dac_bits <= 32:
+            raise ValueError(f"PlantParams.dac_bits must be an int in [0, 32], got {self.dac_bits!r}")
         if not isinstance(self.substeps, int) or isinstance(self.substeps, bool) or self.substeps < 1:
             raise ValueError(f"PlantParams.substeps must be an int >= 1, got {self.substeps!r}")
         if not isinstance(self.sensors, SensorParams):

@@ -458,14 +458,15 @@ class HexapodPlant:
         self._C1 = self._sgsv * np.abs(self._kx)
 
     def plant_rhs(self, t, y, u):
-        """dy/dt for scipy.integrate.solve_ivp (``fun=plant.plant_rhs, args=(u,)``); u is saturated."""
-        u = np.clip(np.asarray(u, dtype=float), -self.params.u_max, self.params.u_max)
+        """dy/dt for scipy.integrate.solve_ivp (``fun=plant.plant_rhs, args=(u,)``); u passes
+        the valve input stage as in :meth:`step` (:meth:`applied_input`)."""
+        u = self.applied_input(u)
         return np.array(self._fast.rhs(float(t), np.asarray(y, dtype=float).tolist(), self._prm(u))[0])
 
     def diagnostics(self, y=None, u=None, t=None):
         """Internal quantities (q, qd, qdd, J, F_h, F_d, d, Q1, Q2, V1, V2, X'') at a state."""
         y = self._y if y is None else np.asarray(y, dtype=float)
-        u = self._u if u is None else np.clip(np.asarray(u, float), -self.params.u_max, self.params.u_max)
+        u = self._u if u is None else self.applied_input(u)
         return self._rhs(self._t if t is None else t, y, u, np.zeros(y.shape[0]), diag=True)
 
     # ------------------------------------------------------------- public API
@@ -511,11 +512,23 @@ class HexapodPlant:
         return self.truth()
 
     def _clipped(self, u) -> list:
+        """The valve inputs the plant applies for a command u: clipped to +-u_max and, with
+        ``dac_bits``, rounded to the D/A converter's LSB ``2 u_max / 2**dac_bits``."""
         ul = np.asarray(u, dtype=float).reshape(6).tolist()
         if not math.isfinite(sum(ul)):
             raise ValueError("step: u must be finite")
         um = self.params.u_max
-        return [um if v > um else (-um if v < -um else v) for v in ul]
+        ul = [um if v > um else (-um if v < -um else v) for v in ul]
+        if self.params.dac_bits:
+            lsb = 2.0 * um / 2 ** self.params.dac_bits
+            ul = [min(um, max(-um, round(v / lsb) * lsb)) for v in ul]
+        return ul
+
+    def applied_input(self, u) -> np.ndarray:
+        """The valve input (V, (6,)) the plant applies for the command ``u``: saturated at
+        ``u_max`` and quantized by the ``dac_bits`` D/A converter; ``ValueError`` if not
+        finite."""
+        return np.array(self._clipped(u))
 
     def step(self, u, dt_s: float = 0.002):
         """Integrate one control period with u (6,) held; returns nothing (see measure/truth)."""
@@ -576,7 +589,7 @@ class HexapodPlant:
     def _step_ref(self, u, dt_s: float = 0.002):
         """Reference (numpy) implementation of :meth:`step`, same algorithm; for the tests."""
         p = self.params
-        u = np.minimum(np.maximum(np.asarray(u, dtype=float).reshape(6), -p.u_max), p.u_max)
+        u = self.applied_input(u)
         self._u = u
         n = p.substeps
         h = dt_s / n

@@ -10,8 +10,10 @@ from hexapod_plant import (DisturbanceSpec, HexapodPlant, PlantParams, SensorPar
                            load_disturbance_spec, load_profile, make_disturbance)
 
 DT = 0.002
-POS_LSB = 0.5 / 2 ** 12      # realistic profile: 12 bit over the 0.5 m stroke
-P_LSB = 5e6 / 2 ** 12        # 12 bit over 0..5 MPa
+# Accuracy references (12 bit of the realistic ranges: 122 um, 1.22 kPa): integration errors
+# must stay far below the resolution of any DAQ a rig would use.
+POS_LSB = 0.5 / 2 ** 12
+P_LSB = 5e6 / 2 ** 12
 
 
 def make(geom, inertia, profile="paper", dist=None, seed=0, **kw):
@@ -75,6 +77,7 @@ def test_scalar_kernel_matches_numpy_reference(geom, inertia, profile, dist):
             y[24:36] = rng.uniform(-1, 1, 12) * np.r_[np.full(6, 3e-3), np.full(6, 0.3)]
         u = np.clip(rng.uniform(-12, 12, 6), -10, 10)
         u[trial % 6] = 0.0
+        u = pl.applied_input(u)     # on the D/A grid (realistic): diagnostics and plant_rhs apply it
         t = 61.3 if trial % 2 else 10.0
         ref, Lref = np.zeros(n), np.zeros(n)
         pl._u_cached = None
@@ -432,6 +435,7 @@ def test_random_disturbance_seeded():
     ("supply_pressure_pa", float("inf")), ("piston_mass_kg", 0.0), ("cap_dead_volume_m3", -1.0),
     ("discharge_coefficient", 1.5), ("relief_pressure_pa", 1e6), ("leakage_m3_s_pa", -1e-12),
     ("substeps", 0), ("valve_dynamics", "third_order"), ("dp_reg_pa", 0.0), ("stroke_m", float("nan")),
+    ("dac_bits", -1), ("dac_bits", 2.5), ("dac_bits", True),
 ])
 def test_params_validation_names_parameter(field, value):
     with pytest.raises(ValueError, match=field):
@@ -522,6 +526,29 @@ def _meas_run(geom, inertia, seed, n=200):
     return np.array(out), pl
 
 
+@pytest.mark.parametrize("bits", [0, 12])
+def test_valve_commands_pass_the_dac(geom, inertia, bits):
+    # The D/A converter: saturate at u_max, then round to 2 u_max / 2**bits; the step applies
+    # exactly what applied_input says (the same state as stepping the quantized command).
+    pl = make(geom, inertia, dac_bits=bits)
+    lsb = 2 * pl.params.u_max / 2 ** bits if bits else 0.0
+    u = np.array([0.00123, -0.0025, 3.3333333, -7.77777, 12.0, -1e6])
+    ua = pl.applied_input(u)
+    clipped = np.clip(u, -pl.params.u_max, pl.params.u_max)
+    if bits:
+        np.testing.assert_allclose(ua, np.round(clipped / lsb) * lsb, rtol=0, atol=1e-15)
+        assert np.all(np.abs(ua - clipped) <= lsb / 2 + 1e-15)
+        assert ua[0] == 0.0 and ua[1] == -lsb   # below half an LSB: the valve sees nothing
+    else:
+        np.testing.assert_array_equal(ua, clipped)
+    other = make(geom, inertia, dac_bits=0)
+    pl.step(u, DT)
+    other.step(ua, DT)
+    np.testing.assert_array_equal(pl.state, other.state)
+    with pytest.raises(ValueError, match="finite"):
+        pl.applied_input([np.nan] * 6)
+
+
 def test_determinism_with_seed(geom, inertia):
     a, _ = _meas_run(geom, inertia, 7)
     b, _ = _meas_run(geom, inertia, 7)
@@ -534,11 +561,13 @@ def test_realistic_measurements_quantized_and_close(geom, inertia):
     a, pl = _meas_run(geom, inertia, 1)
     tr = pl.truth()
     m = pl.measure()
+    s = pl.params.sensors
+    pos_lsb, p_lsb = s.position_range_m / 2 ** s.adc_bits, s.pressure_range_pa / 2 ** s.adc_bits
     xl = m.leg_length_m - geom.q0_m
-    np.testing.assert_allclose(np.round(xl / POS_LSB) * POS_LSB, xl, atol=1e-12)
-    np.testing.assert_allclose(np.round(m.cap_pressure_pa / P_LSB) * P_LSB, m.cap_pressure_pa, atol=1e-6)
+    np.testing.assert_allclose(np.round(xl / pos_lsb) * pos_lsb, xl, atol=1e-12)
+    np.testing.assert_allclose(np.round(m.cap_pressure_pa / p_lsb) * p_lsb, m.cap_pressure_pa, atol=1e-6)
     # filtered + quantized measurement within a few LSB / noise of the truth (LPF lag at 2 Hz is small)
-    assert np.max(np.abs(m.leg_length_m - tr.leg_length_m)) < 3 * POS_LSB
+    assert np.max(np.abs(m.leg_length_m - tr.leg_length_m)) < 3 * pos_lsb + 4 * s.position_noise_std_m
     assert np.max(np.abs(m.cap_pressure_pa - tr.cap_pressure_pa)) < 0.1e6
     assert abs(m.supply_pressure_pa - 2e6) < 20e3
 
@@ -550,7 +579,9 @@ def test_paper_profile_is_the_equations_as_written():
     assert p.sensors == SensorParams()
     th = p.theta
     assert th[0] == pytest.approx(3.45e7) and th[1] == 0.0 and th[3] == pytest.approx(2.45, rel=1e-4)
-    assert r.valve_dynamics == "second_order" and 100 <= r.valve_bandwidth_hz <= 150 and r.sensors.adc_bits == 12
+    assert r.valve_dynamics == "second_order" and 100 <= r.valve_bandwidth_hz <= 150
+    # the paper's DAQ cards (Sec. 5): 16-bit inputs (PCI-1716L), 12-bit valve outputs (PCL-726)
+    assert r.sensors.adc_bits == 16 and r.dac_bits == 12 and p.dac_bits == 0
 
 
 # ---------------------------------------------------------------- solve_ivp consistency
