@@ -172,6 +172,8 @@ def step(ctl, t_s: float, dt: float, sensors, ref):
     lam2, lamsq = 2.0 * lam, lam * lam
     lead = gains.velocity_lead_s + ctl.command_delay_s
     lead_ref = gains.velocity_lead_source != "measured"
+    kap = gains.measured_velocity_weight
+    kap_r = 1.0 - kap
     cl = gains.cavitation_clamp_pa if gains.cavitation_clamp_pa > 0.0 else None
     floor = gains.dp_floor_pa
     rs, rv, ra, rj = (ref.stroke_m.tolist(), ref.velocity_m_s.tolist(), ref.acceleration_m_s2.tolist(),
@@ -192,7 +194,8 @@ def step(ctl, t_s: float, dt: float, sensors, ref):
         dP = P1[i] - P2[i]
         a1v1, a2v2 = _area_ratios(hc, x[i], P1[i], P2[i], cl)
         phi1, phi2 = _phi12(hc, a1v1, a2v2)
-        x2c = xd[i] + lead * (ra[i] if lead_ref else xdd[i]) if lead > 0.0 else xd[i]
+        xv = xd[i] if kap == 1.0 else kap * xd[i] + kap_r * rv[i]
+        x2c = xv + lead * (ra[i] if lead_ref else xdd[i]) if lead > 0.0 else xv
         f_hat = -t0 * phi1 * x2c - t1 * phi2 * dP - t2 * Fr[i]
         u_hat = -f_hat + rj[i] - lam2 * eddi - lamsq * edi
         v = -k * min(max(si / phi_b, -1.0), 1.0)

@@ -44,6 +44,13 @@ def nonnegative(name: str, value: Any) -> float:
     return v
 
 
+def in_range(name: str, value: Any, lo: float, hi: float) -> float:
+    v = real(name, value)
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} must be in [{lo}, {hi}], got {value!r}")
+    return v
+
+
 def vector(name: str, value: Any, n: int) -> np.ndarray:
     """Return a read-only finite float array of shape ``(n,)``."""
     try:

@@ -39,6 +39,7 @@ RANGES = {
     'switching_gain_m_s3': (0.0, 1.0e4),
     'u_max_v': (0.0, 10.0),
     'dp_floor_pa': (0.0, 1.0e7),
+    'measured_velocity_weight': (0.0, 1.0),
     'start_time_s': (0.0, 1.0e6),
     'kp_v_per_m': (0.0, 1.0e6),
     'ki_v_per_m_s': (0.0, 1.0e7),

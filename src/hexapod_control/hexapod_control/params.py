@@ -171,6 +171,17 @@ class SlidingModeParams:
         (exact, noise-free; equal to ``x_L''`` while tracking), ``"measured"`` the
         estimated ``x_L''`` (biased by unmodelled friction and noisy on a rig: a
         1 m/s^2 error becomes ``7e5 T_lead`` m/s^3).
+    measured_velocity_weight : float
+        ``kappa`` in ``[0, 1]``, default 1 (the law as printed): the cancelled term uses
+        ``kappa x2 + (1 - kappa) x_Ld'`` (plus the lead) for ``x2``.  Below 1, part of the
+        cancellation is desired compensation (the model compensation evaluated on the
+        reference, as in Yao's DCARC): the estimated velocity's noise enters
+        ``kappa``-fold, and the uncancelled ``(1 - kappa) theta1 phi1 e'`` stays in the
+        error dynamics as the cylinder's own hydraulic stiffness, which rejects
+        jerk-level mismatch (friction, valve lag).  Too small a ``kappa`` leaves the
+        hydraulic resonance ``sqrt((1 - kappa) theta1 phi1)`` underdamped against the
+        valve lag and the sampling (``config/controllers_rig.yaml``: unstable below ~0.8
+        on the realistic plant).
     cavitation_clamp_pa : float
         >= 0, default 0 (off, the law as printed).  > 0: a chamber measured at or below
         this pressure (Pa) is taken as held by the anti-cavitation valve and its terms are
@@ -185,6 +196,7 @@ class SlidingModeParams:
     dp_floor_pa: float = 1.0e4
     velocity_lead_s: float = 0.0
     velocity_lead_source: str = "reference"
+    measured_velocity_weight: float = 1.0
     cavitation_clamp_pa: float = 0.0
     adaptation: AdaptationParams = field(default_factory=AdaptationParams)
 
@@ -192,6 +204,7 @@ class SlidingModeParams:
         s = object.__setattr__
         s(self, "velocity_lead_s", _v.nonnegative("velocity_lead_s", self.velocity_lead_s))
         _v.choice("velocity_lead_source", self.velocity_lead_source, ("reference", "measured"))
+        s(self, "measured_velocity_weight", _v.in_range("measured_velocity_weight", self.measured_velocity_weight, 0.0, 1.0))
         s(self, "cavitation_clamp_pa", _v.nonnegative("cavitation_clamp_pa", self.cavitation_clamp_pa))
         s(self, "lambda_1_s", _v.positive("lambda_1_s", self.lambda_1_s))
         s(self, "boundary_layer_m_s2", _v.positive("boundary_layer_m_s2", self.boundary_layer_m_s2))

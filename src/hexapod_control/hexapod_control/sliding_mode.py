@@ -50,6 +50,10 @@ the measurements that motivated them):
 * ``SlidingModeParams.velocity_lead_s``: the cancelled ``theta_hat1 phi1 x2`` uses
   ``x2 + T_lead a`` (``a`` the reference acceleration by default): ``T_lead = dt/2``
   is the mid-point of the zero-order hold (plus the valve lag on a real valve).
+* ``SlidingModeParams.measured_velocity_weight`` ``kappa``: the cancelled term uses
+  ``kappa x2 + (1 - kappa) x_Ld'`` (desired compensation for the rest), so the estimated
+  velocity's noise enters ``kappa``-fold and ``(1 - kappa) theta1 phi1 e'`` is left
+  to act as hydraulic stiffness on the error.
 * :meth:`_SlidingModeController.set_command_delay`: a known sample-to-command delay
   ``d`` (a realtime loop: transport and compute) moves the interval the command acts
   over to ``[t_k + d, t_{k+1} + d)``, so the lead becomes ``T_lead + d`` (0 by
@@ -132,7 +136,9 @@ def sliding_mode_law(hc: HydraulicConstants, gains: SlidingModeParams, theta_hat
     x2_cancel : array_like, shape (6,), optional
         Velocity used in the cancelled term ``theta_hat1 phi1 x2`` of ``f_hat`` (m/s);
         default ``x_L_d``.  The controllers pass ``x_L_d + T_lead a`` when
-        ``SlidingModeParams.velocity_lead_s = T_lead > 0`` (ZOH mid-point, valve lag).
+        ``SlidingModeParams.velocity_lead_s = T_lead > 0`` (ZOH mid-point, valve lag),
+        with ``x_L_d`` blended with the reference velocity by
+        ``SlidingModeParams.measured_velocity_weight``.
 
     Returns
     -------
@@ -387,10 +393,13 @@ class _SlidingModeController:
         if sensors.stroke_acceleration_m_s2 is not None:
             x_L_dd = clip(sensors.stroke_acceleration_m_s2)
         lead = self.params.velocity_lead_s + self.command_delay_s
+        kappa = self.params.measured_velocity_weight
         x2c = None
-        if lead > 0.0:
-            a_lead = x_L_dd if self.params.velocity_lead_source == "measured" else ref.acceleration_m_s2
-            x2c = x_L_d + lead * a_lead
+        if lead > 0.0 or kappa < 1.0:
+            x2c = x_L_d if kappa == 1.0 else kappa * x_L_d + (1.0 - kappa) * ref.velocity_m_s
+            if lead > 0.0:
+                a_lead = x_L_dd if self.params.velocity_lead_source == "measured" else ref.acceleration_m_s2
+                x2c = x2c + lead * a_lead
         law = sliding_mode_law(self.hydraulics, self.params, self.theta_hat, x_L, x_L_d, x_L_dd,
                                P1, P2, F_d_rate, ref, ps, x2_cancel=x2c)
         if active:

@@ -39,6 +39,40 @@ def test_velocity_lead_shifts_only_the_cancelled_term():
     np.testing.assert_allclose(b.u_hat - a.u_hat, 3.45e7 * a.regressors.phi1 * 0.001 * 0.2, rtol=1e-9)
 
 
+@pytest.mark.parametrize("kappa", [1.0, 0.9, 0.0])
+def test_measured_velocity_weight_blends_the_cancelled_velocity(kappa):
+    """kappa: the controller cancels theta_hat1 phi1 (kappa x2 + (1 - kappa) x_Ld' + T a_d);
+    the sliding variable (which uses the measured velocity) does not change.  Checked
+    against the law with that x2_cancel (ideal-sensing overrides: the numpy path; the
+    scalar path is held to it in test_scalar_path)."""
+    from hexapod_control import LegSensors, NCFSController
+    hc = HydraulicConstants()
+    ones = np.ones(6)
+    lead = 1e-3
+    g = SlidingModeParams(switching_gain_m_s3=100.0, boundary_layer_m_s2=1.0, velocity_lead_s=lead,
+                          measured_velocity_weight=kappa,
+                          adaptation=AdaptationParams(enabled=False, theta_before_start=[3.45e7, 0.0, 0.05, 2.45]))
+    est = EstimatorParams()
+    ctl = NCFSController(g, hc, est)
+    ctl.reset(0.25 * ones)
+    x2, xdd = 0.03 * ones, 0.1 * ones
+    sens = LegSensors(stroke_m=0.2501 * ones, cap_pressure_pa=1e6 * ones, rod_pressure_pa=0.9e6 * ones,
+                      load_force_n=2000.0 * ones, supply_pressure_pa=2e6, stroke_velocity_m_s=x2,
+                      stroke_acceleration_m_s2=xdd, load_force_rate_n_s=10.0 * ones)
+    ref = LegReference(0.25 * ones, 0.05 * ones, 0.2 * ones, 1.0 * ones)
+    out = ctl.step(0.0, 0.002, sens, ref)
+    th = np.tile([3.45e7, 0.0, 0.05, 2.45], (6, 1))
+    x2c = kappa * x2 + (1 - kappa) * ref.velocity_m_s + lead * ref.acceleration_m_s2
+    law = sliding_mode_law(hc, g, th, sens.stroke_m, x2, xdd, sens.cap_pressure_pa, sens.rod_pressure_pa,
+                           sens.load_force_rate_n_s, ref, 2e6, x2_cancel=x2c)
+    np.testing.assert_allclose(out.u, law.u, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out.s, law.s, rtol=1e-12)
+    if kappa < 1.0:   # it is not the measured-velocity law
+        plain = sliding_mode_law(hc, g, th, sens.stroke_m, x2, xdd, sens.cap_pressure_pa, sens.rod_pressure_pa,
+                                 sens.load_force_rate_n_s, ref, 2e6, x2_cancel=x2 + lead * ref.acceleration_m_s2)
+        assert np.all(np.abs(plain.u - out.u) > 1e-3)
+
+
 def test_new_parameters_are_validated_by_name():
     with pytest.raises(ValueError, match="velocity_lead_s"):
         SlidingModeParams(velocity_lead_s=-1.0)

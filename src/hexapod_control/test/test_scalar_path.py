@@ -31,7 +31,8 @@ CASES = {
     "paper_sim-bias-in-tracker": ("paper_sim", {"acceleration_bias_estimation": True}, {}, None, 0.6),
     "paper_sim-plain-velocity-measured-lead": ("paper_sim", {"velocity_uses_acceleration": False},
                                                {"velocity_lead_source": "measured"}, 0.5, None),
-    # realistic plant: a separate bias tracker, noise, quantisation
+    "paper_sim-partial-velocity-cancel": ("paper_sim", {}, {"measured_velocity_weight": 0.9}, None, 0.6),
+    # realistic plant: a separate bias tracker, noise, quantisation, kappa < 1 (controllers_rig.yaml)
     "paper_circle": ("paper_circle", {}, {}, 0.4, None),
 }
 
