@@ -1,6 +1,6 @@
 # Pi & Wang (2011) Section 5, experiment: circle x = 0.1 cos(pi t/8), y = 0.1 sin(pi t/8) m
-# on the "realistic" plant (leakage, friction, 120 Hz valve, noisy 12-bit low-passed
-# sensors).  The circle starts at x = r: a 2 s septic ramp (ramp_s) takes the reference
+# on the "realistic" plant (leakage, friction, 120 Hz valve, noisy 16-bit low-passed
+# sensors, 12-bit valve D/A).  The circle starts at x = r: a 2 s septic ramp (ramp_s) takes the reference
 # from rest at neutral onto it (all derivatives to jerk continuous).  Paper: max error
 # 5 mm with the PID, 1.4 mm with NCFS; gains of Section 5: lambda = 20, phi = 0.1, k = 3
 # (the variant ncfs_paper_gains).  No external load.
@@ -11,31 +11,14 @@ control_period_s: 0.002
 plant: {profile: realistic}
 disturbance: none
 trajectory: {type: circle, radius_m: 0.1, period_s: 16.0, ramp_s: 2.0}
+# The sliding-mode laws' estimators and gains for the rig: config/controllers_rig.yaml (its
+# comments hold the reasons and sweeps); the PID is the one tuned in controllers.yaml.
+controllers_config: [controllers.yaml, controllers_rig.yaml]
 controllers:
-  # Realistic plant: the force-balance acceleration (A1 P1 - A2 P2 - F_d)/m is biased by
-  # the seal friction the model omits (up to ~12 m/s^2), which makes the
-  # acceleration-aided velocity useless (velocity bias 2 zeta b / w ~ 30-60 mm/s =
-  # 2-4e4 m/s^3 of jerk mismatch) and biases s by ~b (e ~ b / lambda^2 ~ 20 mm): velocity
-  # from position only (100 Hz tracking differentiator), and a separate 3-state
-  # tracker (100 Hz) estimates the acceleration bias that is subtracted from x_L''.
-  # 4 s circle runs (NCFS max leg error): velocity aided 285 mm (diverges), position-only
-  # 26 mm, + bias tracker 10/30/60/100/200 Hz: 15/8.5/7.1/6.5/20 mm, with velocity
-  # 100 Hz: 5.6 mm.  Lead = dt/2 (ZOH) + 2 zeta / w_v = 1.86 ms (valve lag).
-  # Cavitation threshold 20 kPa = 4 sigma of the 5 kPa pressure noise.  theta: identified off-line (paper Sec. 5),
-  # i.e. the plant's nominal [beta/m, beta C_t/m, 1/m, beta k_q k_a/m].
-  ncfs:
-    law: ncfs
-    estimators: &est {velocity_uses_acceleration: false, velocity_bandwidth_hz: 100.0,
-                      acceleration_bias_estimation: true, acceleration_bias_bandwidth_hz: 100.0,
-                      acceleration_bandwidth_hz: 100.0, force_rate_bandwidth_hz: 30.0}
-    ncfs: &sm {velocity_lead_s: 0.0029, cavitation_clamp_pa: 2.0e4, adaptation: {theta_before_start: [3.45e7, 6.9e-6, 0.05, 2.45]}}
-  ncfo:
-    law: ncfo
-    estimators: *est
-    ncfo: *sm
+  ncfs: {law: ncfs}
+  ncfo: {law: ncfo}
   pid: {law: pid}
+  # Sec. 5 gains lambda = 20, phi = 0.1, k = 3 with the rig's estimators, no lead, no clamp.
   ncfs_paper_gains:
     law: ncfs
-    estimators: *est
-    ncfs: {switching_gain_m_s3: 3.0, boundary_layer_m_s2: 0.1, velocity_lead_s: 0.0, cavitation_clamp_pa: 0.0,
-           adaptation: {theta_before_start: [3.45e7, 6.9e-6, 0.05, 2.45]}}
+    ncfs: {switching_gain_m_s3: 3.0, boundary_layer_m_s2: 0.1, velocity_lead_s: 0.0, cavitation_clamp_pa: 0.0}

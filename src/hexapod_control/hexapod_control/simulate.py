@@ -26,7 +26,8 @@ Scenario files (``config/scenarios/NAME.yaml``)::
     plant: {profile: paper}          # config/plant.yaml profile
     disturbance: paper               # name in config/plant.yaml, or a mapping {kind: ..., ...}
     trajectory: {type: paper_sim}    # hexapod_kinematics.make_trajectory spec
-    controllers_config: controllers.yaml   # optional, relative to the config dir
+    controllers_config: controllers.yaml   # optional, relative to the config dir; a list
+                                           # merges its files in order (later ones override)
     controllers:                     # variant name -> {law, section overrides}
       ncfs: {law: ncfs}
       ncfs_paper_gains: {law: ncfs, ncfs: {switching_gain_m_s3: 1.2}}
@@ -173,13 +174,22 @@ def validate_scenario(sc: Mapping) -> dict:
         hk.make_trajectory(dict(traj))
     except (ValueError, TypeError, KeyError) as exc:
         raise ScenarioError(f"trajectory: {exc}") from None
-    cfg_name = sc.get("controllers_config", "controllers.yaml")
-    cfg_path = pathlib.Path(cfg_name)
-    if not cfg_path.is_absolute():
-        cfg_path = config_dir() / cfg_path
-    if not cfg_path.exists():
-        raise ScenarioError(f"controllers_config: no such file {cfg_path}")
-    raw_cfg = _yaml_load(cfg_path) or {}
+    cfg_names = sc.get("controllers_config", "controllers.yaml")
+    if isinstance(cfg_names, str):
+        cfg_names = [cfg_names]
+    if not isinstance(cfg_names, (list, tuple)) or not cfg_names or not all(isinstance(n, str) for n in cfg_names):
+        raise ScenarioError(f"controllers_config: must be a file name or a non-empty list of them, got {cfg_names!r}")
+    raw_cfg: dict = {}
+    for cfg_name in cfg_names:   # later files override earlier ones, section by section
+        cfg_path = pathlib.Path(cfg_name)
+        if not cfg_path.is_absolute():
+            cfg_path = config_dir() / cfg_path
+        if not cfg_path.exists():
+            raise ScenarioError(f"controllers_config: no such file {cfg_path}")
+        layer = _yaml_load(cfg_path) or {}
+        if not isinstance(layer, Mapping):
+            raise ScenarioError(f"controllers_config: {cfg_path} must hold a mapping of sections")
+        raw_cfg = _merge(raw_cfg, layer)
     ctls = sc.get("controllers")
     if not isinstance(ctls, Mapping) or not ctls:
         raise ScenarioError("controllers: must be a non-empty mapping of variant name -> {law, overrides}")

@@ -29,6 +29,34 @@ def test_every_scenario_file_is_valid(name):
     assert sc["duration_s"] > 0 and isinstance(sc["seed"], int)
 
 
+@pytest.mark.parametrize("name", ["paper_circle", "paper_rot", "guo_rot"])
+def test_rig_scenarios_layer_the_rig_file_over_the_defaults(name):
+    # controllers_config [controllers.yaml, controllers_rig.yaml]: the rig file overrides the
+    # sliding-mode laws' sections it names, entry by entry; everything else (the tuned PID,
+    # lambda, the adaptation rates) stays the defaults'.
+    import yaml
+    from hexapod_control.params import ControllerConfig
+    base = ControllerConfig.from_params(yaml.safe_load((ROOT / "config" / "controllers.yaml").read_text()))
+    rig = yaml.safe_load((ROOT / "config" / "controllers_rig.yaml").read_text())
+    sc = load_scenario(name)
+    _, cfg = sc["_controller_configs"]["ncfs"]
+    assert cfg.pid == base.pid and sc["_controller_configs"]["pid"][1].pid == base.pid
+    for law in ("ncfs", "ncfo"):
+        _, c = sc["_controller_configs"][law]
+        sm = getattr(c, law)
+        for key, value in rig[law].items():
+            if key != "adaptation":
+                assert getattr(sm, key) == pytest.approx(float(value)), (law, key)
+        assert sm.lambda_1_s == base.ncfs.lambda_1_s
+        np.testing.assert_array_equal(sm.adaptation.adaptation_gain, base.ncfs.adaptation.adaptation_gain)
+        np.testing.assert_allclose(sm.adaptation.theta_before_start, [float(v) for v in rig[law]["adaptation"]["theta_before_start"]])
+    for key, value in rig["estimators"].items():
+        assert getattr(cfg.estimators, key) == pytest.approx(value if isinstance(value, bool) else float(value)), key
+    # a variant's own overrides come last
+    paper = sc["_controller_configs"]["ncfs_paper_gains"][1].ncfs
+    assert (paper.switching_gain_m_s3, paper.boundary_layer_m_s2, paper.velocity_lead_s) == (3.0, 0.1, 0.0)
+
+
 def test_paper_sim_scenario_is_the_papers_setup():
     sc = load_scenario("paper_sim")
     assert sc["duration_s"] >= 100.0
@@ -52,7 +80,7 @@ def test_run_scenario_is_deterministic_for_a_seed():
     c, _ = run_scenario(sc, "ncfs", duration_s=0.3, seed=6)
     for name in ("pose_true", "stroke_measured_m", "valve_input", "sliding_variable", "theta_hat"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert not np.array_equal(a.valve_input, c.valve_input)      # pressure noise (5 kPa > 1.2 kPa LSB) differs
+    assert not np.array_equal(a.valve_input, c.valve_input)      # pressure noise (5 kPa > 76 Pa LSB) differs
     assert a.n_steps == 150 and a.t_s[1] - a.t_s[0] == pytest.approx(0.002)
 
 
@@ -115,6 +143,9 @@ def test_simulate_cli_all_writes_report(tmp_path):
     ({"trajectory": {"type": "paper_sim", "period_s": -2}}, "trajectory"),
     ({"controllers": {"a": {"law": "lqr"}}}, "controllers.a.law"),
     ({"controllers": {"a": {"law": "ncfs", "ncfs": {"switching_gain_m_s3": -1}}}}, "controllers.a.ncfs.switching_gain_m_s3"),
+    ({"controllers_config": []}, "controllers_config"),
+    ({"controllers_config": ["controllers.yaml", 3]}, "controllers_config"),
+    ({"controllers_config": ["controllers.yaml", "no_such_file.yaml"]}, "controllers_config"),
 ])
 def test_simulate_refuses_a_bad_scenario_naming_the_field(tmp_path, capsys, edit, field):
     import yaml
