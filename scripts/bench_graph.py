@@ -43,9 +43,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _child_env(domain: int) -> dict:
-    env = dict(os.environ)
+    from hexapod_ros.dds import PROFILE_FILE, localhost_env
+    env = localhost_env(os.environ, ROOT / 'config' / PROFILE_FILE)
     env['ROS_DOMAIN_ID'] = str(domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -357,6 +357,7 @@ def main(argv=None) -> int:
     ap.add_argument('--no-delay-compensation', action='store_true',
                     help='realtime: the controller does not compensate its sample-to-command delay')
     args = ap.parse_args(argv)
+    os.environ.update(_child_env(args.domain))   # this process's own listeners too
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
     result = {'bench': 'graph', 'machine_cpus': os.cpu_count(),
               'load_avg_1min': os.getloadavg()[0]}

@@ -28,7 +28,18 @@ if [[ -z "${HEXAPOD_SETUP_ONLY:-}" ]]; then
     echo "[env] no install/ yet: run scripts/setup.sh" >&2
   fi
 fi
-# Keep DDS traffic on this machine and in a domain of its own unless the user chose.
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Keep DDS traffic on this machine unless the user chose a discovery range. With Fast-DDS
+# (the default RMW) that is UDP on the loopback interface by config/fastdds_localhost.xml
+# (ROS's LOCALHOST range keeps the shared-memory transport, whose health check can block a
+# publish ~333 ms when a participant joins: see that file); the same rule as
+# hexapod_ros.dds.localhost_env.
+if [[ -z "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" ]]; then
+  if [[ "${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}" == rmw_fastrtps_cpp && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+    export FASTRTPS_DEFAULT_PROFILES_FILE="$_hexapod_root/config/fastdds_localhost.xml"
+  else
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+  fi
+fi
 export HEXAPOD_ROOT="$_hexapod_root"
 unset _hexapod_root

@@ -14,7 +14,8 @@
 # Each node is started with `ros2 run PKG EXE --ros-args ...` when a ros2 CLI is on PATH
 # (a real Jazzy install), else as the same installed executable install/PKG/lib/PKG/EXE
 # with the same arguments. Every child is ended on exit or Ctrl-C. Unless already set,
-# ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and ROS_DOMAIN_ID=42 keep the graph private.
+# DDS discovery stays on this machine (scripts/env.sh: Fast-DDS over loopback UDP) and
+# ROS_DOMAIN_ID=42 keeps the graph private.
 #
 # With --duration the plant stops after that much (simulated, in lockstep) time and the
 # script ends the graph; without it, the graph runs until Ctrl-C.
@@ -72,8 +73,7 @@ if [[ -n "$DURATION" ]] && ! [[ "$DURATION" =~ ^[0-9]+([.][0-9]+)?$ ]]; then die
 if [[ -n "$BAG" && -e "$BAG" ]]; then die "bag directory $BAG already exists"; fi
 [[ -n "$BAG" && "$ROLE" == target ]] && die "--bag records on the host side: use --role host or all"
 
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"   # env.sh keeps discovery on this machine unless the user chose
 if [[ ! -f install/setup.bash ]]; then scripts/setup.sh; fi
 # shellcheck source=env.sh
 source scripts/env.sh

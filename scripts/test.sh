@@ -8,9 +8,9 @@ cd "$ROOT"
 scripts/setup.sh
 # shellcheck source=env.sh
 source scripts/env.sh
-# Tests pick their own ROS_DOMAIN_ID per process; never inherit the user's graph.
+# Tests pick their own ROS_DOMAIN_ID per process and keep DDS on this machine
+# (tests/conftest.py: hexapod_ros.dds.localhost_env); never inherit the user's graph.
 unset ROS_DOMAIN_ID
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export MPLBACKEND=Agg
 set +e
 python -m pytest "$@"

@@ -32,21 +32,29 @@ def _claim_domain_id() -> tuple[int, object]:
     raise RuntimeError('no free ROS_DOMAIN_ID in 1..101 on this machine')
 
 
+_PROFILE = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'fastdds_localhost.xml'
+
+
 @pytest.fixture(scope='session')
 def ros_domain_id() -> int:
+    """The session's domain; this process's DDS set to the graph's localhost setting
+    (``hexapod_ros.dds.localhost_env``) before the first rclpy context."""
+    from hexapod_ros.dds import localhost_env
+
     domain, fh = _claim_domain_id()
+    os.environ.update(localhost_env(os.environ, _PROFILE))
     os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     yield domain
     fh.close()
 
 
 @pytest.fixture(scope='session')
 def ros_env(ros_domain_id) -> dict[str, str]:
-    """Environment for child processes: same domain, localhost discovery."""
-    env = dict(os.environ)
+    """Environment for child processes: same domain, the same localhost DDS setting."""
+    from hexapod_ros.dds import localhost_env
+
+    env = localhost_env(os.environ, _PROFILE)
     env['ROS_DOMAIN_ID'] = str(ros_domain_id)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
