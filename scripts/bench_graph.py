@@ -244,10 +244,40 @@ def offline(duration_s: float, controller: str = 'ncfs') -> dict:
             'leg_error_max_mm': 1e3 * float(err.max()), 'leg_error_p99_mm': 1e3 * float(np.percentile(err, 99))}
 
 
+# A participant joining the running graph, as a user's `ros2 topic echo` from a shell
+# with ROS's own LOCALHOST setting (Fast-DDS shared memory on) would.
+_JOINER = r'''
+import sys, time
+import rclpy
+from hexapod_msgs.msg import LegState
+from hexapod_ros.qos import STEP_QOS
+rclpy.init()
+node = rclpy.create_node('bench_joiner_' + sys.argv[1])
+node.create_subscription(LegState, '/hexapod/leg_state', lambda m: None, STEP_QOS)
+end = time.monotonic() + float(sys.argv[2])
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+node.destroy_node()
+rclpy.shutdown()
+'''
+
+
+def _ros_localhost_env(env: dict) -> dict:
+    """ROS's own LOCALHOST range (Fast-DDS keeps shared memory), without the profile."""
+    out = dict(env)
+    out['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    out.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
+    return out
+
+
 def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs',
-                   delay_compensation: bool = True) -> dict:
+                   delay_compensation: bool = True, joiners: int = 0, shared_memory: bool = False) -> dict:
     """Run the realtime graph and collect ControllerStatus timing, tracking error, plant
-    latency and arrival offsets, and the controller's delay estimate."""
+    latency and arrival offsets, and the controller's delay estimate.
+
+    ``joiners`` participants join the domain one by one during the measurement (each for
+    4 s); ``shared_memory`` runs the graph with ROS's LOCALHOST setting instead of
+    ``config/fastdds_localhost.xml`` (the comparison for the joiners)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
@@ -256,13 +286,15 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     from hexapod_ros.qos import STEP_QOS
 
     env = _child_env(domain)
+    if shared_memory:
+        env = _ros_localhost_env(env)
     # This listener joins the domain before the graph starts: a participant joining a
     # running graph was seen to stall a node's publish ~330 ms here (README, Known gaps),
     # which would put the listener's own discovery into the measurement.
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     status, lat50, lat99, offset50, estimate = [], [], [], [], []
-    proc = None
+    proc, joined = None, []
     try:
         node = rclpy.create_node('bench_listener', context=ctx)
         node.create_subscription(ControllerStatus, '/hexapod/controller/status',
@@ -316,10 +348,21 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                 raise RuntimeError('realtime graph never produced controller status')
         for series in (status, lat50, lat99, offset50, estimate):
             series.clear()
-        t_end = time.monotonic() + duration_s
+        t0 = time.monotonic()
+        t_end = t0 + duration_s
+        join_at = [t0 + (i + 1) * duration_s / (joiners + 1) for i in range(joiners)]
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
+            if join_at and time.monotonic() >= join_at[0]:
+                join_at.pop(0)
+                joined.append(subprocess.Popen([sys.executable, '-c', _JOINER, str(len(joined)), '4.0'],
+                                               env=_ros_localhost_env(env)))
     finally:
+        for j in joined:
+            try:
+                j.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                j.kill()
         ctx.try_shutdown()
         if proc is not None:
             os.killpg(proc.pid, signal.SIGINT)
@@ -345,7 +388,8 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             **dict(zip(('controller_delay_estimate_ms', 'controller_sample_to_receive_p50_ms',
                         'controller_sample_to_publish_p50_ms'),
                        np.median(estimate, axis=0).tolist() if estimate else (None, None, None))),
-            'delay_compensation': delay_compensation}
+            'delay_compensation': delay_compensation,
+            'joiners': joiners, 'dds': 'ros_localhost_shared_memory' if shared_memory else 'fastdds_localhost.xml'}
 
 
 def main(argv=None) -> int:
@@ -356,6 +400,9 @@ def main(argv=None) -> int:
     ap.add_argument('--realtime-controller', default='ncfs', choices=('ncfs', 'ncfo', 'pid'))
     ap.add_argument('--no-delay-compensation', action='store_true',
                     help='realtime: the controller does not compensate its sample-to-command delay')
+    ap.add_argument('--joiners', type=int, default=0,
+                    help='also run the realtime graph with this many participants joining mid-run, '
+                         'with config/fastdds_localhost.xml and with ROS LOCALHOST (shared memory)')
     args = ap.parse_args(argv)
     os.environ.update(_child_env(args.domain))   # this process's own listeners too
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
@@ -384,6 +431,12 @@ def main(argv=None) -> int:
         'realtime_error_met': rt['leg_error_max_vs_lockstep'] <= 2.0,
         'realtime_rate_within_1pct': abs(rt['mean_rate_hz'] / 500.0 - 1.0) <= 0.01,
         'realtime_overruns_below_1pct': rt['overrun_fraction'] < 0.01}
+    if args.joiners > 0:
+        for key, shm in (('realtime_graph_joiners', False), ('realtime_graph_joiners_shared_memory', True)):
+            r = graph_realtime(args.domain, args.realtime_s, work, rc, not args.no_delay_compensation,
+                               joiners=args.joiners, shared_memory=shm)
+            r['leg_error_max_vs_lockstep'] = r['leg_error_max_mm'] / result['offline_realtime_window']['leg_error_max_mm']
+            result[key] = r
     print(json.dumps(result))
     return 0
 

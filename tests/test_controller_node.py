@@ -589,11 +589,15 @@ def test_realtime_estimates_the_command_delay_and_compensation_toggles(controlle
         return float(vals[0]) if vals and vals[0] is not None else 0.0
 
     h.wait(lambda: estimate() > 0.0, timeout_s=10.0, what='a delay estimate in the diagnostics')
-    est_ms, rt_ms = estimate(), 1e3 * float(np.median(round_trip))
+    est_ms = estimate()
+    rt_ms, rt_p5_ms = 1e3 * float(np.median(round_trip)), 1e3 * float(np.percentile(round_trip, 5))
     print(f'delay estimate {est_ms:.3f} ms, round trip measured by the test {rt_ms:.3f} ms '
-          f'({len(round_trip)} commands)')
+          f'(p5 {rt_p5_ms:.3f} ms, {len(round_trip)} commands)')
     assert 0.0 < est_ms < 2.0
-    assert 0.25 * rt_ms < est_ms < 4.0 * rt_ms, (est_ms, rt_ms)
+    # the round trip includes this process's own receive latency: on a loaded machine its
+    # median grows with the test's backlog (once 19 ms against a 0.68 ms estimate), its
+    # fast tail stays the transport's
+    assert 0.25 * rt_p5_ms < est_ms < 4.0 * rt_ms, (est_ms, rt_p5_ms, rt_ms)
     assert _diag_value(h.diags[-1], 'delay_compensation') == 'True'
     assert h.set_param('realtime.delay_compensation', False).successful
     assert not h.set_param('realtime.delay_compensation', 'yes').successful
