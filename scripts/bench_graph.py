@@ -327,7 +327,9 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             ex.spin_once(timeout_sec=0.05)
         proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'graph.sh'), '--mode', 'realtime',
                                  '--controller', controller, '--scenario', 'paper_sim',
-                                 '--log-dir', str(workdir / 'realtime_logs')],
+                                 '--log-dir', str(workdir / f'realtime_logs_{controller}_j{joiners}'
+                                                  f'{"_shm" if shared_memory else ""}'
+                                                  f'{"" if delay_compensation else "_nocomp"}')],
                                 env=env, start_new_session=True)
         deadline = time.monotonic() + 60
         if not delay_compensation:

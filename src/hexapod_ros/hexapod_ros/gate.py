@@ -79,7 +79,10 @@ class MatchGate:
 
     def publish(self, pub, msg) -> None:
         if self.is_open:
-            pub.publish(msg)
+            # A callback still running when a signal shut the context down: drop the
+            # message quietly (rclpy would raise, and its executor log it as FATAL).
+            if self._node.context.ok():
+                pub.publish(msg)
         else:
             self._queue.append((pub, msg))
 

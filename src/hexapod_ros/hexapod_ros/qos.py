@@ -13,6 +13,14 @@ answer two seconds of old samples at start-up): they subscribe with
 ``REALTIME_INPUT_QOS``, VOLATILE, as ``ros2 topic echo`` does by default; a VOLATILE
 subscriber is compatible with the transient-local publishers and just gets no history.
 ``/hexapod/run_info`` is latched (TRANSIENT_LOCAL, depth 1).
+
+In realtime the per-step publishers keep only ``REALTIME_OUTPUT_QOS``'s 10 samples
+(20 ms): DDS sends a publisher's whole history to a newly matched transient-local
+subscriber from inside the match, under the writer's lock, and 1000 samples over UDP
+held the plant's LegState ``publish`` ~100 ms when a subscriber joined the running
+graph (``scripts/bench.sh graph --joiners``); a late sample is worthless to a realtime
+consumer anyway.  Still TRANSIENT_LOCAL, so the recorder's transient-local
+subscriptions stay compatible (a VOLATILE publisher would match none of them).
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -36,3 +44,16 @@ REALTIME_INPUT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+REALTIME_OUTPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def step_output_qos(clock_mode: str) -> QoSProfile:
+    """The per-step publishers' QoS: ``STEP_QOS`` in lockstep, ``REALTIME_OUTPUT_QOS``
+    otherwise."""
+    return STEP_QOS if clock_mode == 'lockstep' else REALTIME_OUTPUT_QOS
