@@ -289,8 +289,8 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     if shared_memory:
         env = _ros_localhost_env(env)
     # This listener joins the domain before the graph starts: a participant joining a
-    # running graph was seen to stall a node's publish ~330 ms here (README, Known gaps),
-    # which would put the listener's own discovery into the measurement.
+    # running graph can still cost it a few-ms gap (README; --joiners measures that on
+    # purpose), which would put the listener's own discovery into the measurement.
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     status, lat50, lat99, offset50, estimate = [], [], [], [], []

@@ -23,7 +23,8 @@
 # Realtime: the target nodes run under the SCHED_FIFO real-time policy (chrt; plant N,
 # controller N-1, kinematics N-2; auto = 50 where permitted, e.g. as root or with
 # CAP_SYS_NICE / an rtprio limit, else the normal policy), as the paper's target PC ran
-# its loop under a real-time kernel; the host side keeps the normal policy.
+# its loop under a real-time kernel; the host side keeps the normal policy, but for the
+# trajectory node with --role all (N-3: it feeds the loop from the same machine).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -135,9 +136,10 @@ DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$(printf '%.6f' "
 extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
 # (quoted: in a YAML flow list an unquoted "a:3" would be a mapping)
 REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))','/hexapod/setpoint:$((1 + extra))','/clock:$((3 + extra))']"
-# Realtime: the clock starts once the controller and the kinematics node are matched to
+# Realtime: the clock starts once the controller and the kinematics node (and a recorder:
+# the realtime publishers keep only 20 ms of history for a late match) are there on
 # LegState (DDS was seen to block the plant's publish ~330 ms while matching them).
-RT_REQ="['/hexapod/leg_state:2','/hexapod/leg_reference:1']"
+RT_REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))']"
 # And each node holds its publications until DDS has matched that many subscribers to
 # each of its publishers (hexapod_ros.gate), so a pair matched late loses nothing.
 GATE_PLANT=(); GATE_KIN=(); GATE_CTRL=(); GATE_TRAJ=()
@@ -164,7 +166,13 @@ if [[ "$ROLE" != target ]]; then
   # Realtime: the plant's clock ends the run; the reference keeps going until then
   # (each node's wall-clock timer starts at its own start-up).
   TRAJ_DUR=(); [[ "$MODE" == lockstep ]] && TRAJ_DUR=("${DUR_ARGS[@]}")
-  launch hexapod_kinematics trajectory_node --ros-args -p use_sim_time:=$SIM -p clock_mode:=$MODE \
+  # With --role all the reference source shares the machine with the loop it feeds: just
+  # below the target nodes under SCHED_FIFO (N-3), so that a normal process starting up
+  # (a user's `ros2 topic echo`) cannot starve it (seen: 26-74 ms gaps of its timer while
+  # a participant joined, then reference watchdog trips; 1 of 8 joins tripped with it, 2
+  # of 4 without, in a helper's runs).
+  TRAJ_PRIO=0; [[ "$ROLE" == all ]] && TRAJ_PRIO=$((RT_PRIORITY - 3))
+  PRIO=$TRAJ_PRIO launch hexapod_kinematics trajectory_node --ros-args -p use_sim_time:=$SIM -p clock_mode:=$MODE \
     -p "scenario_file:=$SCENARIO_FILE" "${TRAJ_DUR[@]}" "${GATE_TRAJ[@]}"
   if [[ -n "$BAG" ]]; then
     mkdir -p "$(dirname "$BAG")"

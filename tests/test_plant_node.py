@@ -136,8 +136,8 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
 
 
 def test_realtime_history_for_a_late_subscriber_is_short(rig, ros_env, tmp_path):
-    # DDS sends a writer's history to a newly matched transient-local reader from inside
-    # the match: in realtime the plant keeps 10 samples (REALTIME_OUTPUT_QOS), not the
+    # DDS sends a writer's history to a newly matched transient-local reader as part of
+    # the match: in realtime the plant keeps 40 samples (REALTIME_OUTPUT_QOS), not the
     # lockstep 1000 whose burst held its publish ~100 ms; still transient-local, so a
     # recorder's transient-local subscription matches and gets that short history.
     from hexapod_msgs.msg import LegState
@@ -149,6 +149,7 @@ def test_realtime_history_for_a_late_subscriber_is_short(rig, ros_env, tmp_path)
                          ros_env, tmp_path / 'plant_node.log')
     try:
         rig.spin_until(lambda: len(rig.states) > 600, 30, 'more than a second of realtime states')
+        assert REALTIME_OUTPUT_QOS.depth < 100
         joined_at = rig.states[-1].sequence
         late = []
         rig.node.create_subscription(LegState, topics.LEG_STATE, late.append, STEP_QOS)

@@ -204,7 +204,8 @@ class SlidingModeParams:
         s = object.__setattr__
         s(self, "velocity_lead_s", _v.nonnegative("velocity_lead_s", self.velocity_lead_s))
         _v.choice("velocity_lead_source", self.velocity_lead_source, ("reference", "measured"))
-        s(self, "measured_velocity_weight", _v.in_range("measured_velocity_weight", self.measured_velocity_weight, 0.0, 1.0))
+        s(self, "measured_velocity_weight",
+          _v.in_range("measured_velocity_weight", self.measured_velocity_weight, 0.0, 1.0))
         s(self, "cavitation_clamp_pa", _v.nonnegative("cavitation_clamp_pa", self.cavitation_clamp_pa))
         s(self, "lambda_1_s", _v.positive("lambda_1_s", self.lambda_1_s))
         s(self, "boundary_layer_m_s2", _v.positive("boundary_layer_m_s2", self.boundary_layer_m_s2))

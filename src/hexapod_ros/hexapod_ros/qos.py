@@ -14,13 +14,16 @@ answer two seconds of old samples at start-up): they subscribe with
 subscriber is compatible with the transient-local publishers and just gets no history.
 ``/hexapod/run_info`` is latched (TRANSIENT_LOCAL, depth 1).
 
-In realtime the per-step publishers keep only ``REALTIME_OUTPUT_QOS``'s 10 samples
-(20 ms): DDS sends a publisher's whole history to a newly matched transient-local
-subscriber from inside the match, under the writer's lock, and 1000 samples over UDP
-held the plant's LegState ``publish`` ~100 ms when a subscriber joined the running
-graph (``scripts/bench.sh graph --joiners``); a late sample is worthless to a realtime
-consumer anyway.  Still TRANSIENT_LOCAL, so the recorder's transient-local
-subscriptions stay compatible (a VOLATILE publisher would match none of them).
+In realtime the per-step publishers keep ``REALTIME_OUTPUT_QOS``'s 40 samples (80 ms):
+DDS sends a publisher's history to a newly matched transient-local subscriber (a
+``ros2 topic echo`` or ``ros2 bag record`` adapting to the publishers) as part of the
+match, and with 1000 samples over UDP the plant's LegState ``publish`` was held ~100 ms
+when a subscriber joined the running graph (``scripts/bench.sh graph --joiners``); with
+40 no join tripped the watchdog (2 runs x 4 joins).  It stays the recorder's slack: a
+4 s realtime bag held 1995 of 2001 LegStates with 10 samples, all with 40 or 1000.
+Still TRANSIENT_LOCAL, so the recorder's transient-local subscriptions stay compatible
+(a VOLATILE publisher would match none of them); ``graph.sh`` has the realtime plant
+wait for the recorder before its clock starts.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -47,7 +50,7 @@ REALTIME_INPUT_QOS = QoSProfile(
 
 REALTIME_OUTPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=40,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

@@ -64,15 +64,20 @@ def step_messages(record: RunRecord, typestore, k: int, seq: int) -> dict[str, o
 def write_record_bag(record: RunRecord, path: str | pathlib.Path, *, seq0: int = 0,
                      run_info: bool = True, skip: Iterable[tuple[str, int]] = (),
                      duplicate: Iterable[tuple[str, int]] = (), omit_topics: Iterable[str] = (),
+                     safe_repeats: Iterable[tuple[int, int]] = (),
                      storage: StoragePlugin = StoragePlugin.MCAP) -> dict[str, int]:
     """Write ``record`` as a bag at ``path``; returns per-topic counts.
 
     ``skip``/``duplicate``: (topic, k) pairs to drop / write twice (to test the report's
-    gap and duplicate detection); ``omit_topics``: topics not written at all;
+    gap and duplicate detection); ``safe_repeats``: (k, count) pairs, ``count`` watchdog
+    safe outputs (ValveCommand from ``safe``, ControllerStatus ``safe_state``) repeating
+    step k's sequence after it, as a realtime controller publishes them while no fresh
+    sample arrives; ``omit_topics``: topics not written at all;
     ``storage``: MCAP (default) or SQLITE3.  Bag
     (receive) time of step k is ``t0 + t_s[k] - t_s[0]`` (a real-time run).
     """
     skip_set, dup_set, omit = set(skip), set(duplicate), set(omit_topics)
+    repeats = dict(safe_repeats)
     n = record.n_steps
     t0_ns = 1_700_000_000 * 10**9
     with BagWriter(path, storage=storage) as bag:
@@ -95,4 +100,12 @@ def write_record_bag(record: RunRecord, path: str | pathlib.Path, *, seq0: int =
                 bag.write(topic, t_ns, data)
                 if (topic, k) in dup_set:
                     bag.write(topic, t_ns, data)
+            for j in range(repeats.get(k, 0)):
+                msgs = step_messages(record, store, k, seq0 + k)
+                cmd, st = msgs['/hexapod/valve_command'], msgs['/hexapod/controller/status']
+                cmd.controller, cmd.input = 'safe', np.zeros(6)
+                st.safe_state, st.message = True, 'watchdog: no fresh leg_state'
+                t_rep = t_ns + (j + 1) * 2_000_000
+                for topic, msg in (('/hexapod/valve_command', cmd), ('/hexapod/controller/status', st)):
+                    bag.write(topic, t_rep, store.serialize_cdr(msg, STEP_TOPICS[topic]))
         return bag.close()

@@ -29,7 +29,12 @@ theta_hat                   controller/status    parameter_estimates (6 x 4 row-
 
 Steps are taken over the range of sequences every topic covers (messages of a topic
 before the others start or after they stop are trimmed and counted); inside that range
-every topic must hold every sequence exactly once.  A missing topic, a gap or a
+every topic must hold every sequence exactly once.  The one repeat that is not an
+error: a realtime controller's watchdog publishes its safe output (``ValveCommand``
+from controller ``safe``, ``ControllerStatus`` with ``safe_state``) with the last
+sequence it answered while no fresh sample arrives, e.g. after the plant has stopped;
+such a repeat of a sequence already seen is skipped and counted, the first message of
+each sequence (the answer to that sample) is kept.  A missing topic, a gap or a
 duplicate is reported per topic with counts and the report fails (exit status 1)
 instead of producing a record with holes.
 
@@ -110,6 +115,13 @@ class BagData:
         self.run_info: dict[str, Any] | None = None
         self.modes: list[str] = []
         self.topics_present: dict[str, str] = {}
+        self.safe_repeats: dict[str, int] = {}  # topic -> watchdog repeats skipped
+
+
+#: A message of these topics that repeats an already seen sequence is the watchdog's
+#: safe output when this says so (see the module docstring).
+_SAFE_REPEAT = {'/hexapod/valve_command': lambda m: m.controller == 'safe',
+                '/hexapod/controller/status': lambda m: bool(m.safe_state)}
 
 
 def _open_reader(path: pathlib.Path):
@@ -153,6 +165,7 @@ def read_bag(path: str | pathlib.Path) -> BagData:
         seqs: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
         stamps: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
         vals: dict[str, list[np.ndarray]] = {f: [] for fl in _FIELDS.values() for f, _, _ in fl}
+        seen: dict[str, set[int]] = {t: set() for t in _SAFE_REPEAT}
         for conn, t_ns, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == RUN_INFO_TOPIC:
@@ -165,6 +178,11 @@ def read_bag(path: str | pathlib.Path) -> BagData:
                         raise ReportError(f'{path}: {RUN_INFO_TOPIC} must be a JSON object')
                     data.run_info = info
                 continue
+            if conn.topic in _SAFE_REPEAT and _SAFE_REPEAT[conn.topic](msg) and int(msg.sequence) in seen[conn.topic]:
+                data.safe_repeats[conn.topic] = data.safe_repeats.get(conn.topic, 0) + 1
+                continue
+            if conn.topic in _SAFE_REPEAT:
+                seen[conn.topic].add(int(msg.sequence))
             seqs[conn.topic].append(int(msg.sequence))
             stamps[conn.topic].append(int(t_ns))
             for field, attr, shape in _FIELDS[conn.topic]:
@@ -250,6 +268,8 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
     notes = notes if notes is not None else []
     data = read_bag(path)
     steps, index, join_notes = _join(path, data)
+    notes.extend(f'{topic}: {n} watchdog safe output(s) repeating an answered sequence skipped'
+                 for topic, n in sorted(data.safe_repeats.items()))
     notes.extend(join_notes)
     info = dict(data.run_info or {})
     if data.run_info is None:

@@ -71,6 +71,26 @@ def test_report_refuses_holes(tmp_path, record_factory, capsys, kind):
         assert 'missing from the bag: /hexapod/plant/truth' in err
 
 
+def test_report_skips_the_watchdogs_safe_repeats(tmp_path, record_factory, capsys, metrics_close):
+    """A realtime bag: the controller's watchdog repeats the last answered sequence with
+    its safe output (mid-run and after the plant stopped); those repeats are skipped and
+    counted, the record is the clean one.  A repeat that is not a safe output is still a
+    duplicate (test_report_refuses_holes)."""
+    rec = record_factory(n=120, seed=10)
+    write_record_bag(rec, tmp_path / 'clean')
+    write_record_bag(rec, tmp_path / 'bag', safe_repeats=[(40, 3), (119, 25)])
+    assert main([str(tmp_path / 'clean'), '--out', str(tmp_path / 'a'), '--wall-time', '1']) == 0
+    capsys.readouterr()
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'b'), '--wall-time', '1']) == 0
+    err = capsys.readouterr().err
+    assert '/hexapod/valve_command: 28 watchdog safe output(s) repeating an answered sequence skipped' in err
+    assert '/hexapod/controller/status: 28 watchdog safe output(s)' in err
+    np.testing.assert_array_equal(load_npz(tmp_path / 'b' / 'record.npz').valve_input, rec.valve_input)
+    a = json.loads((tmp_path / 'a' / 'metrics.json').read_text())
+    b = json.loads((tmp_path / 'b' / 'metrics.json').read_text())
+    metrics_close(a, b)
+
+
 def test_report_trims_to_common_range(tmp_path, record_factory, capsys):
     """A topic that starts early/ends late is trimmed (counted), not an error."""
     rec = record_factory(n=100, seed=9)
