@@ -149,6 +149,10 @@ if [[ "$MODE" == lockstep ]]; then
   GATE_KIN=(-p "$E:=['/hexapod/leg_reference:$((1 + extra))','/hexapod/pose_estimate:$extra']")
   GATE_CTRL=(-p "$E:=['/hexapod/valve_command:$((1 + extra))','/hexapod/controller/status:$extra']")
   GATE_TRAJ=(-p "$E:=['/hexapod/setpoint:$((1 + extra))']")
+else
+  # Realtime: the reference's t = 0 waits for the kinematics node and a recorder to be
+  # matched to the setpoint (a recorder matched 2.3 s late lost the first 1147 setpoints).
+  GATE_TRAJ=(-p "wait_for_subscribers:=$((1 + extra))")
 fi
 
 if [[ "$ROLE" != host ]]; then

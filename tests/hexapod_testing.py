@@ -46,3 +46,21 @@ def spin_until(ex, cond, timeout_s: float, what: str, step_s: float = 0.01) -> N
             return
         ex.spin_once(timeout_sec=step_s)
     raise AssertionError(f'timed out waiting for {what}')
+
+
+STEP_TOPICS = ['/hexapod/setpoint', '/hexapod/leg_reference', '/hexapod/leg_state',
+               '/hexapod/plant/truth', '/hexapod/valve_command', '/hexapod/controller/status']
+
+
+def bag_sequences(bag) -> dict[str, list[int]]:
+    """The ``sequence`` of every message on each per-step topic of a bag, in bag order."""
+    from rosbags.highlevel import AnyReader
+
+    from hexapod_tools.typestore import hexapod_typestore
+
+    out = {t: [] for t in STEP_TOPICS}
+    with AnyReader([bag], default_typestore=hexapod_typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic in out]
+        for conn, _, raw in reader.messages(connections=conns):
+            out[conn.topic].append(int(reader.deserialize(raw, conn.msgtype).sequence))
+    return out

@@ -12,26 +12,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO
+from hexapod_testing import REPO, STEP_TOPICS, bag_sequences
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
 DURATION_S = 3.0
-STEP_TOPICS = ['/hexapod/setpoint', '/hexapod/leg_reference', '/hexapod/leg_state',
-               '/hexapod/plant/truth', '/hexapod/valve_command', '/hexapod/controller/status']
-
-
-def _bag_sequences(bag) -> dict[str, list[int]]:
-    from rosbags.highlevel import AnyReader
-
-    from hexapod_tools.typestore import hexapod_typestore
-
-    out = {t: [] for t in STEP_TOPICS}
-    with AnyReader([bag], default_typestore=hexapod_typestore()) as reader:
-        conns = [c for c in reader.connections if c.topic in out]
-        for conn, _, raw in reader.messages(connections=conns):
-            out[conn.topic].append(int(reader.deserialize(raw, conn.msgtype).sequence))
-    return out
 
 
 @pytest.mark.parametrize('controller', ['ncfs', 'pid'])
@@ -51,7 +36,7 @@ def test_lockstep_graph_equals_offline_simulation(controller, ros_env, tmp_path)
     assert run.returncode == 0, run.stderr[-3000:] + logs
 
     n = int(round(DURATION_S / 0.002))
-    seqs = _bag_sequences(bag)
+    seqs = bag_sequences(bag)
     for topic in STEP_TOPICS:
         assert seqs[topic] == list(range(n + 1)), (
             f'{topic}: {len(seqs[topic])} messages, first {seqs[topic][:3]}, last {seqs[topic][-3:]}')

@@ -135,32 +135,6 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
     assert 'stale command' in (tmp_path / 'plant_node.log').read_text()
 
 
-def test_realtime_history_for_a_late_subscriber_is_short(rig, ros_env, tmp_path):
-    # DDS sends a writer's history to a newly matched transient-local reader as part of
-    # the match: in realtime the plant keeps 40 samples (REALTIME_OUTPUT_QOS), not the
-    # lockstep 1000 whose burst held its publish ~100 ms; still transient-local, so a
-    # recorder's transient-local subscription matches and gets that short history.
-    from hexapod_msgs.msg import LegState
-    from hexapod_ros import topics
-    from hexapod_ros.qos import REALTIME_OUTPUT_QOS, STEP_QOS
-
-    proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
-                          '--ros-args', '-p', 'clock_mode:=realtime'],
-                         ros_env, tmp_path / 'plant_node.log')
-    try:
-        rig.spin_until(lambda: len(rig.states) > 600, 30, 'more than a second of realtime states')
-        assert REALTIME_OUTPUT_QOS.depth < 100
-        joined_at = rig.states[-1].sequence
-        late = []
-        rig.node.create_subscription(LegState, topics.LEG_STATE, late.append, STEP_QOS)
-        rig.spin_until(lambda: any(m.sequence > joined_at + 50 for m in late), 10, 'live samples on the late subscription')
-        history = [m.sequence for m in late if m.sequence <= joined_at]
-        assert 1 <= len(history) <= REALTIME_OUTPUT_QOS.depth, (len(history), joined_at)
-        assert proc.poll() is None
-    finally:
-        stop_process(proc)
-
-
 def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
     """Realtime, hold on arrival: every LegState answered at once; the plant reports the
     arrival offsets within the period (diagnostics) and integrates without stale steps."""

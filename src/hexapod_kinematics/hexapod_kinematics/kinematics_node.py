@@ -24,7 +24,7 @@ from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
-from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_output_qos
+from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
 
 from .geometry import DEFAULT_PARAMS, Geometry
@@ -76,11 +76,10 @@ class KinematicsNode(Node):
                     '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
-        out_qos = step_output_qos('lockstep' if lockstep else 'realtime')
-        self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE, out_qos)
+        self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE, STEP_QOS)
         self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, STEP_QOS)
         if self.publish_pose:
-            self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE, out_qos)
+            self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE, STEP_QOS)
             self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state,
                                      STEP_QOS if lockstep else REALTIME_INPUT_QOS)
         self.get_logger().info(

@@ -56,7 +56,7 @@ from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare, declare_group, read_scenario_file
-from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_output_qos
+from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -136,9 +136,8 @@ class PlantNode(Node):
         self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
             'Hold publications until these topics have this many matched subscribers '
             '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
-        out_qos = step_output_qos(self.mode)
-        self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, out_qos)
-        self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, out_qos)
+        self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
+        self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, STEP_QOS)
                           if self.publish_truth else None)
         # realtime: never apply a replayed history of old commands (VOLATILE)
         self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command,

@@ -14,16 +14,15 @@ answer two seconds of old samples at start-up): they subscribe with
 subscriber is compatible with the transient-local publishers and just gets no history.
 ``/hexapod/run_info`` is latched (TRANSIENT_LOCAL, depth 1).
 
-In realtime the per-step publishers keep ``REALTIME_OUTPUT_QOS``'s 40 samples (80 ms):
-DDS sends a publisher's history to a newly matched transient-local subscriber (a
-``ros2 topic echo`` or ``ros2 bag record`` adapting to the publishers) as part of the
-match, and with 1000 samples over UDP the plant's LegState ``publish`` was held ~100 ms
-when a subscriber joined the running graph (``scripts/bench.sh graph --joiners``); with
-40 no join tripped the watchdog (2 runs x 4 joins).  It stays the recorder's slack: a
-4 s realtime bag held 1995 of 2001 LegStates with 10 samples, all with 40 or 1000.
-Still TRANSIENT_LOCAL, so the recorder's transient-local subscriptions stay compatible
-(a VOLATILE publisher would match none of them); ``graph.sh`` has the realtime plant
-wait for the recorder before its clock starts.
+The 1000 samples have a cost in realtime: DDS sends a publisher's history to a newly
+matched transient-local subscriber (a ``ros2 topic echo`` or ``ros2 bag record``
+adapting to the publishers) as part of the match, and with 1000 samples over UDP the
+plant's LegState ``publish`` was held ~100 ms when such a subscriber joined the running
+graph (``scripts/bench.sh graph --joiners``).  A shorter realtime history was tried and
+reverted: with 40 samples a realtime bag lost the first 1131 ValveCommands when the
+recorder's match with the controller came 2.3 s late, and with 10 it lost 6 of 2001
+LegStates to the recorder's own lag; the history is what makes a realtime recording
+complete on this machine.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -47,16 +46,3 @@ REALTIME_INPUT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-REALTIME_OUTPUT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=40,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-
-
-def step_output_qos(clock_mode: str) -> QoSProfile:
-    """The per-step publishers' QoS: ``STEP_QOS`` in lockstep, ``REALTIME_OUTPUT_QOS``
-    otherwise."""
-    return STEP_QOS if clock_mode == 'lockstep' else REALTIME_OUTPUT_QOS

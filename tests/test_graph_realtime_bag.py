@@ -1,0 +1,59 @@
+"""System test: a realtime run recorded to a bag from its first step, and the report on it.
+
+The plant's clock starts only once the recorder is matched to LegState, and the
+reference's t = 0 once it is matched to the setpoint (scripts/graph.sh); the per-step
+publishers' 1000-sample history covers a later match of the other writers up to 2 s.  Realtime
+sequences can jump where the plant caught up late ticks (those periods are integrated,
+not published); the report then names the missing sequences instead of guessing, and
+otherwise builds the record, skipping the watchdog's safe outputs that repeat the last
+answered sequence after the plant stops.
+"""
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from hexapod_testing import REPO, bag_sequences
+
+pytestmark = [pytest.mark.dds, pytest.mark.system]
+
+DURATION_S = 3.0
+
+
+def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
+    from hexapod_tools.report import ReportError, record_from_bag
+
+    bag = tmp_path / 'bag'
+    run = subprocess.run(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',
+                          '--scenario', 'paper_sim_nominal', '--controller', 'pid',
+                          '--duration', str(DURATION_S), '--bag', str(bag),
+                          '--log-dir', str(tmp_path / 'logs')],
+                         env=ros_env, capture_output=True, text=True, timeout=300)
+    logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-2000:]}' for p in sorted((tmp_path / 'logs').glob('*.log')))
+    assert run.returncode == 0, run.stderr[-3000:] + logs
+    n = int(round(DURATION_S / 0.002))
+    seqs = bag_sequences(bag)
+    ls = seqs['/hexapod/leg_state']
+    assert ls == seqs['/hexapod/plant/truth'], 'LegState and PlantTruth are published together'
+    assert ls[0] == 0 and ls[-1] == n and all(b > a for a, b in zip(ls, ls[1:])), (ls[:3], ls[-3:])
+    assert seqs['/hexapod/setpoint'][0] == 0, 'the reference started before the recorder matched'
+    # Not gated: the controller's and the kinematics node's writers can match the recorder
+    # seconds late on this 2-core machine (seen: ValveCommand from 1124 on, after the
+    # 1000-sample history), so their first recorded sequence is reported, not asserted.
+    first = {t: seqs[t][0] for t in ('/hexapod/leg_reference', '/hexapod/valve_command',
+                                     '/hexapod/controller/status')}
+    print('[realtime bag] first recorded sequence:', first)
+    missing = sorted(set(range(n + 1)) - set(ls))
+    assert len(missing) < 0.05 * n, f'{len(missing)} plant periods caught up, not published'
+    notes: list[str] = []
+    if missing:
+        with pytest.raises(ReportError, match='missing sequence'):
+            record_from_bag(bag, notes=notes)
+        print('[realtime bag]', f'{len(missing)} caught-up periods, first {missing[:5]}: report refused, as it must')
+        return
+    rec, _ = record_from_bag(bag, notes=notes)
+    print('[realtime bag]', f'{rec.n_steps} steps;', '; '.join(notes))
+    assert rec.n_steps > 0.95 * n
+    assert np.ptp(rec.stroke_true_m[:, 0]) > 1e-3     # the platform moved
