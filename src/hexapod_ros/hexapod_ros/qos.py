@@ -18,11 +18,11 @@ The 1000 samples have a cost in realtime: DDS sends a publisher's history to a n
 matched transient-local subscriber (a ``ros2 topic echo`` or ``ros2 bag record``
 adapting to the publishers) as part of the match, and with 1000 samples over UDP the
 plant's LegState ``publish`` was held ~100 ms when such a subscriber joined the running
-graph (``scripts/bench.sh graph --joiners``).  A shorter realtime history was tried and
-reverted: with 40 samples a realtime bag lost the first 1131 ValveCommands when the
-recorder's match with the controller came 2.3 s late, and with 10 it lost 6 of 2001
-LegStates to the recorder's own lag; the history is what makes a realtime recording
-complete on this machine.
+graph (``scripts/bench.sh graph --joiners``).  A shorter realtime history (40, 10
+samples) was tried and reverted: the recorder's match with a writer can come seconds
+late here, and the history covers up to 2 s of that (with 40 samples a realtime bag
+lost the first 1131 ValveCommands; with 1000, 1 of 7 test runs still lost 1123, its
+match coming later still: tests/test_graph_realtime_bag.py reports, does not assert it).
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
