@@ -136,9 +136,9 @@ DUR_ARGS=(); [[ -n "$DURATION" ]] && DUR_ARGS=(-p "duration_s:=$(printf '%.6f' "
 extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
 # (quoted: in a YAML flow list an unquoted "a:3" would be a mapping)
 REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))','/hexapod/setpoint:$((1 + extra))','/clock:$((3 + extra))']"
-# Realtime: the clock starts once the controller and the kinematics node (and a recorder:
-# the realtime publishers keep only 20 ms of history for a late match) are there on
-# LegState (DDS was seen to block the plant's publish ~330 ms while matching them).
+# Realtime: the clock starts once the controller and the kinematics node (and a recorder,
+# so that a bag starts with the run) are there on LegState (DDS was seen to block the
+# plant's publish ~330 ms while matching them).
 RT_REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))']"
 # And each node holds its publications until DDS has matched that many subscribers to
 # each of its publishers (hexapod_ros.gate), so a pair matched late loses nothing.

@@ -64,3 +64,13 @@ def bag_sequences(bag) -> dict[str, list[int]]:
         for conn, _, raw in reader.messages(connections=conns):
             out[conn.topic].append(int(reader.deserialize(raw, conn.msgtype).sequence))
     return out
+
+
+def run_graph(args: list[str], env: dict[str, str], log_dir: pathlib.Path,
+              timeout_s: float = 600.0) -> tuple[subprocess.CompletedProcess, str]:
+    """Run ``scripts/graph.sh ARGS --log-dir LOG_DIR`` to its end; returns the completed
+    process and the tail of every node's log (for assertion messages)."""
+    run = subprocess.run(['bash', str(REPO / 'scripts' / 'graph.sh'), *args, '--log-dir', str(log_dir)],
+                         env=env, capture_output=True, text=True, timeout=timeout_s)
+    logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-3000:]}' for p in sorted(log_dir.glob('*.log')))
+    return run, logs

@@ -7,12 +7,10 @@ seed to 1e-9 m at every step (so nothing was dropped, doubled or reordered).
 """
 from __future__ import annotations
 
-import subprocess
-
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, STEP_TOPICS, bag_sequences
+from hexapod_testing import REPO, STEP_TOPICS, bag_sequences, run_graph
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -27,12 +25,8 @@ def test_lockstep_graph_equals_offline_simulation(controller, ros_env, tmp_path)
     from hexapod_tools.report import record_from_bag
 
     bag = tmp_path / 'bag'
-    run = subprocess.run(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'lockstep',
-                          '--scenario', 'paper_sim', '--controller', controller,
-                          '--duration', str(DURATION_S), '--bag', str(bag),
-                          '--log-dir', str(tmp_path / 'logs')],
-                         env=ros_env, capture_output=True, text=True, timeout=600)
-    logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-3000:]}' for p in sorted((tmp_path / 'logs').glob('*.log')))
+    run, logs = run_graph(['--mode', 'lockstep', '--scenario', 'paper_sim', '--controller', controller,
+                           '--duration', str(DURATION_S), '--bag', str(bag)], ros_env, tmp_path / 'logs')
     assert run.returncode == 0, run.stderr[-3000:] + logs
 
     n = int(round(DURATION_S / 0.002))

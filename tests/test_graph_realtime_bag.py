@@ -10,12 +10,10 @@ answered sequence after the plant stops.
 """
 from __future__ import annotations
 
-import subprocess
-
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, bag_sequences
+from hexapod_testing import bag_sequences, run_graph
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -26,12 +24,8 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     from hexapod_tools.report import ReportError, record_from_bag
 
     bag = tmp_path / 'bag'
-    run = subprocess.run(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',
-                          '--scenario', 'paper_sim_nominal', '--controller', 'pid',
-                          '--duration', str(DURATION_S), '--bag', str(bag),
-                          '--log-dir', str(tmp_path / 'logs')],
-                         env=ros_env, capture_output=True, text=True, timeout=300)
-    logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-2000:]}' for p in sorted((tmp_path / 'logs').glob('*.log')))
+    run, logs = run_graph(['--mode', 'realtime', '--scenario', 'paper_sim_nominal', '--controller', 'pid',
+                           '--duration', str(DURATION_S), '--bag', str(bag)], ros_env, tmp_path / 'logs', 300.0)
     assert run.returncode == 0, run.stderr[-3000:] + logs
     n = int(round(DURATION_S / 0.002))
     seqs = bag_sequences(bag)
