@@ -178,10 +178,10 @@ def read_bag(path: str | pathlib.Path) -> BagData:
                         raise ReportError(f'{path}: {RUN_INFO_TOPIC} must be a JSON object')
                     data.run_info = info
                 continue
-            if conn.topic in _SAFE_REPEAT and _SAFE_REPEAT[conn.topic](msg) and int(msg.sequence) in seen[conn.topic]:
-                data.safe_repeats[conn.topic] = data.safe_repeats.get(conn.topic, 0) + 1
-                continue
             if conn.topic in _SAFE_REPEAT:
+                if int(msg.sequence) in seen[conn.topic] and _SAFE_REPEAT[conn.topic](msg):
+                    data.safe_repeats[conn.topic] = data.safe_repeats.get(conn.topic, 0) + 1
+                    continue
                 seen[conn.topic].add(int(msg.sequence))
             seqs[conn.topic].append(int(msg.sequence))
             stamps[conn.topic].append(int(t_ns))
