@@ -262,14 +262,6 @@ rclpy.shutdown()
 '''
 
 
-def _ros_localhost_env(env: dict) -> dict:
-    """ROS's own LOCALHOST range (Fast-DDS keeps shared memory), without the profile."""
-    out = dict(env)
-    out['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    out.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
-    return out
-
-
 def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs',
                    delay_compensation: bool = True, joiners: int = 0, shared_memory: bool = False) -> dict:
     """Run the realtime graph and collect ControllerStatus timing, tracking error, plant
@@ -285,9 +277,11 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     from hexapod_msgs.msg import ControllerStatus
     from hexapod_ros.qos import STEP_QOS
 
+    from hexapod_ros.dds import ros_localhost_env
+
     env = _child_env(domain)
     if shared_memory:
-        env = _ros_localhost_env(env)
+        env = ros_localhost_env(env)
     # This listener joins the domain before the graph starts: a participant joining a
     # running graph can still cost it a few-ms gap (README; --joiners measures that on
     # purpose), which would put the listener's own discovery into the measurement.
@@ -358,7 +352,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             if join_at and time.monotonic() >= join_at[0]:
                 join_at.pop(0)
                 joined.append(subprocess.Popen([sys.executable, '-c', _JOINER, str(len(joined)), '4.0'],
-                                               env=_ros_localhost_env(env)))
+                                               env=ros_localhost_env(env)))
     finally:
         for j in joined:
             try:

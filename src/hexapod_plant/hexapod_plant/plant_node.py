@@ -151,8 +151,7 @@ class PlantNode(Node):
         self._gate_open_ns = None
         if self.mode == 'lockstep':
             self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS)
-            self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
-        elif self.requirements:
+        if self.mode == 'lockstep' or self.requirements:   # a start gate (always in lockstep)
             self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
         else:
             self._start_realtime()

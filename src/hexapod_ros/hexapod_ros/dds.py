@@ -30,14 +30,22 @@ def localhost_env(env: Mapping[str, str], profile_path: str | os.PathLike) -> di
     profile_path : path-like
         ``config/fastdds_localhost.xml``; ``FileNotFoundError`` if it does not exist.
     """
+    if env.get('RMW_IMPLEMENTATION', FASTDDS_RMW) != FASTDDS_RMW:
+        return ros_localhost_env(env)
     out = dict(env)
-    if out.get('RMW_IMPLEMENTATION', FASTDDS_RMW) != FASTDDS_RMW:
-        out['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        out.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
-        return out
     path = os.path.abspath(os.fspath(profile_path))
     if not os.path.isfile(path):
         raise FileNotFoundError(f'Fast-DDS profile {path} does not exist')
     out['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
     out['FASTRTPS_DEFAULT_PROFILES_FILE'] = path
+    return out
+
+
+def ros_localhost_env(env: Mapping[str, str]) -> dict[str, str]:
+    """A copy of ``env`` with ROS's own ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
+    no Fast-DDS profile (Fast-DDS then keeps its shared-memory transport): for another
+    RMW, and for the graph bench's comparison runs."""
+    out = dict(env)
+    out['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    out.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
     return out

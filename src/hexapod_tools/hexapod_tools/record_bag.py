@@ -100,12 +100,14 @@ def write_record_bag(record: RunRecord, path: str | pathlib.Path, *, seq0: int =
                 bag.write(topic, t_ns, data)
                 if (topic, k) in dup_set:
                     bag.write(topic, t_ns, data)
-            for j in range(repeats.get(k, 0)):
+            if repeats.get(k, 0):    # the same safe pair each time, later receive times
                 msgs = step_messages(record, store, k, seq0 + k)
                 cmd, st = msgs['/hexapod/valve_command'], msgs['/hexapod/controller/status']
                 cmd.controller, cmd.input = 'safe', np.zeros(6)
                 st.safe_state, st.message = True, 'watchdog: no fresh leg_state'
-                t_rep = t_ns + (j + 1) * 2_000_000
-                for topic, msg in (('/hexapod/valve_command', cmd), ('/hexapod/controller/status', st)):
-                    bag.write(topic, t_rep, store.serialize_cdr(msg, STEP_TOPICS[topic]))
+                safe = [(t, store.serialize_cdr(m, STEP_TOPICS[t]))
+                        for t, m in (('/hexapod/valve_command', cmd), ('/hexapod/controller/status', st))]
+                for j in range(repeats[k]):
+                    for topic, data in safe:
+                        bag.write(topic, t_ns + (j + 1) * 2_000_000, data)
         return bag.close()
