@@ -245,15 +245,23 @@ def offline(duration_s: float, controller: str = 'ncfs') -> dict:
 
 
 # A participant joining the running graph, as a user's `ros2 topic echo` from a shell
-# with ROS's own LOCALHOST setting (Fast-DDS shared memory on) would.
+# with ROS's own LOCALHOST setting (Fast-DDS shared memory on) would: like
+# `ros2 topic echo`, it takes the publishers' durability (transient-local if they all
+# offer it: it then gets their history).
 _JOINER = r'''
 import sys, time
 import rclpy
+from rclpy.qos import DurabilityPolicy
 from hexapod_msgs.msg import LegState
-from hexapod_ros.qos import STEP_QOS
+from hexapod_ros.qos import VOLATILE_STEP_QOS, STEP_QOS
 rclpy.init()
 node = rclpy.create_node('bench_joiner_' + sys.argv[1])
-node.create_subscription(LegState, '/hexapod/leg_state', lambda m: None, STEP_QOS)
+give_up = time.monotonic() + 2.0
+while not node.get_publishers_info_by_topic('/hexapod/leg_state') and time.monotonic() < give_up:
+    rclpy.spin_once(node, timeout_sec=0.05)
+offered = [i.qos_profile.durability for i in node.get_publishers_info_by_topic('/hexapod/leg_state')]
+latched = bool(offered) and all(d == DurabilityPolicy.TRANSIENT_LOCAL for d in offered)
+node.create_subscription(LegState, '/hexapod/leg_state', lambda m: None, STEP_QOS if latched else VOLATILE_STEP_QOS)
 end = time.monotonic() + float(sys.argv[2])
 while time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.05)
@@ -275,7 +283,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     from rclpy.context import Context
 
     from hexapod_msgs.msg import ControllerStatus
-    from hexapod_ros.qos import STEP_QOS
+    from hexapod_ros.qos import VOLATILE_STEP_QOS
 
     from hexapod_ros.dds import ros_localhost_env
 
@@ -295,7 +303,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                                  lambda m: status.append((m.period_s, m.compute_time_s, m.overruns,
                                                           m.safe_state,
                                                           float(np.abs(m.tracking_error_m).max()))),
-                                 STEP_QOS)
+                                 VOLATILE_STEP_QOS)
 
         def on_diag(arr):
             for st in arr.status:

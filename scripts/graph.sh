@@ -149,10 +149,19 @@ if [[ "$MODE" == lockstep ]]; then
   GATE_KIN=(-p "$E:=['/hexapod/leg_reference:$((1 + extra))','/hexapod/pose_estimate:$extra']")
   GATE_CTRL=(-p "$E:=['/hexapod/valve_command:$((1 + extra))','/hexapod/controller/status:$extra']")
   GATE_TRAJ=(-p "$E:=['/hexapod/setpoint:$((1 + extra))']")
+  # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.
+  REC_QOS=(-p "transient_local_topics:=['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference','/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command','/hexapod/controller/status','/hexapod/pose_estimate','/clock']")
 else
   # Realtime: the reference's t = 0 waits for the kinematics node and a recorder to be
   # matched to the setpoint (a recorder matched 2.3 s late lost the first 1147 setpoints).
   GATE_TRAJ=(-p "wait_for_subscribers:=$((1 + extra))")
+  # The realtime writers keep no history for late readers (a transient-local joiner such
+  # as `ros2 topic echo` got 1000 samples and held the plant's publish ~100 ms): the
+  # recorder subscribes volatile and announces once it has matched each writer, and the
+  # plant's clock waits for that (realtime.wait_for_recorder), so the bag starts with the run.
+  REC_QOS=(-p "transient_local_topics:=['/hexapod/run_info']"
+           -p "ready_publishers:=['/hexapod/setpoint:1','/hexapod/leg_reference:1','/hexapod/leg_state:1','/hexapod/plant/truth:1','/hexapod/valve_command:1','/hexapod/controller/status:1','/hexapod/pose_estimate:1']")
+  if [[ "$extra" == 1 ]]; then GATE_PLANT=(-p realtime.wait_for_recorder:=true); fi
 fi
 
 if [[ "$ROLE" != host ]]; then
@@ -180,11 +189,9 @@ if [[ "$ROLE" != target ]]; then
     -p "scenario_file:=$SCENARIO_FILE" "${TRAJ_DUR[@]}" "${GATE_TRAJ[@]}"
   if [[ -n "$BAG" ]]; then
     mkdir -p "$(dirname "$BAG")"
-    # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.
     # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
     # report's real-time factor (simulated span / bag span) is meaningful in lockstep.
-    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=false -p "bag_path:=$BAG" \
-      -p "transient_local_topics:=['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference','/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command','/hexapod/controller/status','/hexapod/pose_estimate','/clock']"
+    launch hexapod_tools recorder_node --ros-args -p use_sim_time:=false -p "bag_path:=$BAG" "${REC_QOS[@]}"
   fi
 fi
 

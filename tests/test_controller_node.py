@@ -73,7 +73,7 @@ class _Harness:
 
         from hexapod_msgs.msg import ControllerStatus, LegReference, LegState, ValveCommand
         from hexapod_ros import topics
-        from hexapod_ros.qos import STEP_QOS
+        from hexapod_ros.qos import VOLATILE_STEP_QOS, STEP_QOS
 
         self.node = rclpy.create_node('controller_node_test', context=ctx)
         self.ex = SingleThreadedExecutor(context=ctx)
@@ -81,8 +81,11 @@ class _Harness:
         self.ls_pub = self.node.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
         self.ref_pub = self.node.create_publisher(LegReference, topics.LEG_REFERENCE, STEP_QOS)
         self.cmds, self.cmd_times, self.status, self.diags = [], [], [], []
-        self.node.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_cmd, STEP_QOS)
-        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self.status.append, STEP_QOS)
+        # volatile, as the realtime writers are; their match is waited for (controller)
+        self.subs = [
+            self.node.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_cmd, VOLATILE_STEP_QOS),
+            self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self.status.append,
+                                          VOLATILE_STEP_QOS)]
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.diags.append, 10)
         self.params = AsyncParameterClient(self.node, '/controller_node')
 
@@ -129,7 +132,7 @@ def controller(rclpy_context, ros_env, tmp_path):
         started.append((h, proc))
         try:
             h.wait(lambda: h.ls_pub.get_subscription_count() > 0 and h.ref_pub.get_subscription_count() > 0
-                   and h.node.count_publishers('/hexapod/valve_command') > 0
+                   and all(s.get_publisher_count() > 0 for s in h.subs)
                    and h.params.services_are_ready(), timeout_s=30.0, what='controller_node')
         except AssertionError:
             raise AssertionError(f'controller_node not up (exit code {proc.poll()}); log:\n'

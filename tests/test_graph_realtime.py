@@ -50,16 +50,16 @@ class _Listener:
 
         from hexapod_msgs.msg import ControllerStatus, ValveCommand
         from hexapod_ros import topics
-        from hexapod_ros.qos import STEP_QOS
+        from hexapod_ros.qos import VOLATILE_STEP_QOS
 
         self.node = rclpy.create_node('realtime_graph_test', context=ctx)
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.status, self.cmds = [], []
         self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
-                                      lambda m: self.status.append((time.monotonic(), m)), STEP_QOS)
+                                      lambda m: self.status.append((time.monotonic(), m)), VOLATILE_STEP_QOS)
         self.node.create_subscription(ValveCommand, topics.VALVE_COMMAND,
-                                      lambda m: self.cmds.append((time.monotonic(), m)), STEP_QOS)
+                                      lambda m: self.cmds.append((time.monotonic(), m)), VOLATILE_STEP_QOS)
 
     def spin_for(self, seconds: float):
         end = time.monotonic() + seconds

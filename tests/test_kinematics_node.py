@@ -22,7 +22,7 @@ class _Harness:
 
         from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
         from hexapod_ros import topics
-        from hexapod_ros.qos import STEP_QOS
+        from hexapod_ros.qos import VOLATILE_STEP_QOS, STEP_QOS
 
         self.node = rclpy.create_node('kinematics_node_test', context=ctx)
         self.ex = SingleThreadedExecutor(context=ctx)
@@ -30,8 +30,10 @@ class _Harness:
         self.sp_pub = self.node.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
         self.ls_pub = self.node.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
         self.refs, self.poses = [], []
-        self.node.create_subscription(LegReference, topics.LEG_REFERENCE, self.refs.append, STEP_QOS)
-        self.node.create_subscription(PoseStamped, topics.POSE_ESTIMATE, self.poses.append, STEP_QOS)
+        # volatile (the node's realtime writers keep no history): waited for in kin_node
+        self.subs = [
+            self.node.create_subscription(LegReference, topics.LEG_REFERENCE, self.refs.append, VOLATILE_STEP_QOS),
+            self.node.create_subscription(PoseStamped, topics.POSE_ESTIMATE, self.poses.append, VOLATILE_STEP_QOS)]
 
     def wait(self, cond, timeout_s=20.0, what=''):
         spin_until(self.ex, cond, timeout_s, what, 0.02)
@@ -50,7 +52,7 @@ def kin_node(rclpy_context, ros_env, tmp_path):
     h = _Harness(rclpy_context)
     try:
         h.wait(lambda: h.sp_pub.get_subscription_count() > 0 and h.ls_pub.get_subscription_count() > 0
-               and h.node.count_publishers('/hexapod/leg_reference') > 0, what='kinematics_node')
+               and all(s.get_publisher_count() > 0 for s in h.subs), what='kinematics_node')
         time.sleep(0.3)
         yield h, proc, tmp_path / 'kinematics_node.log'
     finally:

@@ -21,15 +21,17 @@ class _Rig:
 
         from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
         from hexapod_ros import topics
-        from hexapod_ros.qos import STEP_QOS
+        from hexapod_ros.qos import VOLATILE_STEP_QOS, STEP_QOS
 
         self.node = rclpy.create_node('plant_node_test', context=ctx)
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.states, self.clocks, self.truths, self.diags = [], [], [], []
-        self.node.create_subscription(LegState, topics.LEG_STATE, self.states.append, STEP_QOS)
+        # volatile, as the realtime writers are: LegState's match is waited for (matched)
+        self.state_sub = self.node.create_subscription(LegState, topics.LEG_STATE, self.states.append,
+                                                       VOLATILE_STEP_QOS)
         self.node.create_subscription(Clock, topics.CLOCK, self.clocks.append, STEP_QOS)
-        self.node.create_subscription(PlantTruth, topics.PLANT_TRUTH, self.truths.append, STEP_QOS)
+        self.node.create_subscription(PlantTruth, topics.PLANT_TRUTH, self.truths.append, VOLATILE_STEP_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.diags.append, 10)
         self.cmd_pub = self.node.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
 
@@ -71,7 +73,9 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
 
     proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
                           '--ros-args', '-p', 'clock_mode:=lockstep', '-p', 'disturbance:=paper',
-                          '-p', 'lockstep.start_delay_s:=0.3'],
+                          '-p', 'lockstep.start_delay_s:=0.3',
+                          # this rig's subscriptions are volatile: hold step 0 for their match
+                          '-p', "lockstep.expected_subscribers:=['/hexapod/leg_state:1','/hexapod/plant/truth:1']"],
                          ros_env, tmp_path / 'plant_node.log')
     n_cmd = 60
     rng = np.random.default_rng(3)
@@ -140,7 +144,7 @@ def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
     arrival offsets within the period (diagnostics) and integrates without stale steps."""
     from hexapod_msgs.msg import LegState
     from hexapod_ros import topics
-    from hexapod_ros.qos import STEP_QOS
+    from hexapod_ros.qos import VOLATILE_STEP_QOS
 
     proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
                           '--ros-args', '-p', 'clock_mode:=realtime'],
@@ -154,7 +158,7 @@ def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
     try:
         rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0 and len(rig.states) > 5, 30,
                        'plant running')
-        rig.node.create_subscription(LegState, topics.LEG_STATE, answer, STEP_QOS)
+        rig.node.create_subscription(LegState, topics.LEG_STATE, answer, VOLATILE_STEP_QOS)
         rig.spin_until(lambda: 'command_offset_p50_ms' in rig.counters(), 20, 'arrival offsets')
         c = rig.counters()
         assert 0.0 < float(c['command_offset_p50_ms']) < 2.0
@@ -191,6 +195,42 @@ def test_realtime_start_gate_waits_for_the_graph(rig, ros_env, tmp_path):
         seqs = [m.sequence for m in rig.states]
         assert all(b > a for a, b in zip(seqs, seqs[1:])), 'steps in order (a late tick may skip some)'
         assert 'starting the clock' in log.read_text() and proc.poll() is None
+    finally:
+        stop_process(proc)
+
+
+def test_realtime_start_gate_waits_for_the_recorder(rig, ros_env, tmp_path):
+    """realtime.wait_for_recorder: the clock does not start, with every subscriber there,
+    until the recorder's latched announcement on /hexapod/recorder/ready; the realtime
+    LegState writer offers VOLATILE durability (no history for a late reader)."""
+    from rclpy.qos import DurabilityPolicy
+    from std_msgs.msg import String
+
+    from hexapod_ros import topics
+    from hexapod_ros.qos import LATCHED_QOS
+
+    log = tmp_path / 'plant_node.log'
+    proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', 'clock_mode:=realtime',
+                          '-p', "realtime.required_subscribers:=['/hexapod/leg_state:1']",
+                          '-p', 'realtime.wait_for_recorder:=true',
+                          '-p', 'realtime.start_delay_s:=0.1'], ros_env, log)
+    try:
+        rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0
+                       and rig.state_sub.get_publisher_count() > 0, 30, 'plant up')
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:
+            rig.ex.spin_once(timeout_sec=0.01)
+        assert not rig.states, 'the clock started before the recorder was ready'
+        offered = [i.qos_profile.durability for i in rig.node.get_publishers_info_by_topic(topics.LEG_STATE)]
+        assert offered == [DurabilityPolicy.VOLATILE]
+        ready_pub = rig.node.create_publisher(String, topics.RECORDER_READY, LATCHED_QOS)
+        ready_pub.publish(String(data='/tmp/some_bag'))
+        rig.spin_until(lambda: len(rig.states) > 10, 20, 'the clock started')
+        assert rig.states[0].sequence == 0
+        text = log.read_text()
+        assert 'the recorder is ready (/tmp/some_bag)' in text and 'starting the clock' in text
+        assert proc.poll() is None
     finally:
         stop_process(proc)
 

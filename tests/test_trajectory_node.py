@@ -20,13 +20,14 @@ def harness(rclpy_context):
 
     from hexapod_msgs.msg import CartesianSetpoint
     from hexapod_ros import topics
-    from hexapod_ros.qos import LATCHED_QOS, STEP_QOS
+    from hexapod_ros.qos import LATCHED_QOS, VOLATILE_STEP_QOS, STEP_QOS
 
     node = rclpy.create_node('trajectory_node_test', context=rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(node)
     got, info = [], []
-    node.create_subscription(CartesianSetpoint, topics.SETPOINT, got.append, STEP_QOS)
+    # volatile, as the realtime writer is; each test waits for the match (sub)
+    node.sub = node.create_subscription(CartesianSetpoint, topics.SETPOINT, got.append, VOLATILE_STEP_QOS)
     node.create_subscription(String, topics.RUN_INFO, info.append, LATCHED_QOS)
     clock_pub = node.create_publisher(Clock, topics.CLOCK, STEP_QOS)
     yield node, ex, got, info, clock_pub
@@ -55,7 +56,7 @@ def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
                          ros_env, tmp_path / 'trajectory_node.log')
     try:
         spin_until(ex, lambda: clock_pub.get_subscription_count() > 0 and
-                    node.count_publishers('/hexapod/setpoint') > 0, 20, 'trajectory_node')
+                    node.sub.get_publisher_count() > 0, 20, 'trajectory_node')
         time.sleep(0.5)
         assert got == [], 'lockstep must not publish before the first /clock'
         for k in range(0, 40):
@@ -105,7 +106,7 @@ def test_realtime_reference_starts_with_the_plants_clock(harness, ros_env, tmp_p
                          ros_env, tmp_path / 'trajectory_node.log')
     try:
         spin_until(ex, lambda: ls_pub.get_subscription_count() > 0 and
-                   node.count_publishers('/hexapod/setpoint') > 0, 20, 'trajectory_node')
+                   node.sub.get_publisher_count() > 0, 20, 'trajectory_node')
         t_end = time.monotonic() + 1.0
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.01)

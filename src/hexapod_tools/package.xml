@@ -18,6 +18,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>hexapod_msgs</exec_depend>
   <exec_depend>hexapod_control</exec_depend>
+  <exec_depend>hexapod_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -107,7 +107,7 @@ from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, 
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
-from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS
+from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
@@ -271,9 +271,11 @@ class ControllerNode(Node):
         self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
             'Hold publications until these topics have this many matched subscribers '
             '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
-        self.cmd_pub = self.gate.create_publisher(ValveCommand, topics.VALVE_COMMAND, STEP_QOS)
-        self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STEP_QOS)
-        in_qos = STEP_QOS if self.clock_mode == 'lockstep' else REALTIME_INPUT_QOS   # no history replay
+        lockstep = self.clock_mode == 'lockstep'
+        self.cmd_pub = self.gate.create_publisher(ValveCommand, topics.VALVE_COMMAND, step_qos(lockstep))
+        self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS,
+                                                     step_qos(lockstep))
+        in_qos = step_input_qos(lockstep)   # realtime: no history replay
         self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, in_qos)
         self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, in_qos)
 

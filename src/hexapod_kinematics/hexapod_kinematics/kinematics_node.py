@@ -24,7 +24,7 @@ from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import accept, declare, declare_group, reject
-from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
+from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.spin import run
 
 from .geometry import DEFAULT_PARAMS, Geometry
@@ -76,12 +76,15 @@ class KinematicsNode(Node):
                     '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
-        self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE, STEP_QOS)
-        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, STEP_QOS)
+        self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE,
+                                                  step_qos(lockstep))
+        # every setpoint is answered, in realtime too (a deep queue, no history)
+        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, step_qos(lockstep))
         if self.publish_pose:
-            self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE, STEP_QOS)
+            self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE,
+                                                       step_qos(lockstep))
             self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state,
-                                     STEP_QOS if lockstep else REALTIME_INPUT_QOS)
+                                     step_input_qos(lockstep))
         self.get_logger().info(
             f'q0 = {self.geom.q0_m:.4f} m, stroke {self.geom.stroke_m} m, margin {margin} m')
 

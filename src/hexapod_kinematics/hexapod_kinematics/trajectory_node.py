@@ -41,7 +41,7 @@ from hexapod_msgs.msg import CartesianSetpoint, LegState
 from hexapod_ros import topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare, read_scenario_file
-from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
+from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -103,7 +103,8 @@ class TrajectoryNode(Node):
         self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
                     'Hold publications until these topics have this many matched subscribers '
                     '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
-        self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
+        self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT,
+                                              step_qos(self.mode == 'lockstep'))
         self.next_k = 0
         self.last_k = (math.inf if self.duration_s <= 0.0
                        else int(math.floor(self.duration_s / self.period_s + 1e-9)))

@@ -25,7 +25,9 @@ Clock modes (read-only ``clock_mode``):
   and only the last state is published, so ``sequence`` then jumps (counted in
   ``caught_up_periods``; beyond the limit ``lost_periods``). Start gate
   (``realtime.required_subscribers``, empty by default; scripts/graph.sh sets it): the
-  clock starts once those subscribers and a ValveCommand publisher exist, plus
+  clock starts once those subscribers and a ValveCommand publisher exist (and, with
+  ``realtime.wait_for_recorder``, once the recorder has announced on
+  ``/hexapod/recorder/ready`` that it matched every writer it records), plus
   ``realtime.start_delay_s``. Measured here without it: the plant's LegState publish
   blocked ~330 ms inside DDS while the controller's subscription was being matched
   (lost periods, a 10-15 mm error when it fell in a measurement).
@@ -50,13 +52,14 @@ import numpy as np
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from hexapod_kinematics import DEFAULT_PARAMS, Geometry
 from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.params import declare, declare_group, read_scenario_file
-from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS
+from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -113,8 +116,18 @@ class PlantNode(Node):
         rt_delay_s = declare(self, 'realtime.start_delay_s', 0.5,
                              'Realtime: wait this long after the start gate opens (s).',
                              read_only=True, min_value=0.0, max_value=60.0)
+        wait_for_recorder = declare(
+            self, 'realtime.wait_for_recorder', False,
+            'Realtime start gate: also wait for the recorder\'s announcement on '
+            '/hexapod/recorder/ready (it has matched every writer it records: the realtime '
+            'writers keep no history for a late reader).', read_only=True)
+        self._recorder_ready = True
         if self.mode == 'realtime':
             self.requirements, self.start_delay_s = list(rt_required.items()), rt_delay_s
+            if wait_for_recorder:
+                self._recorder_ready = False
+                self.create_subscription(String, topics.RECORDER_READY, self._on_recorder_ready,
+                                         LATCHED_QOS)
         geom = Geometry.from_params(declare_group(self, 'geometry', DEFAULT_PARAMS,
                                                   'Joint geometry (read-only)', read_only=True))
         if scenario_file:
@@ -136,12 +149,13 @@ class PlantNode(Node):
         self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
             'Hold publications until these topics have this many matched subscribers '
             '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
-        self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
-        self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, STEP_QOS)
+        lockstep = self.mode == 'lockstep'
+        self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, step_qos(lockstep))
+        self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, step_qos(lockstep))
                           if self.publish_truth else None)
         # realtime: never apply a replayed history of old commands (VOLATILE)
         self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command,
-                                 STEP_QOS if self.mode == 'lockstep' else REALTIME_INPUT_QOS)
+                                 step_input_qos(lockstep))
         self._refusal_loggers = {}
         self.hold = CommandHold(self.period_s, self.timeout_periods, self.command_hold)
         self._origin_s = None            # realtime: steady time of t = 0 of the simulated clock
@@ -151,7 +165,7 @@ class PlantNode(Node):
         self._gate_open_ns = None
         if self.mode == 'lockstep':
             self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS)
-        if self.mode == 'lockstep' or self.requirements:   # a start gate (always in lockstep)
+        if self.mode == 'lockstep' or self.requirements or not self._recorder_ready:   # a start gate
             self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
         else:
             self._start_realtime()
@@ -260,7 +274,7 @@ class PlantNode(Node):
 
     # --- callbacks ---------------------------------------------------------------
     def _check_gate(self) -> None:
-        ready = (self.count_publishers(topics.VALVE_COMMAND) >= 1 and
+        ready = (self._recorder_ready and self.count_publishers(topics.VALVE_COMMAND) >= 1 and
                  all(self._subscribers(t) >= n for t, n in self.requirements))
         now = self.steady.now().nanoseconds
         if not ready:
@@ -277,6 +291,11 @@ class PlantNode(Node):
                 return
             self.get_logger().info('lockstep: all participants present, publishing step 0')
             self._publish_step()
+
+    def _on_recorder_ready(self, msg: String) -> None:
+        if not self._recorder_ready:
+            self._recorder_ready = True
+            self.get_logger().info(f'realtime: the recorder is ready ({msg.data})')
 
     def _subscribers(self, topic: str) -> int:
         # LegState: the subscriptions DDS has matched to this writer (what the blocking

@@ -14,15 +14,20 @@ answer two seconds of old samples at start-up): they subscribe with
 subscriber is compatible with the transient-local publishers and just gets no history.
 ``/hexapod/run_info`` is latched (TRANSIENT_LOCAL, depth 1).
 
-The 1000 samples have a cost in realtime: DDS sends a publisher's history to a newly
-matched transient-local subscriber (a ``ros2 topic echo`` or ``ros2 bag record``
-adapting to the publishers) as part of the match, and with 1000 samples over UDP the
-plant's LegState ``publish`` was held ~100 ms when such a subscriber joined the running
-graph (``scripts/bench.sh graph --joiners``).  A shorter realtime history (40, 10
-samples) was tried and reverted: the recorder's match with a writer can come seconds
-late here, and the history covers up to 2 s of that (with 40 samples a realtime bag
-lost the first 1131 ValveCommands; with 1000, 1 of 7 test runs still lost 1123, its
-match coming later still: tests/test_graph_realtime_bag.py reports, does not assert it).
+Realtime writers are VOLATILE (``VOLATILE_STEP_QOS``, still reliable, depth 1000).
+DDS sends a transient-local publisher's history to every newly matched transient-local
+subscriber (a ``ros2 topic echo`` or ``ros2 bag record`` adapting to the publishers) as
+part of the match: with 1000 samples over UDP the plant's LegState ``publish`` was held
+~100 ms when such a subscriber joined the running graph (``scripts/bench.sh graph
+--joiners``), tripping the controller's watchdog. A volatile writer sends no history; the
+depth still bounds how far a slow reader (the recorder writing its bag) may fall behind
+before samples are overwritten (2 s). What the history did for the realtime recorder (its
+match with a writer came seconds late here: a bag lost its first 1131 ValveCommands
+with 40 samples) is done by a start gate instead: the recorder announces on
+``/hexapod/recorder/ready`` once it has matched every writer it expects, and the
+realtime plant starts its clock only then (``realtime.wait_for_recorder``).
+Realtime readers of these topics, then, must be VOLATILE too (a transient-local reader
+is incompatible with a volatile writer): ``step_input_qos`` and ``VOLATILE_STEP_QOS``.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -46,3 +51,26 @@ REALTIME_INPUT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+VOLATILE_STEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=STEP_QOS.depth,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""Per-step QoS without history: the realtime writers, and a reader that must see every
+sample in either mode (the realtime kinematics node, tests, benchmarks): compatible with
+the transient-local lockstep writers and the volatile realtime ones, with the writers'
+depth of slack; it gets no history, so it must be matched before the data it needs."""
+
+
+def step_qos(lockstep: bool) -> QoSProfile:
+    """A per-step publisher's QoS, and a reader's that takes every sample: ``STEP_QOS`` in
+    lockstep, else ``VOLATILE_STEP_QOS``."""
+    return STEP_QOS if lockstep else VOLATILE_STEP_QOS
+
+
+def step_input_qos(lockstep: bool) -> QoSProfile:
+    """A loop input's QoS (a reader acting on fresh samples only): ``STEP_QOS`` in lockstep,
+    else ``REALTIME_INPUT_QOS``."""
+    return STEP_QOS if lockstep else REALTIME_INPUT_QOS

@@ -17,6 +17,12 @@ Parameters (read-only, read at start):
 * ``best_effort_topics`` (string array, none): topics subscribed best-effort.  All other
   subscriptions are reliable, so they do not match a best-effort publisher; list such
   topics here (the graph's topics are all reliable).
+* ``ready_publishers`` (string array of ``"/topic:count"``, none): the recorder announces
+  on ``/hexapod/recorder/ready`` (std_msgs/String, latched: the bag path) once each of
+  these subscriptions has that many *matched* publishers (DDS's count, which was seen to
+  come seconds after the ROS graph listed both ends); with none, at once.  The realtime
+  plant waits for it (``realtime.wait_for_recorder``, scripts/graph.sh), so a realtime
+  bag starts with the run although its writers keep no history for late readers.
 * ``drain_timeout_s`` (float, 1.0): longest drain after a stop signal (see Shutdown).
 * ``qos_depth`` (int, 1000): keep-last depth of the subscriptions; at 500 Hz this is 2 s
   of buffer per topic, so nothing is dropped while the bag is written (measured: 6
@@ -55,6 +61,13 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.signals import SignalHandlerOptions
+
+from rclpy.clock import Clock, ClockType
+from std_msgs.msg import String
+
+from hexapod_ros.gate import parse_counts
+from hexapod_ros.qos import LATCHED_QOS
+from hexapod_ros.topics import RECORDER_READY
 
 from .bag_writer import BagWriter, make_qos, normalize_type
 from .typestore import hexapod_typestore
@@ -113,6 +126,9 @@ class RecorderNode(Node):
                                    **ro))
         self.declare_parameter('best_effort_topics', [''], ParameterDescriptor(
             description='topics subscribed best-effort (their publishers are best-effort)', **ro))
+        self.declare_parameter('ready_publishers', [''], ParameterDescriptor(
+            description='announce on /hexapod/recorder/ready once these "/topic:count" '
+                        'subscriptions have that many matched publishers', **ro))
         self.declare_parameter('drain_timeout_s', 1.0, ParameterDescriptor(
             description='after SIGINT/SIGTERM, keep taking queued messages for at most this long',
             **ro))
@@ -136,6 +152,10 @@ class RecorderNode(Node):
         depth = int(self.get_parameter('qos_depth').value)
         if depth < 1:
             raise ValueError(f'qos_depth must be >= 1, got {depth}')
+        ready_counts = parse_counts(self.get_parameter('ready_publishers').value)
+        missing = sorted(set(ready_counts) - set(topics))
+        if missing:
+            raise ValueError(f'parameter ready_publishers names topics not recorded: {missing}')
         classes = [import_message(t) for t in types]  # fail before creating the bag
         store = hexapod_typestore()
         unknown = [t for t in types if t not in store.fielddefs]
@@ -160,6 +180,26 @@ class RecorderNode(Node):
             self.bag.close()   # leave a valid (empty) bag behind, not a half-written one
             raise
         self.get_logger().info(f'recording {len(topics)} topics into {self.bag_path} (MCAP)')
+        self._ready_counts = [(sub, n) for sub in self._subs
+                              for topic, n in ready_counts.items() if sub.topic_name == topic]
+        self._ready_pub = self.create_publisher(String, RECORDER_READY, LATCHED_QOS)
+        self._ready_timer = self.create_timer(0.02, self._check_ready,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._check_ready()
+
+    def waiting_for(self) -> list[str]:
+        """The ``ready_publishers`` entries not matched yet, as "topic (matched/expected)"."""
+        return [f'{s.topic_name} ({s.get_publisher_count()}/{n})'
+                for s, n in self._ready_counts if s.get_publisher_count() < n]
+
+    def _check_ready(self) -> None:
+        if self._ready_timer is None or self.waiting_for():
+            return
+        self._ready_timer.cancel()
+        self.destroy_timer(self._ready_timer)
+        self._ready_timer = None
+        self._ready_pub.publish(String(data=str(self.bag_path)))
+        self.get_logger().info(f'ready: every expected writer matched ({RECORDER_READY})')
 
     def _make_callback(self, topic: str, sub_qos: QoSProfile):
         clock = self.get_clock()

@@ -173,6 +173,59 @@ def test_bad_types_parameter(tmp_path, ros_env):
     assert not (tmp_path / 'bag').exists()
 
 
+@pytest.mark.parametrize('bad, needle', [
+    ("['/hexapod/not_recorded:1']", 'names topics not recorded'),
+    ("['/hexapod/leg_state']", 'expected "/topic:count"'),
+], ids=['unrecorded-topic', 'no-count'])
+def test_bad_ready_publishers_refused(tmp_path, ros_env, bad, needle):
+    proc = _start(ros_env, tmp_path / 'bag', '-p', f'ready_publishers:={bad}')
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 2, out
+    assert needle in out
+
+
+def test_ready_announced_once_every_expected_writer_matched(tmp_path, ros_env, rclpy_context):
+    """ready_publishers: nothing on /hexapod/recorder/ready while a listed topic has fewer
+    matched publishers than listed; the latched bag path once it has them."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from hexapod_msgs.msg import LegState, ValveCommand
+    from hexapod_ros import topics
+    from hexapod_ros.qos import LATCHED_QOS, VOLATILE_STEP_QOS
+
+    node = rclpy.create_node('ready_test', context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    ready = []
+    node.create_subscription(String, topics.RECORDER_READY, ready.append, LATCHED_QOS)
+    bag = tmp_path / 'bag'
+    proc = _start(ros_env, bag, '-p',
+                  "ready_publishers:=['/hexapod/leg_state:1','/hexapod/valve_command:2']")
+    try:
+        state_pub = node.create_publisher(LegState, topics.LEG_STATE, VOLATILE_STEP_QOS)
+        cmd_pubs = [node.create_publisher(ValveCommand, topics.VALVE_COMMAND, VOLATILE_STEP_QOS)]
+        _wait_matched(node, [state_pub, *cmd_pubs], proc)
+        end = time.monotonic() + 1.5      # one of two ValveCommand writers: not ready
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        assert ready == []
+        cmd_pubs.append(node.create_publisher(ValveCommand, topics.VALVE_COMMAND, VOLATILE_STEP_QOS))
+        end = time.monotonic() + 20.0
+        while not ready and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        assert [m.data for m in ready] == [str(bag)]
+        rc, out = _stop(proc, signal.SIGINT)
+        assert rc == 0, out
+        assert 'ready: every expected writer matched' in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        ex.shutdown()
+        node.destroy_node()
+
+
 def _to_rclpy(src, cls):
     """Copy a rosbags message object into a fresh rclpy message of class ``cls``."""
     dst = cls()
