@@ -1,8 +1,9 @@
 """System test: a realtime run recorded to a bag from its first step, and the report on it.
 
-The plant's clock starts only once the recorder is matched to LegState, and the
-reference's t = 0 once it is matched to the setpoint (scripts/graph.sh); the per-step
-publishers' 1000-sample history covers a later match of the other writers up to 2 s.  Realtime
+The realtime writers keep no history (hexapod_ros.qos), so the plant's clock starts only
+once the recorder has announced that it matched every writer it records
+(realtime.wait_for_recorder, scripts/graph.sh), and the reference's t = 0 once the
+first LegState arrives: every per-step topic is recorded from the run's start.  Realtime
 sequences can jump where the plant caught up late ticks (those periods are integrated,
 not published); the report then names the missing sequences instead of guessing, and
 otherwise builds the record, skipping the watchdog's safe outputs that repeat the last
@@ -33,12 +34,14 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     assert ls == seqs['/hexapod/plant/truth'], 'LegState and PlantTruth are published together'
     assert ls[0] == 0 and ls[-1] == n and all(b > a for a, b in zip(ls, ls[1:])), (ls[:3], ls[-3:])
     assert seqs['/hexapod/setpoint'][0] == 0, 'the reference started before the recorder matched'
-    # Not gated: the controller's and the kinematics node's writers can match the recorder
-    # seconds late on this 2-core machine (seen: ValveCommand from 1124 on, after the
-    # 1000-sample history), so their first recorded sequence is reported, not asserted.
+    # The writers' matches with the recorder came seconds late here before the recorder's
+    # start gate (seen: ValveCommand from 1124 on).  Reference 0 answers LegState 0, so the
+    # controller's first answer is to LegState 1 (or 2, when the reference is late).
     first = {t: seqs[t][0] for t in ('/hexapod/leg_reference', '/hexapod/valve_command',
                                      '/hexapod/controller/status')}
     print('[realtime bag] first recorded sequence:', first)
+    assert first['/hexapod/leg_reference'] == 0, first
+    assert first['/hexapod/valve_command'] <= 3 and first['/hexapod/controller/status'] <= 3, first
     missing = sorted(set(range(n + 1)) - set(ls))
     assert len(missing) < 0.05 * n, f'{len(missing)} plant periods caught up, not published'
     notes: list[str] = []

@@ -349,6 +349,9 @@ class PlantNode(Node):
             self.diag.increment('lost_periods', behind - self.max_catch_up)
         if extra:
             self.diag.increment('caught_up_periods', extra)
+            self.get_logger().warning(
+                f'tick {1e3 * (now_s - self._origin_s - self.period_s * (self.k + 1)):.1f} ms late '
+                f'at step {self.k}: {extra} period(s) caught up', throttle_duration_sec=1.0)
         for i in range(1 + extra):
             if i and self.k >= self.last_k:
                 break
