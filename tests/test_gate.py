@@ -52,3 +52,38 @@ def test_messages_queued_until_matched_then_sent_in_order(rclpy_context):
     ex.shutdown()
     assert got == [0, 1, 2, 3, 4, 5] and opened == [True]
     assert got_ungated == [], 'control: a plain publisher loses what it sent before the match'
+
+
+def test_publish_after_shutdown_is_dropped_but_real_errors_raise(ros_domain_id):
+    """A callback still running when Ctrl-C shut the context down publishes into a dead
+    context: dropped quietly (no FATAL from the executor). With the context alive a
+    publish error still raises."""
+    import rclpy
+    from rclpy.context import Context
+    from std_msgs.msg import Int32, String
+
+    from hexapod_ros.gate import MatchGate
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    node = rclpy.create_node('gate_shutdown', context=ctx)
+    pub = MatchGate(node, {}).create_publisher(Int32, '/gate_shutdown_test', 10)
+    pub.publish(Int32(data=1))
+    with pytest.raises(TypeError):
+        pub.publish(String(data='wrong type'))
+
+    class _ShutDownMidPublish:
+        # the signal handler shutting the context down between the gate's check and the
+        # publish: the race a check before the publish loses
+        def __init__(self, inner):
+            self.inner = inner
+
+        def publish(self, msg):
+            ctx.try_shutdown()
+            self.inner.publish(msg)
+
+    real = pub.publisher
+    pub.publisher = _ShutDownMidPublish(real)
+    pub.publish(Int32(data=2))   # must not raise
+    pub.publisher = real
+    pub.publish(Int32(data=3))   # nor after

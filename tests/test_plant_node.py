@@ -222,6 +222,8 @@ def test_realtime_start_gate_waits_for_the_recorder(rig, ros_env, tmp_path):
         while time.monotonic() < t_end:
             rig.ex.spin_once(timeout_sec=0.01)
         assert not rig.states, 'the clock started before the recorder was ready'
+        waiting = [line for line in log.read_text().splitlines() if 'start gate waiting for:' in line]
+        assert waiting and waiting[-1].endswith('the recorder (/hexapod/recorder/ready)'), waiting
         offered = [i.qos_profile.durability for i in rig.node.get_publishers_info_by_topic(topics.LEG_STATE)]
         assert offered == [DurabilityPolicy.VOLATILE]
         ready_pub = rig.node.create_publisher(String, topics.RECORDER_READY, LATCHED_QOS)

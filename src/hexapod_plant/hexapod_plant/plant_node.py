@@ -279,6 +279,14 @@ class PlantNode(Node):
         now = self.steady.now().nanoseconds
         if not ready:
             self._gate_open_ns = None
+            missing = [f'{t} ({self._subscribers(t)}/{n} subscribers)' for t, n in self.requirements
+                       if self._subscribers(t) < n]
+            if self.count_publishers(topics.VALVE_COMMAND) < 1:
+                missing.append(f'a {topics.VALVE_COMMAND} publisher')
+            if not self._recorder_ready:
+                missing.append(f'the recorder ({topics.RECORDER_READY})')
+            self.get_logger().info(f'{self.mode} start gate waiting for: {", ".join(missing)}',
+                                   throttle_duration_sec=5.0)
             return
         if self._gate_open_ns is None:
             self._gate_open_ns = now

@@ -79,10 +79,15 @@ class MatchGate:
 
     def publish(self, pub, msg) -> None:
         if self.is_open:
-            # A callback still running when a signal shut the context down: drop the
-            # message quietly (rclpy would raise, and its executor log it as FATAL).
-            if self._node.context.ok():
+            try:
                 pub.publish(msg)
+            except Exception:
+                # A callback still running when a signal shut the context down (the
+                # signal handler runs between any two lines, so a check before the
+                # publish races it): drop the message quietly instead of rclpy's error
+                # reaching the executor, which logs it as FATAL.
+                if self._node.context.ok():
+                    raise
         else:
             self._queue.append((pub, msg))
 

@@ -2,7 +2,8 @@
 
 Per-step topics are RELIABLE with a deep KEEP_LAST queue: in lockstep a dropped
 message would stall or corrupt the run, and at 500 Hz a depth of 1000 is two seconds of
-slack for a slow subscriber. They are also TRANSIENT_LOCAL on both ends: DDS matches
+slack for a slow subscriber. In lockstep they are also TRANSIENT_LOCAL on both ends
+(``STEP_QOS``): DDS matches
 each publisher/subscriber pair on its own, and on this 2-core machine a pair between
 two busy processes was seen to match more than a second after the ROS graph already
 listed both ends (a recorder then missed the first 700 leg references of a lockstep

@@ -193,7 +193,12 @@ class RecorderNode(Node):
                 for s, n in self._ready_counts if s.get_publisher_count() < n]
 
     def _check_ready(self) -> None:
-        if self._ready_timer is None or self.waiting_for():
+        if self._ready_timer is None:
+            return
+        waiting = self.waiting_for()
+        if waiting:
+            self.get_logger().info(f'not ready, waiting for writers on: {", ".join(waiting)}',
+                                   throttle_duration_sec=5.0)
             return
         self._ready_timer.cancel()
         self.destroy_timer(self._ready_timer)
