@@ -21,6 +21,17 @@ hydraulics:
 # mm/s of velocity error is ~700 m/s^3 of jerk mismatch; the acceleration-aided tracker
 # ((A1 P1 - A2 P2 - F_d)/m drives it, no lag) cut the measured mismatch from ~2700 to
 # ~40 m/s^3.  The realistic scenarios override these (friction biases that acceleration).
+# The bias state (acceleration_bias_estimation; study of 2026-12-15, paper_sim_nominal,
+# 100 s): wherever F_d is not the true rod force, (A1 P1 - A2 P2 - F_d)/m is biased, and
+# the aided tracker turns a bias b into a velocity bias 2 zeta b / w that the law
+# multiplies by theta1 phi1 ~ 7e5 1/s^2.  NCFO's observer (3) leaves ~16 % of the load
+# disturbance in its F_d (measured 0.160-0.162 d: the observer and the piston balance
+# solve each other), b ~ 20 m/s^2 at 2500 N, ~93 mm/s of velocity bias: without the
+# bias state NCFO ran into the end stops within 1 s of the onset (max x 144.5 mm after
+# it; divergence from ~35 N of disturbance up) and with it stays bounded (x / y / z
+# 1.86 / 2.15 / 3.45 mm after the onset).  NCFS, with the load cell, gains too (before /
+# after the onset, x 0.061 / 0.225 -> 0.051 / 0.222 mm, z 0.024 / 0.122 -> 0.013 /
+# 0.105 mm).  NCFS and NCFO share every estimator, so both use it.
 estimators:
   sample_time_s: 0.002              # 500 Hz
   velocity_bandwidth_hz: 60.0       # tracking differentiator on x_L, natural frequency
@@ -28,7 +39,7 @@ estimators:
   acceleration_bandwidth_hz: 200.0  # low-pass on (A1 P1 - A2 P2 - F_d)/m (exact on the paper plant: little filtering)
   force_rate_bandwidth_hz: 150.0    # filtered derivative of F_d (load cell or observer): its lag is a lag in the jerk channel
   velocity_uses_acceleration: true  # (A1 P1 - A2 P2 - F_d)/m drives the velocity tracker (no lag); paper: position only
-  acceleration_bias_estimation: false  # 3-state tracker with an acceleration-bias state (for friction); off on the paper plant
+  acceleration_bias_estimation: true   # 3-state tracker: velocity, acceleration and the force-balance acceleration's bias (below)
 
 # Nonlinear control with force sensors: the paper's law (23)-(31), (34)-(38); gains
 # chosen for the 2 ms ZOH loop (the paper's k = 1.2, phi = 0.1 are the variant
