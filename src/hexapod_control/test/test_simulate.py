@@ -111,6 +111,29 @@ def test_ncfs_beats_ncfo_under_a_short_disturbance():
     assert e_early < o_early / 3.0, (e_early, o_early)
 
 
+@pytest.mark.parametrize("bias_state", [True, False], ids=["bias-state", "no-bias-state"])
+def test_ncfo_is_bounded_under_the_load_only_with_the_bias_state(bias_state):
+    """NCFO's observer leaves part of the unmodelled load in F_d; the force-balance
+    acceleration is then biased, the aided velocity too, and the law multiplies that by
+    theta1 phi1 ~ 7e5 1/s^2 (controllers.yaml, estimators).  With the bias state the
+    error stays bounded; without it the legs run away (into the end stops within ~1 s
+    in the full run)."""
+    raw = _raw("paper_sim_nominal")
+    raw["disturbance"] = {"kind": "paper", "onset_s": 1.0, "amplitude_n": 2500.0, "omega_rad_s": math.pi}
+    ncfo = raw["controllers"]["ncfo"]
+    ncfo["estimators"] = {"acceleration_bias_estimation": bias_state}
+    sc = validate_scenario(raw)
+    assert sc["_controller_configs"]["ncfo"][1].estimators.acceleration_bias_estimation is bias_state
+    rec, _ = run_scenario(sc, "ncfo", duration_s=2.0)
+    before = float(np.max(np.abs(rec.stroke_true_m - rec.stroke_desired_m)[rec.t_s < 1.0]))
+    after = _leg_err(rec, 1.0)
+    assert before < 0.5e-3, before       # undisturbed, both track
+    if bias_state:
+        assert after < 10e-3, after
+    else:
+        assert after > 30e-3, after
+
+
 def test_simulate_cli_writes_metrics_npz_and_figures(tmp_path, capsys):
     out = tmp_path / "run"
     rc = main(["paper_sim", "--controller", "pid", "--duration", "0.2", "--out", str(out), "--quiet"])
