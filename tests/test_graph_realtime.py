@@ -112,6 +112,9 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         safe = np.mean([m.safe_state for m in st])
         err = np.array([m.tracking_error_m for m in st if not m.safe_state])
         realtime_max_err = float(np.abs(err).max())
+        leg_err = np.abs(err).max(axis=1)
+        t_max_s = float(stamps[int(np.argmax(leg_err))] - stamps[0])
+        above_s = float(np.sum(leg_err > 0.5e-3)) * 0.002
         half_max_err = float(np.abs(err[len(err) // 2:]).max())
         p99_err = float(np.percentile(np.abs(err).max(axis=1), 99))
         rms_err = float(np.sqrt(np.mean(err ** 2)))
@@ -122,6 +125,7 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
               f'{overruns}/{len(st)} ({100 * overruns / len(st):.2f} %), safe-state fraction {safe:.4f}, '
               f'max leg error {1e3 * realtime_max_err:.3f} mm vs lockstep/offline '
               f'{1e3 * offline_max_err:.3f} mm (x{realtime_max_err / offline_max_err:.2f}); '
+              f'at {t_max_s:.2f} s of 20, {above_s:.2f} s above 0.5 mm; '
               f'second half {1e3 * half_max_err:.3f} mm; p99 {1e3 * p99_err:.3f} mm, rms {1e3 * rms_err:.4f} mm '
               f'(lockstep rms {1e3 * float(np.sqrt(np.mean((offline.stroke_measured_m - offline.stroke_desired_m) ** 2))):.4f} mm)')
         assert rate_hz > 250.0, 'the controller loop is far from 500 Hz'
