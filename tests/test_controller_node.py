@@ -556,8 +556,9 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
 def test_realtime_estimates_the_command_delay_and_compensation_toggles(controller):
     """realtime NCFS fed samples stamped at publication (as the plant stamps them): the
     node's sample-to-command delay estimate reaches /diagnostics and agrees with the
-    round trip this test measures (stamp -> command received here); the dynamic
-    realtime.delay_compensation switches it off and on; a wrong type is refused."""
+    round trip this test measures (stamp -> command received here); once the LegStates
+    carry the plant's measured offset (command_offset_s) the estimate is that; the
+    dynamic realtime.delay_compensation switches it off and on; a wrong type is refused."""
     from hexapod_msgs.msg import ValveCommand
     from hexapod_ros import topics
     from hexapod_ros.stamps import stamp_ns
@@ -567,7 +568,7 @@ def test_realtime_estimates_the_command_delay_and_compensation_toggles(controlle
               F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
     rf = dict(stroke=np.full((1, 6), 0.25), vel=np.zeros((1, 6)), acc=np.zeros((1, 6)), jerk=np.zeros((1, 6)))
     sent = {}
-    state = {'k': 0}
+    state = {'k': 0, 'offset': -1.0}
 
     def tick():
         k = state['k'] = state['k'] + 1
@@ -577,6 +578,7 @@ def test_realtime_estimates_the_command_delay_and_compensation_toggles(controlle
         h.ref_pub.publish(r)
         m = _state_msg(0, st, stamp_ns=time.time_ns())
         m.sequence = k
+        m.command_offset_s = state['offset']
         sent[k] = stamp_ns(m.header.stamp)
         h.ls_pub.publish(m)
 
@@ -601,6 +603,14 @@ def test_realtime_estimates_the_command_delay_and_compensation_toggles(controlle
     # median grows with the test's backlog (once 19 ms against a 0.68 ms estimate), its
     # fast tail stays the transport's
     assert 0.25 * rt_p5_ms < est_ms < 4.0 * rt_ms, (est_ms, rt_p5_ms, rt_ms)
+    assert _diag_value(h.diags[-1], 'command_delay_source') == 'own clock'
+    state['offset'] = 7.1e-4      # the plant's measurement, when it reports one
+    h.wait(lambda: _diag_value(h.diags[-1], 'command_delay_source') == 'plant', timeout_s=10.0,
+           what="the plant's measured delay taken")
+    assert estimate() == pytest.approx(0.71, abs=1e-9)
+    state['offset'] = math.nan    # refused, back to the own clock
+    h.wait(lambda: _diag_value(h.diags[-1], 'command_delay_source') == 'own clock', timeout_s=10.0,
+           what='the own-clock estimate again')
     assert _diag_value(h.diags[-1], 'delay_compensation') == 'True'
     assert h.set_param('realtime.delay_compensation', False).successful
     assert not h.set_param('realtime.delay_compensation', 'yes').successful

@@ -95,6 +95,7 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
             rig.ex.spin_once(timeout_sec=0.01)
         assert [m.sequence for m in rig.states] == list(range(n_cmd + 1))
         assert [m.sequence for m in rig.truths] == list(range(n_cmd + 1))
+        assert all(m.command_offset_s == -1.0 for m in rig.states), 'lockstep measures no offset'
         assert len(rig.clocks) == n_cmd + 1
         t = [c.clock.sec + 1e-9 * c.clock.nanosec for c in rig.clocks]
         np.testing.assert_allclose(t, 0.002 * np.arange(n_cmd + 1), atol=1e-9)
@@ -164,6 +165,12 @@ def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
         assert 0.0 < float(c['command_offset_p50_ms']) < 2.0
         assert float(c['command_offset_max_ms']) <= 0.999 * 2.0 + 1e-9
         assert int(c['commands']) >= 500 and proc.poll() is None
+        # each LegState after an answered one carries that command's arrival offset
+        offsets = np.array([m.command_offset_s for m in rig.states[-200:]])
+        measured = offsets[offsets >= 0.0]
+        assert np.all((offsets == -1.0) | ((offsets >= 0.0) & (offsets < 0.002))), offsets
+        assert len(measured) > 100, f'{len(measured)} of 200 LegStates carried an offset'
+        assert abs(np.median(measured) * 1e3 - float(c['command_offset_p50_ms'])) < 0.5
     finally:
         stop_process(proc)
 

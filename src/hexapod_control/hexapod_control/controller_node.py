@@ -33,11 +33,12 @@ Clock modes (``clock_mode``, read-only):
   history is not replayed.
   ``realtime.delay_compensation`` (default true, dynamic): the sliding-mode laws
   predict the cancelled hydraulic term over the loop's sample-to-command delay
-  (:meth:`Supervisor.set_command_delay`), estimated by
-  :class:`.loop_timing.CommandDelayEstimator` from the sample stamps and this node's
-  receive and publish times (the return hop taken equal to the inbound one); the
-  estimate is in ``/diagnostics`` (``command_delay_estimate_ms``) beside the plant's
-  measured ``command_offset_p50_ms``.
+  (:meth:`Supervisor.set_command_delay`), per block of 50 samples
+  (:class:`.loop_timing.CommandDelayEstimator`): the plant's own measurement of it when
+  the LegStates carry one (``command_offset_s``), else from the sample stamps and this
+  node's receive and publish times (the return hop taken equal to the inbound one:
+  0.05-0.2 ms high here); ``/diagnostics``: ``command_delay_estimate_ms``,
+  ``command_delay_source``, beside the plant's ``command_offset_p50_ms``.
 * ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
   LegState.  On LegState ``k`` the node waits for LegReference ``k`` (references are
   buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
@@ -534,7 +535,7 @@ class ControllerNode(Node):
         if not stale:
             self.latency.add(t_pub - t_recv)
             if self.delay is not None and not so.safe_state:
-                self._update_delay(state.header.stamp)
+                self._update_delay(state.header.stamp, state.command_offset_s)
         timing = self.loop_timer.stop(t_pub)
 
         out = so.output
@@ -558,12 +559,13 @@ class ControllerNode(Node):
         st.overruns = self.loop_timer.overruns
         self.status_pub.publish(st)
 
-    def _update_delay(self, stamp) -> None:
-        """Feed the delay estimator (stamps are wall-clock sampling instants in realtime);
-        a new estimate goes to the laws when compensation is on."""
+    def _update_delay(self, stamp, measured_offset_s: float) -> None:
+        """Feed the delay estimator (stamps are wall-clock sampling instants in realtime;
+        ``measured_offset_s`` the plant's LegState.command_offset_s, -1 if none); a new
+        estimate goes to the laws when compensation is on."""
         t_ns = stamp_ns(stamp)
-        if self.delay.add(1e-9 * (self._state_wall_ns - t_ns), 1e-9 * (time.time_ns() - t_ns)) \
-                and self.delay_compensation:
+        if self.delay.add(1e-9 * (self._state_wall_ns - t_ns), 1e-9 * (time.time_ns() - t_ns),
+                          measured_offset_s) and self.delay_compensation:
             self.sup.set_command_delay(self.delay.estimate_s)
 
     def _refresh_diagnostics(self):
@@ -576,6 +578,8 @@ class ControllerNode(Node):
             self.diag.set('command_delay_estimate_ms', round(1e3 * self.delay.estimate_s, 4))
             self.diag.set('sample_to_receive_p50_ms', round(1e3 * self.delay.inbound_s, 4))
             self.diag.set('sample_to_publish_p50_ms', round(1e3 * self.delay.sample_to_publish_s, 4))
+            self.diag.set('measured_command_offset_p50_ms', round(1e3 * self.delay.measured_s, 4))
+            self.diag.set('command_delay_source', self.delay.source)
             self.diag.set('delay_compensation', self.delay_compensation)
             self.diag.set('delay_samples_rejected', self.delay.rejected)
         self.diag.set('safe_state', bool(self._safe_reason))

@@ -132,6 +132,15 @@ class CommandDelayEstimator:
     ``publish - stamp`` is negative or not below the period (clocks not synchronised,
     an old sample) is not used and is counted in :attr:`rejected`.
 
+    That estimate was measured 0.05-0.2 ms high here (``h_in`` includes the plant's own
+    time from its stamp to its publication, which ``h_out`` lacks), and the law's optimum
+    is sharp (offline, true 0.65 ms: compensated 0.65 / 0.75 / 0.85 ms gives 0.067 /
+    0.125 / 0.211 mm).  So where the command's consumer measures ``d`` itself (the
+    plant's ``LegState.command_offset_s``: when the last command reached the valves,
+    after its sample's stamp), pass it as ``measured_offset_s``: a block in which at
+    least half the samples carry one (in ``[0, period)``) takes their median instead
+    (:attr:`source` ``'plant'``; else ``'own clock'``).
+
     Parameters
     ----------
     period_s : float
@@ -146,6 +155,10 @@ class CommandDelayEstimator:
     inbound_s, sample_to_publish_s : float
         The last block's medians of ``receive - stamp`` and ``publish - stamp`` (s); NaN
         before the first block.
+    measured_s : float
+        The last block's median of the measured offsets (s); NaN without one.
+    source : str
+        Where :attr:`estimate_s` came from: ``''`` (none yet), ``'own clock'``, ``'plant'``.
     rejected : int
     """
 
@@ -157,32 +170,47 @@ class CommandDelayEstimator:
         self.period_s = float(period_s)
         self.window = window
         self.estimate_s = 0.0
-        self.inbound_s = self.sample_to_publish_s = math.nan
+        self.inbound_s = self.sample_to_publish_s = self.measured_s = math.nan
+        self.source = ''
         self.rejected = 0
         self._receive: list[float] = []
         self._publish: list[float] = []
+        self._measured: list[float] = []
 
     def reset(self) -> None:
         """Forget the samples and the estimate (back to 0)."""
         self.estimate_s = 0.0
-        self.inbound_s = self.sample_to_publish_s = math.nan
+        self.inbound_s = self.sample_to_publish_s = self.measured_s = math.nan
+        self.source = ''
         self._receive.clear()
         self._publish.clear()
+        self._measured.clear()
 
-    def add(self, receive_after_stamp_s: float, publish_after_stamp_s: float) -> bool:
+    def add(self, receive_after_stamp_s: float, publish_after_stamp_s: float,
+            measured_offset_s: float | None = None) -> bool:
         """One answered sample: its receipt and its command's publication, each measured
-        from the sample's stamp (s). Returns True when the estimate was updated."""
+        from the sample's stamp (s), and optionally the delay its consumer measured for a
+        recent command (s; ignored outside ``[0, period)``, e.g. the -1 of "not
+        measured").  Returns True when the estimate was updated."""
         h_in, out = float(receive_after_stamp_s), float(publish_after_stamp_s)
         if not (0.0 <= h_in <= out < self.period_s):   # NaN fails too
             self.rejected += 1
             return False
         self._receive.append(h_in)
         self._publish.append(out)
+        if measured_offset_s is not None and 0.0 <= float(measured_offset_s) < self.period_s:
+            self._measured.append(float(measured_offset_s))
         if len(self._receive) < self.window:
             return False
         self.inbound_s = statistics.median(self._receive)
         self.sample_to_publish_s = statistics.median(self._publish)
+        self.measured_s = statistics.median(self._measured) if self._measured else math.nan
+        if 2 * len(self._measured) >= self.window:
+            self.estimate_s, self.source = min(self.measured_s, 0.999 * self.period_s), 'plant'
+        else:
+            self.estimate_s = min(self.sample_to_publish_s + self.inbound_s, 0.999 * self.period_s)
+            self.source = 'own clock'
         self._receive.clear()
         self._publish.clear()
-        self.estimate_s = min(self.sample_to_publish_s + self.inbound_s, 0.999 * self.period_s)
+        self._measured.clear()
         return True

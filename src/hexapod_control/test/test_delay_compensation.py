@@ -137,6 +137,34 @@ def test_estimator_clamps_below_the_period_and_resets():
     assert est.estimate_s == 0.0 and math.isnan(est.inbound_s)
 
 
+@pytest.mark.parametrize("n_measured, source", [(4, "plant"), (3, "plant"), (2, "own clock"), (0, "own clock")])
+def test_estimator_prefers_the_consumers_measured_delay(n_measured, source):
+    """A block with at least half its samples carrying the plant's measured offset takes
+    their median; otherwise the own-clock estimate (median publish + median receive)."""
+    est = CommandDelayEstimator(0.002, window=6)
+    measured = [6.5e-4, 6.6e-4, 6.4e-4, 6.7e-4][:n_measured]
+    offsets = measured + [-1.0] * (6 - n_measured)      # -1: "not measured"
+    for off in offsets[:-1]:
+        assert not est.add(2e-4, 5e-4, off)
+    assert est.add(2e-4, 5e-4, offsets[-1])
+    assert est.source == source
+    if source == "plant":
+        assert est.estimate_s == pytest.approx(np.median(measured), rel=1e-12)
+        assert est.measured_s == est.estimate_s
+    else:
+        assert est.estimate_s == pytest.approx(7e-4)       # own clock: 5e-4 + 2e-4
+    est.reset()
+    assert est.source == "" and math.isnan(est.measured_s)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, 0.002, 0.01, -1e-9])
+def test_estimator_ignores_measured_offsets_outside_the_period(bad):
+    est = CommandDelayEstimator(0.002, window=2)
+    est.add(2e-4, 5e-4, bad)
+    assert est.add(2e-4, 5e-4, bad)
+    assert est.source == "own clock" and math.isnan(est.measured_s)
+
+
 @pytest.mark.parametrize("kw", [dict(period_s=0.0), dict(period_s=math.nan), dict(period_s=0.002, window=0),
                                 dict(period_s=0.002, window=2.5)])
 def test_estimator_refuses_bad_construction(kw):

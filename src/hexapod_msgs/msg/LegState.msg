@@ -6,3 +6,7 @@ float64[6] cap_pressure_pa      # P1, bore side
 float64[6] rod_pressure_pa      # P2, rod side
 float64[6] load_force_n         # load cell between rod and platform, positive = rod pushes the platform
 float64 supply_pressure_pa      # P_s
+# Realtime: when the newest command reached the valves, after the stamp of the sample it
+# answered (s, in [0, control period)), as the DAQ's output stage timed it; -1 = not
+# measured (lockstep, no command since the last sample, or one answering an older sample).
+float64 command_offset_s -1.0

@@ -19,7 +19,10 @@ Clock modes (read-only ``clock_mode``):
   With ``tick`` the period runs on the newest command at the timer tick (a DAQ that
   updates its outputs only at the sample instant: up to one period more delay). A
   period with no command newer than ``command_timeout_periods`` periods runs with
-  u = 0 (stale). ``/diagnostics`` gives the arrival offsets (``command_offset_*_ms``).
+  u = 0 (stale). ``/diagnostics`` gives the arrival offsets (``command_offset_*_ms``),
+  and each LegState carries the last one (``command_offset_s``: the arrival of the
+  command answering the previous sample, after that sample's stamp; -1 if none), which
+  the controller's delay compensation uses.
   Simulated time keeps to the wall clock: after a late tick the periods due are
   integrated at once (up to ``realtime.max_catch_up_periods``, the newest command held)
   and only the last state is published, so ``sequence`` then jumps (counted in
@@ -163,6 +166,7 @@ class PlantNode(Node):
         self._publish_ns: dict[int, int] = {}
         self._latency_s: list[float] = []
         self._gate_open_ns = None
+        self._command_offset_s = -1.0     # the next LegState's command_offset_s
         if self.mode == 'lockstep':
             self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS)
         if self.mode == 'lockstep' or self.requirements or not self._recorder_ready:   # a start gate
@@ -213,6 +217,7 @@ class PlantNode(Node):
         msg.rod_pressure_pa = m.rod_pressure_pa
         msg.load_force_n = m.load_force_n
         msg.supply_pressure_pa = float(m.supply_pressure_pa)
+        msg.command_offset_s, self._command_offset_s = self._command_offset_s, -1.0
         if self.mode != 'lockstep':
             # the wall-clock stamp and the period origin of the command hold: one instant,
             # just before the publication (a consumer measures its delay from the stamp)
@@ -323,7 +328,12 @@ class PlantNode(Node):
             u, kind, reason = self._valid_input(msg)
             if reason:
                 self._refuse(kind, f'command {msg.sequence} refused: {reason}')
-            self._offsets_s.append(self.hold.command(u, 1e-9 * self.steady.now().nanoseconds))
+            offset_s = self.hold.command(u, 1e-9 * self.steady.now().nanoseconds)
+            self._offsets_s.append(offset_s)
+            # the controller's delay compensation needs it (LegState.command_offset_s):
+            # measured from the stamp of the sample it answers, i.e. the latest one
+            if msg.sequence == self.k:
+                self._command_offset_s = offset_s
             self._window_stats(self._offsets_s, 'command_offset', {'p50': 50, 'max': 100})
             return
         if self.k >= self.last_k:

@@ -42,7 +42,7 @@ def step_messages(record: RunRecord, typestore, k: int, seq: int) -> dict[str, o
         '/hexapod/leg_state': T['hexapod_msgs/msg/LegState'](
             header=header, sequence=seq, stroke_m=f(record.stroke_measured_m[k]),
             cap_pressure_pa=z6, rod_pressure_pa=z6, load_force_n=f(record.load_force_n[k]),
-            supply_pressure_pa=0.0),
+            supply_pressure_pa=0.0, command_offset_s=-1.0),
         '/hexapod/plant/truth': T['hexapod_msgs/msg/PlantTruth'](
             header=header, sequence=seq, pose=f(record.pose_true[k]), twist=z6,
             stroke_m=f(record.stroke_true_m[k]), stroke_velocity_m_s=z6, cap_pressure_pa=z6,
