@@ -10,9 +10,19 @@ supervisors end nodes gracefully.
 
 The executor is rclpy.experimental.EventsExecutor: measured on this machine kind it
 keeps a 500 Hz timer tighter than SingleThreadedExecutor (scripts/bench.sh graph).
+
+Before spinning, the objects alive after start-up are frozen out of the garbage
+collector (:func:`freeze_startup_objects`): a node holds ~30-45 thousand of them
+(rclpy, numpy, scipy, the message modules), and a full collection walking them all took
+4-8 ms here, triggered every second or so by the messages a 500 Hz node allocates: in
+the plant that is 3-4 missed periods (the controller's watchdog, at 3 periods, tripped
+on "no fresh leg_state for 7.1 ms" about once a second in loaded runs), in the
+reference path a stale reference.  Frozen, a full collection walks only what was
+allocated since (0.3 ms measured with 5000 new containers).
 """
 from __future__ import annotations
 
+import gc
 import sys
 
 import rclpy
@@ -51,6 +61,15 @@ def spin_until_shutdown(ex, context=None) -> None:
             return
 
 
+def freeze_startup_objects() -> int:
+    """Collect once, then move every object still alive into the collector's permanent
+    generation (``gc.freeze``), so later collections do not walk them; returns how many
+    were frozen.  Call after the node is built, before it starts its loop."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
+
+
 def run(node_factory, args=None, executor: str = 'events') -> int:
     """Init rclpy, build the node with ``node_factory()``, spin until shut down.
 
@@ -73,6 +92,7 @@ def run(node_factory, args=None, executor: str = 'events') -> int:
             return 1
         ex = make_executor(executor)
         ex.add_node(node)
+        freeze_startup_objects()
         spin_until_shutdown(ex)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

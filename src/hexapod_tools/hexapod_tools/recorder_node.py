@@ -67,6 +67,7 @@ from std_msgs.msg import String
 
 from hexapod_ros.gate import parse_counts
 from hexapod_ros.qos import LATCHED_QOS
+from hexapod_ros.spin import freeze_startup_objects
 from hexapod_ros.topics import RECORDER_READY
 
 from .bag_writer import BagWriter, make_qos, normalize_type
@@ -281,6 +282,7 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         node = RecorderNode()
         executor.add_node(node)
+        freeze_startup_objects()   # full garbage collections would walk the start-up objects
         run(node, executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
