@@ -26,7 +26,8 @@ def _messages(store, rng, n):
         r = lambda m=6: rng.standard_normal(m)  # noqa: E731
         out.append(('/hexapod/leg_state', 'hexapod_msgs/msg/LegState', T['hexapod_msgs/msg/LegState'](
             header=hdr, sequence=k, stroke_m=r(), cap_pressure_pa=r(), rod_pressure_pa=r(),
-            load_force_n=r(), supply_pressure_pa=float(rng.standard_normal()))))
+            load_force_n=r(), supply_pressure_pa=float(rng.standard_normal()),
+            command_offset_s=float(rng.uniform(0.0, 0.002)))))
         if k % 2 == 0:
             out.append(('/hexapod/controller/status', 'hexapod_msgs/msg/ControllerStatus',
                         T['hexapod_msgs/msg/ControllerStatus'](
