@@ -279,17 +279,18 @@ class PlantNode(Node):
 
     # --- callbacks ---------------------------------------------------------------
     def _check_gate(self) -> None:
-        ready = (self._recorder_ready and self.count_publishers(topics.VALVE_COMMAND) >= 1 and
-                 all(self._subscribers(t) >= n for t, n in self.requirements))
+        missing = []   # each count queried once: the same numbers decide and are logged
+        for t, n in self.requirements:
+            have = self._subscribers(t)
+            if have < n:
+                missing.append(f'{t} ({have}/{n} subscribers)')
+        if self.count_publishers(topics.VALVE_COMMAND) < 1:
+            missing.append(f'a {topics.VALVE_COMMAND} publisher')
+        if not self._recorder_ready:
+            missing.append(f'the recorder ({topics.RECORDER_READY})')
         now = self.steady.now().nanoseconds
-        if not ready:
+        if missing:
             self._gate_open_ns = None
-            missing = [f'{t} ({self._subscribers(t)}/{n} subscribers)' for t, n in self.requirements
-                       if self._subscribers(t) < n]
-            if self.count_publishers(topics.VALVE_COMMAND) < 1:
-                missing.append(f'a {topics.VALVE_COMMAND} publisher')
-            if not self._recorder_ready:
-                missing.append(f'the recorder ({topics.RECORDER_READY})')
             self.get_logger().info(f'{self.mode} start gate waiting for: {", ".join(missing)}',
                                    throttle_duration_sec=5.0)
             return
