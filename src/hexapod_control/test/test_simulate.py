@@ -91,10 +91,15 @@ def test_ncfs_tracks_a_short_undisturbed_run():
     assert not np.any(np.abs(rec.valve_input) >= 10.0)
 
 
-def test_ncfs_beats_ncfo_under_a_short_disturbance():
+def _short_disturbance_raw():
+    """paper_sim_nominal with the paper's 2500 N load from 1 s (raw, to edit and validate)."""
     raw = _raw("paper_sim_nominal")
     raw["disturbance"] = {"kind": "paper", "onset_s": 1.0, "amplitude_n": 2500.0, "omega_rad_s": math.pi}
-    sc = validate_scenario(raw)
+    return raw
+
+
+def test_ncfs_beats_ncfo_under_a_short_disturbance():
+    sc = validate_scenario(_short_disturbance_raw())
     ncfs, _ = run_scenario(sc, "ncfs", duration_s=2.5)
     ncfo, _ = run_scenario(sc, "ncfo", duration_s=2.5)
     assert ncfs.disturbance_onset_s == 1.0
@@ -118,8 +123,7 @@ def test_ncfo_is_bounded_under_the_load_only_with_the_bias_state(bias_state):
     theta1 phi1 ~ 7e5 1/s^2 (controllers.yaml, estimators).  With the bias state the
     error stays bounded; without it the legs run away (into the end stops within ~1 s
     in the full run)."""
-    raw = _raw("paper_sim_nominal")
-    raw["disturbance"] = {"kind": "paper", "onset_s": 1.0, "amplitude_n": 2500.0, "omega_rad_s": math.pi}
+    raw = _short_disturbance_raw()
     ncfo = raw["controllers"]["ncfo"]
     ncfo["estimators"] = {"acceleration_bias_estimation": bias_state}
     sc = validate_scenario(raw)
