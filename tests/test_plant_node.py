@@ -38,6 +38,11 @@ class _Rig:
     def spin_until(self, cond, timeout_s, what):
         spin_until(self.ex, cond, timeout_s, what, 0.01)
 
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.01)
+
     def counters(self) -> dict:
         for arr in reversed(self.diags):
             for st in arr.status:
@@ -190,9 +195,7 @@ def test_realtime_start_gate_waits_for_the_graph(rig, ros_env, tmp_path):
                           '-p', 'realtime.start_delay_s:=0.3'], ros_env, log)
     try:
         rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0, 30, 'plant up')
-        t_end = time.monotonic() + 1.5
-        while time.monotonic() < t_end:
-            rig.ex.spin_once(timeout_sec=0.01)
+        rig.spin_for(1.5)
         assert not rig.states, 'published before the start gate opened'
         assert 'starting the clock' not in log.read_text()
         late = []
@@ -225,9 +228,7 @@ def test_realtime_start_gate_waits_for_the_recorder(rig, ros_env, tmp_path):
     try:
         rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0
                        and rig.state_sub.get_publisher_count() > 0, 30, 'plant up')
-        t_end = time.monotonic() + 1.5
-        while time.monotonic() < t_end:
-            rig.ex.spin_once(timeout_sec=0.01)
+        rig.spin_for(1.5)
         assert not rig.states, 'the clock started before the recorder was ready'
         waiting = [line for line in log.read_text().splitlines() if 'start gate waiting for:' in line]
         assert waiting and waiting[-1].endswith('the recorder (/hexapod/recorder/ready)'), waiting
