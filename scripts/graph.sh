@@ -137,32 +137,41 @@ extra=0; [[ -n "$BAG" || "$EXPECT_RECORDER" == 1 ]] && extra=1
 # (quoted: in a YAML flow list an unquoted "a:3" would be a mapping)
 REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))','/hexapod/setpoint:$((1 + extra))','/clock:$((3 + extra))']"
 # Realtime: the clock starts once the controller and the kinematics node (and a recorder,
-# so that a bag starts with the run) are there on LegState (DDS was seen to block the
-# plant's publish ~330 ms while matching them).
-RT_REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))']"
-# And each node holds its publications until DDS has matched that many subscribers to
-# each of its publishers (hexapod_ros.gate), so a pair matched late loses nothing.
-GATE_PLANT=(); GATE_KIN=(); GATE_CTRL=(); GATE_TRAJ=()
+# so that a bag starts with the run) are matched to the plant's writers (DDS was seen to
+# block the plant's publish ~330 ms while matching them).
+RT_REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/plant/truth:$extra','/hexapod/leg_reference:$((1 + extra))']"
+# Each node's writers and the subscribers DDS must have matched to them (hexapod_ros.gate).
+# Lockstep: a node holds its publications until then, so a pair matched late loses
+# nothing. Realtime: it announces on /hexapod/<node>/ready then, and the plant's clock
+# waits for the announcements (realtime.wait_for_ready): the realtime writers are
+# volatile, and a writer sends nothing to a reader it has not matched itself (a bag's
+# ValveCommands began at period 1016 while the recorder already listed their writer).
+EXP_PLANT="['/hexapod/leg_state:$((2 + extra))','/hexapod/plant/truth:$extra','/clock:$((3 + extra))']"
+EXP_KIN="['/hexapod/leg_reference:$((1 + extra))','/hexapod/pose_estimate:$extra']"
+EXP_CTRL="['/hexapod/valve_command:$((1 + extra))','/hexapod/controller/status:$extra']"
+GATE_PLANT=(); GATE_TRAJ=()
 if [[ "$MODE" == lockstep ]]; then
   E=lockstep.expected_subscribers
-  GATE_PLANT=(-p "$E:=['/hexapod/leg_state:$((2 + extra))','/hexapod/plant/truth:$extra','/clock:$((3 + extra))']")
-  GATE_KIN=(-p "$E:=['/hexapod/leg_reference:$((1 + extra))','/hexapod/pose_estimate:$extra']")
-  GATE_CTRL=(-p "$E:=['/hexapod/valve_command:$((1 + extra))','/hexapod/controller/status:$extra']")
+  GATE_PLANT=(-p "$E:=$EXP_PLANT")
   GATE_TRAJ=(-p "$E:=['/hexapod/setpoint:$((1 + extra))']")
   # Transient-local subscriptions (hexapod_ros.qos): history reaches a late match.
   REC_QOS=(-p "transient_local_topics:=['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference','/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command','/hexapod/controller/status','/hexapod/pose_estimate','/clock']")
 else
+  E=realtime.expected_subscribers
+  READY="'/hexapod/controller/ready','/hexapod/kinematics/ready'"
   # Realtime: the reference's t = 0 waits for the kinematics node and a recorder to be
   # matched to the setpoint (a recorder matched 2.3 s late lost the first 1147 setpoints).
   GATE_TRAJ=(-p "wait_for_subscribers:=$((1 + extra))")
   # The realtime writers keep no history for late readers (a transient-local joiner such
   # as `ros2 topic echo` got 1000 samples and held the plant's publish ~100 ms): the
-  # recorder subscribes volatile and announces once it has matched each writer, and the
-  # plant's clock waits for that (realtime.wait_for_recorder), so the bag starts with the run.
+  # recorder subscribes volatile and announces once it has matched each writer (the
+  # reader's side of each pair; the writers' gates above are the other side).
   REC_QOS=(-p "transient_local_topics:=['/hexapod/run_info']"
            -p "ready_publishers:=['/hexapod/setpoint:1','/hexapod/leg_reference:1','/hexapod/leg_state:1','/hexapod/plant/truth:1','/hexapod/valve_command:1','/hexapod/controller/status:1','/hexapod/pose_estimate:1']")
-  if [[ "$extra" == 1 ]]; then GATE_PLANT=(-p realtime.wait_for_recorder:=true); fi
+  [[ "$extra" == 1 ]] && READY+=",'/hexapod/recorder/ready'"
+  GATE_PLANT=(-p "realtime.wait_for_ready:=[$READY]")
 fi
+GATE_KIN=(-p "$E:=$EXP_KIN"); GATE_CTRL=(-p "$E:=$EXP_CTRL")
 
 if [[ "$ROLE" != host ]]; then
   PRIO=$RT_PRIORITY launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \

@@ -1,8 +1,9 @@
 """System test: a realtime run recorded to a bag from its first step, and the report on it.
 
 The realtime writers keep no history (hexapod_ros.qos), so the plant's clock starts only
-once the recorder has announced that it matched every writer it records
-(realtime.wait_for_recorder, scripts/graph.sh), and the reference's t = 0 once the
+once the recorder has announced that it matched every writer it records and the
+controller and kinematics nodes that DDS matched their writers to it
+(realtime.wait_for_ready, scripts/graph.sh), and the reference's t = 0 once the
 first LegState arrives: every per-step topic is recorded from the run's start.  Realtime
 sequences can jump where the plant caught up late ticks (those periods are integrated,
 not published); the report then names the missing sequences instead of guessing, and

@@ -209,10 +209,11 @@ def test_realtime_start_gate_waits_for_the_graph(rig, ros_env, tmp_path):
         stop_process(proc)
 
 
-def test_realtime_start_gate_waits_for_the_recorder(rig, ros_env, tmp_path):
-    """realtime.wait_for_recorder: the clock does not start, with every subscriber there,
-    until the recorder's latched announcement on /hexapod/recorder/ready; the realtime
-    LegState writer offers VOLATILE durability (no history for a late reader)."""
+def test_realtime_start_gate_waits_for_every_announcement(rig, ros_env, tmp_path):
+    """realtime.wait_for_ready: the clock does not start, with every subscriber there,
+    until a latched announcement came on each listed topic (here the recorder's, then
+    the controller's); the realtime LegState writer offers VOLATILE durability (no
+    history for a late reader)."""
     from rclpy.qos import DurabilityPolicy
     from std_msgs.msg import String
 
@@ -223,23 +224,30 @@ def test_realtime_start_gate_waits_for_the_recorder(rig, ros_env, tmp_path):
     proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
                           '--ros-args', '-p', 'clock_mode:=realtime',
                           '-p', "realtime.required_subscribers:=['/hexapod/leg_state:1']",
-                          '-p', 'realtime.wait_for_recorder:=true',
+                          '-p', "realtime.wait_for_ready:=['/hexapod/recorder/ready','/hexapod/controller/ready']",
                           '-p', 'realtime.start_delay_s:=0.1'], ros_env, log)
     try:
         rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0
                        and rig.state_sub.get_publisher_count() > 0, 30, 'plant up')
         rig.spin_for(1.5)
-        assert not rig.states, 'the clock started before the recorder was ready'
+        assert not rig.states, 'the clock started before the announcements'
         waiting = [line for line in log.read_text().splitlines() if 'start gate waiting for:' in line]
-        assert waiting and waiting[-1].endswith('the recorder (/hexapod/recorder/ready)'), waiting
+        assert waiting and waiting[-1].endswith(
+            'an announcement on /hexapod/recorder/ready, an announcement on /hexapod/controller/ready'), waiting
         offered = [i.qos_profile.durability for i in rig.node.get_publishers_info_by_topic(topics.LEG_STATE)]
         assert offered == [DurabilityPolicy.VOLATILE]
         ready_pub = rig.node.create_publisher(String, topics.RECORDER_READY, LATCHED_QOS)
         ready_pub.publish(String(data='/tmp/some_bag'))
+        rig.spin_until(lambda: 'ready on /hexapod/recorder/ready (/tmp/some_bag)' in log.read_text(),
+                       20, 'the recorder announcement taken')
+        rig.spin_for(1.0)
+        assert not rig.states, 'the clock started with the controller not announced'
+        ctrl_pub = rig.node.create_publisher(String, topics.CONTROLLER_READY, LATCHED_QOS)
+        ctrl_pub.publish(String(data='/controller_node'))
         rig.spin_until(lambda: len(rig.states) > 10, 20, 'the clock started')
         assert rig.states[0].sequence == 0
         text = log.read_text()
-        assert 'the recorder is ready (/tmp/some_bag)' in text and 'starting the clock' in text
+        assert 'ready on /hexapod/controller/ready (/controller_node)' in text and 'starting the clock' in text
         assert proc.poll() is None
     finally:
         stop_process(proc)
@@ -255,3 +263,14 @@ def test_bad_scenario_refused_with_reason(ros_env, tmp_path):
                          env=ros_env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 1
     assert 'warp_drive' in out.stderr
+
+
+def test_bad_ready_topic_refused(ros_env):
+    import subprocess
+
+    out = subprocess.run([str(installed_executable('hexapod_plant', 'plant_node')),
+                          '--ros-args', '-p', 'clock_mode:=realtime',
+                          '-p', "realtime.wait_for_ready:=['hexapod/recorder/ready']"],
+                         env=ros_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1
+    assert "realtime.wait_for_ready: 'hexapod/recorder/ready' is not an absolute topic name" in out.stderr

@@ -77,7 +77,9 @@ Parameters (``ros2 param describe /controller_node <name>`` gives units and rang
 ``scenario_variant``, ``watchdog_periods``, ``geometry.*`` (read-only); ``mode``
 (ncfs | ncfo | pid), ``switch_blend_s`` and the gains ``ncfs.*``, ``ncfo.*``, ``pid.*``
 (dynamic, validated as a whole by the params dataclasses, applied between steps);
-``hydraulics.*``, ``estimators.*`` (read-only).
+``hydraulics.*``, ``estimators.*`` (read-only); ``lockstep.expected_subscribers`` and
+``realtime.expected_subscribers`` (read-only, :func:`hexapod_ros.gate.gate_from_parameters`:
+realtime announces on ``/hexapod/controller/ready`` once DDS matched those readers).
 The defaults of the controller sections come from ``controllers_file``, or, when
 ``scenario_file`` is set, from the scenario's ``controllers`` variants exactly as
 ``hexapod_control.simulate`` builds them (so a lockstep graph reproduces the offline
@@ -106,7 +108,7 @@ from std_msgs.msg import String
 
 from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, LegState, ValveCommand
 from hexapod_ros import diagnostics, topics
-from hexapod_ros.gate import MatchGate, parse_counts
+from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
@@ -269,10 +271,8 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
-        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
-            'Hold publications until these topics have this many matched subscribers '
-            '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
         lockstep = self.clock_mode == 'lockstep'
+        self.gate = gate_from_parameters(self, lockstep, topics.CONTROLLER_READY)
         self.cmd_pub = self.gate.create_publisher(ValveCommand, topics.VALVE_COMMAND, step_qos(lockstep))
         self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS,
                                                      step_qos(lockstep))

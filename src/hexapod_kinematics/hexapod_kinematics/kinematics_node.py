@@ -10,7 +10,9 @@ throttled error and the last valid reference is held; FK failures are counted an
 logged, and no pose is published for them. Counters go to ``/diagnostics``.
 
 Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic),
-``fk.tol_m``, ``fk.max_iter``, ``publish_pose_estimate``.
+``fk.tol_m``, ``fk.max_iter``, ``publish_pose_estimate``, ``lockstep.expected_subscribers``
+and ``realtime.expected_subscribers`` (read-only, :func:`hexapod_ros.gate.gate_from_parameters`:
+realtime announces on ``/hexapod/kinematics/ready`` once DDS matched those readers).
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from rclpy.node import Node
 
 from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
 from hexapod_ros import diagnostics, topics
-from hexapod_ros.gate import MatchGate, parse_counts
+from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.spin import run
@@ -71,11 +73,9 @@ class KinematicsNode(Node):
         self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
         for key in ('setpoints', 'setpoints_refused', 'fk_solves', 'fk_failures'):
             self.diag.set(key, 0)
-        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
-                    'Hold publications until these topics have this many matched subscribers '
-                    '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
+        self.gate = gate_from_parameters(self, lockstep, topics.KINEMATICS_READY)
         self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE,
                                                   step_qos(lockstep))
         # every setpoint is answered, in realtime too (a deep queue, no history)

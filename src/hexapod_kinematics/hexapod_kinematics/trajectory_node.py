@@ -39,7 +39,7 @@ from rosgraph_msgs.msg import Clock
 
 from hexapod_msgs.msg import CartesianSetpoint, LegState
 from hexapod_ros import topics
-from hexapod_ros.gate import MatchGate, parse_counts
+from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import declare, read_scenario_file
 from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.spin import run
@@ -100,9 +100,7 @@ class TrajectoryNode(Node):
         spec, scenario = load_trajectory_spec(scenario_file, spec_yaml, traj_type, ramp_s)
         self.trajectory = make_trajectory(spec)
 
-        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
-                    'Hold publications until these topics have this many matched subscribers '
-                    '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
+        self.gate = gate_from_parameters(self, self.mode == 'lockstep')
         self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT,
                                               step_qos(self.mode == 'lockstep'))
         self.next_k = 0

@@ -28,10 +28,11 @@ Clock modes (read-only ``clock_mode``):
   and only the last state is published, so ``sequence`` then jumps (counted in
   ``caught_up_periods``; beyond the limit ``lost_periods``). Start gate
   (``realtime.required_subscribers``, empty by default; scripts/graph.sh sets it): the
-  clock starts once those subscribers and a ValveCommand publisher exist (and, with
-  ``realtime.wait_for_recorder``, once the recorder has announced on
-  ``/hexapod/recorder/ready`` that it matched every writer it records), plus
-  ``realtime.start_delay_s``. Measured here without it: the plant's LegState publish
+  clock starts once those subscribers (matched ones for the plant's own writers) and a
+  ValveCommand publisher exist and an announcement came on each topic of
+  ``realtime.wait_for_ready`` (the controller's and the kinematics node's once their
+  writers are matched, the recorder's once it matched every writer it records:
+  :mod:`hexapod_ros.gate`), plus ``realtime.start_delay_s``. Measured here without it: the plant's LegState publish
   blocked ~330 ms inside DDS while the controller's subscription was being matched
   (lost periods, a 10-15 mm error when it fell in a measurement).
 * ``lockstep``: the plant is the clock. It publishes ``/clock`` = t_k with the state
@@ -60,7 +61,7 @@ from std_msgs.msg import String
 from hexapod_kinematics import DEFAULT_PARAMS, Geometry
 from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
-from hexapod_ros.gate import MatchGate, parse_counts
+from hexapod_ros.gate import gate_from_parameters, parse_counts
 from hexapod_ros.params import declare, declare_group, read_scenario_file
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
@@ -119,17 +120,22 @@ class PlantNode(Node):
         rt_delay_s = declare(self, 'realtime.start_delay_s', 0.5,
                              'Realtime: wait this long after the start gate opens (s).',
                              read_only=True, min_value=0.0, max_value=60.0)
-        wait_for_recorder = declare(
-            self, 'realtime.wait_for_recorder', False,
-            'Realtime start gate: also wait for the recorder\'s announcement on '
-            '/hexapod/recorder/ready (it has matched every writer it records: the realtime '
-            'writers keep no history for a late reader).', read_only=True)
-        self._recorder_ready = True
+        wait_for_ready = [t.strip() for t in declare(
+            self, 'realtime.wait_for_ready', [''],
+            'Realtime start gate: also wait for an announcement (latched) on each of these '
+            'topics: the controller\'s and the kinematics node\'s once DDS matched their '
+            'writers to the readers they expect, the recorder\'s once it matched every writer '
+            'it records (the realtime writers keep no history for a late reader).',
+            read_only=True) if t.strip()]
+        for t in wait_for_ready:
+            if not t.startswith('/'):
+                raise ValueError(f'realtime.wait_for_ready: {t!r} is not an absolute topic name')
+        self._not_ready: list[str] = []
         if self.mode == 'realtime':
             self.requirements, self.start_delay_s = list(rt_required.items()), rt_delay_s
-            if wait_for_recorder:
-                self._recorder_ready = False
-                self.create_subscription(String, topics.RECORDER_READY, self._on_recorder_ready,
+            self._not_ready = list(dict.fromkeys(wait_for_ready))
+            for t in self._not_ready:
+                self.create_subscription(String, t, lambda msg, t=t: self._on_ready(t, msg),
                                          LATCHED_QOS)
         geom = Geometry.from_params(declare_group(self, 'geometry', DEFAULT_PARAMS,
                                                   'Joint geometry (read-only)', read_only=True))
@@ -149,10 +155,8 @@ class PlantNode(Node):
         for key in ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range',
                     'stale_steps', 'out_of_sequence', 'step_overruns', 'caught_up_periods', 'lost_periods'):
             self.diag.set(key, 0)
-        self.gate = MatchGate(self, parse_counts(declare(self, 'lockstep.expected_subscribers', [''],
-            'Hold publications until these topics have this many matched subscribers '
-            '("/topic:count"; scripts/graph.sh sets it in lockstep).', read_only=True)))
         lockstep = self.mode == 'lockstep'
+        self.gate = gate_from_parameters(self, lockstep)
         self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, step_qos(lockstep))
         self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, step_qos(lockstep))
                           if self.publish_truth else None)
@@ -169,7 +173,7 @@ class PlantNode(Node):
         self._command_offset_s = -1.0     # the next LegState's command_offset_s
         if self.mode == 'lockstep':
             self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS)
-        if self.mode == 'lockstep' or self.requirements or not self._recorder_ready:   # a start gate
+        if self.mode == 'lockstep' or self.requirements or self._not_ready:   # a start gate
             self._gate = self.create_timer(0.02, self._check_gate, clock=self.steady)
         else:
             self._start_realtime()
@@ -286,8 +290,7 @@ class PlantNode(Node):
                 missing.append(f'{t} ({have}/{n} subscribers)')
         if self.count_publishers(topics.VALVE_COMMAND) < 1:
             missing.append(f'a {topics.VALVE_COMMAND} publisher')
-        if not self._recorder_ready:
-            missing.append(f'the recorder ({topics.RECORDER_READY})')
+        missing += [f'an announcement on {t}' for t in self._not_ready]
         now = self.steady.now().nanoseconds
         if missing:
             self._gate_open_ns = None
@@ -306,16 +309,18 @@ class PlantNode(Node):
             self.get_logger().info('lockstep: all participants present, publishing step 0')
             self._publish_step()
 
-    def _on_recorder_ready(self, msg: String) -> None:
-        if not self._recorder_ready:
-            self._recorder_ready = True
-            self.get_logger().info(f'realtime: the recorder is ready ({msg.data})')
+    def _on_ready(self, topic: str, msg: String) -> None:
+        if topic in self._not_ready:
+            self._not_ready.remove(topic)
+            self.get_logger().info(f'realtime: ready on {topic} ({msg.data})')
 
     def _subscribers(self, topic: str) -> int:
-        # LegState: the subscriptions DDS has matched to this writer (what the blocking
-        # publish waited for); the others as the ROS graph lists them
-        if topic == topics.LEG_STATE:
-            return self.state_pub.get_subscription_count()
+        # The plant's own writers: the subscriptions DDS has matched to them (a volatile
+        # writer sends to those only; the blocking publish waited for them); the others as
+        # the ROS graph lists them
+        own = {topics.LEG_STATE: self.state_pub, topics.PLANT_TRUTH: self.truth_pub}.get(topic)
+        if own is not None:
+            return own.get_subscription_count()
         return self.count_subscribers(topic)
 
     def _start_realtime(self) -> None:

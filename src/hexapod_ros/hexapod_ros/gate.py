@@ -8,12 +8,25 @@ the next one), and transient-local history (depth 1000) does not reach back that
 node that queues its messages until each of its publishers has the number of
 subscribers the launcher expects, and then sends the queue in order, loses nothing.
 
-With nothing expected (realtime, or a node run by hand) the gate is open from the
-start and ``publish`` is a plain publish.
+With nothing expected (a node run by hand) the gate is open from the start and
+``publish`` is a plain publish.
+
+Realtime (``hold=False``): nothing is held (a queued command flushed late would be
+stale), the gate only *announces* on a latched topic once every publisher has its
+subscribers, and the realtime plant starts its clock after the announcements
+(``realtime.wait_for_ready``). Why: the realtime writers are volatile, so a writer sends
+nothing to a reader DDS has not matched to it yet, and the two ends of a pair match on
+their own: a recorder that had matched the controller's ValveCommand writer (its
+``get_publisher_count``, the recorder's own announcement) was seen to receive
+nothing from it for the first 1016 periods, until the writer had matched the recorder.
 """
 from __future__ import annotations
 
 from rclpy.clock import Clock, ClockType
+from std_msgs.msg import String
+
+from hexapod_ros.params import declare
+from hexapod_ros.qos import LATCHED_QOS
 
 
 def parse_counts(items) -> dict[str, int]:
@@ -40,17 +53,28 @@ class MatchGate:
         topic -> number of matched subscribers to wait for (missing = 0).
     on_open : callable, optional
         Called once when the gate opens (after the queue is flushed).
+    hold : bool
+        Queue publications while closed (lockstep); False: publish them at once.
+    announce_topic : str, optional
+        Publish the node's name there (std_msgs/String, latched) when the gate opens
+        (at once if nothing is expected).
     """
 
-    def __init__(self, node, expected: dict[str, int], on_open=None):
+    def __init__(self, node, expected: dict[str, int], on_open=None, *, hold: bool = True,
+                 announce_topic: str | None = None):
         self._node = node
         self._expected = dict(expected)
         self._pubs: list[tuple[object, int]] = []
         self._queue: list[tuple[object, object]] = []
         self._on_open = on_open
+        self._hold = hold
+        self._announce = (node.create_publisher(String, announce_topic, LATCHED_QOS)
+                          if announce_topic else None)
         self.is_open = not any(self._expected.values())
         self._timer = None
-        if not self.is_open:
+        if self.is_open:
+            self._announce_open()
+        else:
             self._timer = node.create_timer(0.01, self._check,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -64,7 +88,12 @@ class MatchGate:
                 for p, n in self._pubs if p.get_subscription_count() < n]
 
     def _check(self) -> None:
-        if self.is_open or self.waiting_for():
+        if self.is_open:
+            return
+        waiting = self.waiting_for()
+        if waiting:
+            self._node.get_logger().info(f'waiting for subscribers: {", ".join(waiting)}',
+                                         throttle_duration_sec=5.0)
             return
         self.is_open = True
         self._timer.cancel()
@@ -74,11 +103,17 @@ class MatchGate:
             pub.publish(msg)
         self._node.get_logger().info(
             f'all subscribers matched; sent {len(queued)} queued messages')
+        self._announce_open()
         if self._on_open is not None:
             self._on_open()
 
+    def _announce_open(self) -> None:
+        if self._announce is not None:
+            self._announce.publish(String(data=self._node.get_fully_qualified_name()))
+            self._node.get_logger().info(f'ready: announced on {self._announce.topic_name}')
+
     def publish(self, pub, msg) -> None:
-        if self.is_open:
+        if self.is_open or not self._hold:
             try:
                 pub.publish(msg)
             except Exception:
@@ -90,6 +125,27 @@ class MatchGate:
                     raise
         else:
             self._queue.append((pub, msg))
+
+
+def gate_from_parameters(node, lockstep: bool, announce_topic: str | None = None) -> MatchGate:
+    """The node's gate from its read-only parameters (scripts/graph.sh sets them).
+
+    ``lockstep.expected_subscribers`` ("/topic:count" list): in lockstep the publications
+    are held until matched. With ``announce_topic``, ``realtime.expected_subscribers``
+    too: in realtime the gate announces there once matched (at once with nothing
+    expected); without it the realtime gate is open.
+    """
+    lock = parse_counts(declare(node, 'lockstep.expected_subscribers', [''],
+        'Lockstep: hold publications until these topics have this many matched '
+        'subscribers ("/topic:count").', read_only=True))
+    if announce_topic is None:
+        return MatchGate(node, lock if lockstep else {})
+    real = parse_counts(declare(node, 'realtime.expected_subscribers', [''],
+        f'Realtime: announce on {announce_topic} once these topics have this many matched '
+        'subscribers ("/topic:count"); nothing is held.', read_only=True))
+    if lockstep:
+        return MatchGate(node, lock)
+    return MatchGate(node, real, hold=False, announce_topic=announce_topic)
 
 
 class GatedPublisher:

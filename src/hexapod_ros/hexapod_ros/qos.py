@@ -25,8 +25,9 @@ depth still bounds how far a slow reader (the recorder writing its bag) may fall
 before samples are overwritten (2 s). What the history did for the realtime recorder (its
 match with a writer came seconds late here: a bag lost its first 1131 ValveCommands
 with 40 samples) is done by a start gate instead: the recorder announces on
-``/hexapod/recorder/ready`` once it has matched every writer it expects, and the
-realtime plant starts its clock only then (``realtime.wait_for_recorder``).
+``/hexapod/recorder/ready`` once it has matched every writer it expects, the writers'
+nodes announce once DDS matched their writers to the recorder (``hexapod_ros.gate``),
+and the realtime plant starts its clock only then (``realtime.wait_for_ready``).
 Realtime readers of these topics, then, must be VOLATILE too (a transient-local reader
 is incompatible with a volatile writer): ``step_input_qos`` and ``VOLATILE_STEP_QOS``.
 """

@@ -21,8 +21,9 @@ Parameters (read-only, read at start):
   on ``/hexapod/recorder/ready`` (std_msgs/String, latched: the bag path) once each of
   these subscriptions has that many *matched* publishers (DDS's count, which was seen to
   come seconds after the ROS graph listed both ends); with none, at once.  The realtime
-  plant waits for it (``realtime.wait_for_recorder``, scripts/graph.sh), so a realtime
-  bag starts with the run although its writers keep no history for late readers.
+  plant waits for it (``realtime.wait_for_ready``, scripts/graph.sh), with the writers'
+  own announcements that they matched the recorder (:mod:`hexapod_ros.gate`), so a
+  realtime bag starts with the run although its writers keep no history for late readers.
 * ``drain_timeout_s`` (float, 1.0): longest drain after a stop signal (see Shutdown).
 * ``qos_depth`` (int, 1000): keep-last depth of the subscriptions; at 500 Hz this is 2 s
   of buffer per topic, so nothing is dropped while the bag is written (measured: 6
