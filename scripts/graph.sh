@@ -142,10 +142,11 @@ REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/leg_reference:$((1 + extra))
 RT_REQ="['/hexapod/leg_state:$((2 + extra))','/hexapod/plant/truth:$extra','/hexapod/leg_reference:$((1 + extra))']"
 # Each node's writers and the subscribers DDS must have matched to them (hexapod_ros.gate).
 # Lockstep: a node holds its publications until then, so a pair matched late loses
-# nothing. Realtime: it announces on /hexapod/<node>/ready then, and the plant's clock
-# waits for the announcements (realtime.wait_for_ready): the realtime writers are
-# volatile, and a writer sends nothing to a reader it has not matched itself (a bag's
-# ValveCommands began at period 1016 while the recorder already listed their writer).
+# nothing. Realtime: it announces on /hexapod/<node>/ready once those and its readers'
+# publishers are matched, and the plant's clock waits for the announcements
+# (realtime.wait_for_ready): the realtime writers are volatile and the two ends of a
+# pair match on their own (a bag's ValveCommands began at period 1016 although the
+# recorder had matched their writer). With --role target the loop so waits for the host.
 EXP_PLANT="['/hexapod/leg_state:$((2 + extra))','/hexapod/plant/truth:$extra','/clock:$((3 + extra))']"
 EXP_KIN="['/hexapod/leg_reference:$((1 + extra))','/hexapod/pose_estimate:$extra']"
 EXP_CTRL="['/hexapod/valve_command:$((1 + extra))','/hexapod/controller/status:$extra']"
@@ -172,6 +173,10 @@ else
   GATE_PLANT=(-p "realtime.wait_for_ready:=[$READY]")
 fi
 GATE_KIN=(-p "$E:=$EXP_KIN"); GATE_CTRL=(-p "$E:=$EXP_CTRL")
+if [[ "$MODE" == realtime ]]; then
+  GATE_KIN+=(-p "realtime.expected_publishers:=['/hexapod/setpoint:1','/hexapod/leg_state:1']")
+  GATE_CTRL+=(-p "realtime.expected_publishers:=['/hexapod/leg_state:1','/hexapod/leg_reference:1']")
+fi
 
 if [[ "$ROLE" != host ]]; then
   PRIO=$RT_PRIORITY launch hexapod_plant plant_node --ros-args "${COMMON[@]}" -p clock_mode:=$MODE \

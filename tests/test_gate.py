@@ -54,11 +54,12 @@ def test_messages_queued_until_matched_then_sent_in_order(rclpy_context):
     assert got_ungated == [], 'control: a plain publisher loses what it sent before the match'
 
 
-@pytest.mark.parametrize('expected', [0, 1])
-def test_realtime_gate_holds_nothing_and_announces_once_matched(rclpy_context, expected):
+@pytest.mark.parametrize('side', ['none', 'writer', 'reader'])
+def test_realtime_gate_holds_nothing_and_announces_once_matched(rclpy_context, side):
     """hold=False: a publication before the match goes out at once (DDS drops it for the
     unmatched reader, as a plain publisher's); the latched announcement comes only once
-    the expected subscriber is matched (at once with none expected), exactly once."""
+    the expected end is matched: the gate's writer to a subscriber, or the gate's reader
+    to a publisher (at once with nothing expected), exactly once."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Int32, String
@@ -66,35 +67,41 @@ def test_realtime_gate_holds_nothing_and_announces_once_matched(rclpy_context, e
     from hexapod_ros.gate import MatchGate
     from hexapod_ros.qos import LATCHED_QOS, VOLATILE_STEP_QOS
 
-    pub_node = rclpy.create_node('rt_gate_pub', context=rclpy_context)
-    sub_node = rclpy.create_node('rt_gate_sub', context=rclpy_context)
+    gate_node = rclpy.create_node('rt_gate', context=rclpy_context)
+    peer = rclpy.create_node('rt_gate_peer', context=rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
-    ex.add_node(pub_node)
-    ex.add_node(sub_node)
-    gate = MatchGate(pub_node, {'/rt_gate_test': expected}, hold=False,
-                     announce_topic='/rt_gate_test/ready')
-    pub = gate.create_publisher(Int32, '/rt_gate_test', VOLATILE_STEP_QOS)
+    ex.add_node(gate_node)
+    ex.add_node(peer)
+    gate = MatchGate(gate_node, {'/rt_gate_out': int(side == 'writer')}, hold=False,
+                     announce_topic='/rt_gate_test/ready',
+                     expected_publishers={'/rt_gate_in': int(side == 'reader')})
+    pub = gate.create_publisher(Int32, '/rt_gate_out', VOLATILE_STEP_QOS)
+    got_in = []
+    gate.create_subscription(Int32, '/rt_gate_in', lambda m: got_in.append(m.data), VOLATILE_STEP_QOS)
     pub.publish(Int32(data=0))
-    assert gate.is_open == (expected == 0)
+    assert gate.is_open == (side == 'none')
     ready, got = [], []
-    sub_node.create_subscription(String, '/rt_gate_test/ready', lambda m: ready.append(m.data), LATCHED_QOS)
+    peer.create_subscription(String, '/rt_gate_test/ready', lambda m: ready.append(m.data), LATCHED_QOS)
 
     def spin(seconds, until=lambda: False):
         end = time.monotonic() + seconds
         while time.monotonic() < end and not until():
             ex.spin_once(timeout_sec=0.02)
 
-    if expected:
+    if side != 'none':
         spin(1.0)
-        assert ready == [], 'announced before the subscriber existed'
-    sub = sub_node.create_subscription(Int32, '/rt_gate_test', lambda m: got.append(m.data), VOLATILE_STEP_QOS)
+        assert ready == [] and gate.waiting_for() == [
+            '/rt_gate_out (0/1)' if side == 'writer' else '/rt_gate_in (0/1 publishers)']
+    sub = peer.create_subscription(Int32, '/rt_gate_out', lambda m: got.append(m.data), VOLATILE_STEP_QOS)
+    in_pub = peer.create_publisher(Int32, '/rt_gate_in', VOLATILE_STEP_QOS)
     spin(20, lambda: ready and pub.get_subscription_count() and sub.get_publisher_count())
     spin(0.5)
-    assert ready == ['/rt_gate_pub'] and gate.is_open
+    assert ready == ['/rt_gate'] and gate.is_open and gate.waiting_for() == []
     pub.publish(Int32(data=1))
     spin(10, lambda: 1 in got)
     ex.shutdown()
     assert got == [1], 'nothing was held for the late reader'
+    assert in_pub.get_subscription_count() == 1
 
 
 def test_publish_after_shutdown_is_dropped_but_real_errors_raise(ros_domain_id):

@@ -277,8 +277,9 @@ class ControllerNode(Node):
         self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS,
                                                      step_qos(lockstep))
         in_qos = step_input_qos(lockstep)   # realtime: no history replay
-        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, in_qos)
-        self.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference, in_qos)
+        self.gate.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, in_qos)
+        self.gate.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference,
+                                      in_qos)
 
         self._state = None            # realtime: (msg, receive time)
         self._state_wall_ns = 0       # realtime: its receive time on the stamps' clock

@@ -79,12 +79,13 @@ class KinematicsNode(Node):
         self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE,
                                                   step_qos(lockstep))
         # every setpoint is answered, in realtime too (a deep queue, no history)
-        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, step_qos(lockstep))
+        self.gate.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint,
+                                      step_qos(lockstep))
         if self.publish_pose:
             self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE,
                                                        step_qos(lockstep))
-            self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state,
-                                     step_input_qos(lockstep))
+            self.gate.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state,
+                                          step_input_qos(lockstep))
         self.get_logger().info(
             f'q0 = {self.geom.q0_m:.4f} m, stroke {self.geom.stroke_m} m, margin {margin} m')
 

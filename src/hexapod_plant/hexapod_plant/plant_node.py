@@ -28,19 +28,20 @@ Clock modes (read-only ``clock_mode``):
   and only the last state is published, so ``sequence`` then jumps (counted in
   ``caught_up_periods``; beyond the limit ``lost_periods``). Start gate
   (``realtime.required_subscribers``, empty by default; scripts/graph.sh sets it): the
-  clock starts once those subscribers (matched ones for the plant's own writers) and a
-  ValveCommand publisher exist and an announcement came on each topic of
-  ``realtime.wait_for_ready`` (the controller's and the kinematics node's once their
-  writers are matched, the recorder's once it matched every writer it records:
-  :mod:`hexapod_ros.gate`), plus ``realtime.start_delay_s``. Measured here without it: the plant's LegState publish
-  blocked ~330 ms inside DDS while the controller's subscription was being matched
-  (lost periods, a 10-15 mm error when it fell in a measurement).
+  clock starts once those subscribers exist (matched ones for the plant's own writers),
+  a ValveCommand publisher is matched to its reader, and an announcement came on each
+  topic of ``realtime.wait_for_ready`` (the controller's and the kinematics node's once
+  both ends of their pairs are matched, the recorder's once it matched every writer it
+  records: :mod:`hexapod_ros.gate`), plus ``realtime.start_delay_s``. Measured here
+  without it: the plant's LegState publish blocked ~330 ms inside DDS while the
+  controller's subscription was being matched (lost periods, a 10-15 mm error when it
+  fell in a measurement).
 * ``lockstep``: the plant is the clock. It publishes ``/clock`` = t_k with the state
   of step k, then waits for the ValveCommand with sequence k, integrates exactly one
   period with it and publishes step k + 1. Start: once the topics in
   ``lockstep.required_subscribers`` (``topic:count``) have that many subscribers and a
-  ValveCommand publisher exists, plus ``lockstep.start_delay_s`` for the matching to
-  settle, it publishes step 0.
+  ValveCommand publisher is matched to its reader, plus ``lockstep.start_delay_s`` for
+  the matching to settle, it publishes step 0.
 
 Bad commands are never integrated: a NaN/Inf or out-of-range (|u| > u_max) input, or
 a stale one (realtime), makes that period run with the valves in their safe state
@@ -161,8 +162,8 @@ class PlantNode(Node):
         self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, step_qos(lockstep))
                           if self.publish_truth else None)
         # realtime: never apply a replayed history of old commands (VOLATILE)
-        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command,
-                                 step_input_qos(lockstep))
+        self.cmd_sub = self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command,
+                                                step_input_qos(lockstep))
         self._refusal_loggers = {}
         self.hold = CommandHold(self.period_s, self.timeout_periods, self.command_hold)
         self._origin_s = None            # realtime: steady time of t = 0 of the simulated clock
@@ -288,7 +289,7 @@ class PlantNode(Node):
             have = self._subscribers(t)
             if have < n:
                 missing.append(f'{t} ({have}/{n} subscribers)')
-        if self.count_publishers(topics.VALVE_COMMAND) < 1:
+        if self.cmd_sub.get_publisher_count() < 1:   # matched to this reader
             missing.append(f'a {topics.VALVE_COMMAND} publisher')
         missing += [f'an announcement on {t}' for t in self._not_ready]
         now = self.steady.now().nanoseconds

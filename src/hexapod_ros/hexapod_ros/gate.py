@@ -38,7 +38,7 @@ def parse_counts(items) -> dict[str, int]:
             continue
         topic, sep, count = item.rpartition(':')
         if not sep or not topic.startswith('/') or not count.isdigit():
-            raise ValueError(f'subscriber count {item!r}: expected "/topic:count"')
+            raise ValueError(f'match count {item!r}: expected "/topic:count"')
         out[topic] = int(count)
     return out
 
@@ -51,6 +51,9 @@ class MatchGate:
     node : rclpy Node
     expected : dict
         topic -> number of matched subscribers to wait for (missing = 0).
+    expected_publishers : dict, optional
+        topic -> number of matched publishers the subscriptions it made wait for (the
+        reader's side of a pair, which DDS matches on its own).
     on_open : callable, optional
         Called once when the gate opens (after the queue is flushed).
     hold : bool
@@ -61,16 +64,19 @@ class MatchGate:
     """
 
     def __init__(self, node, expected: dict[str, int], on_open=None, *, hold: bool = True,
-                 announce_topic: str | None = None):
+                 announce_topic: str | None = None,
+                 expected_publishers: dict[str, int] | None = None):
         self._node = node
         self._expected = dict(expected)
+        self._expected_pubs = dict(expected_publishers or {})
         self._pubs: list[tuple[object, int]] = []
+        self._subs: list[tuple[object, int]] = []
         self._queue: list[tuple[object, object]] = []
         self._on_open = on_open
         self._hold = hold
         self._announce = (node.create_publisher(String, announce_topic, LATCHED_QOS)
                           if announce_topic else None)
-        self.is_open = not any(self._expected.values())
+        self.is_open = not any(self._expected.values()) and not any(self._expected_pubs.values())
         self._timer = None
         if self.is_open:
             self._announce_open()
@@ -83,16 +89,30 @@ class MatchGate:
         self._pubs.append((pub, self._expected.get(topic, 0)))
         return GatedPublisher(self, pub)
 
+    def create_subscription(self, msg_type, topic: str, callback, qos):
+        """A plain subscription, counted in the gate's ``expected_publishers``."""
+        sub = self._node.create_subscription(msg_type, topic, callback, qos)
+        self._subs.append((sub, self._expected_pubs.get(topic, 0)))
+        return sub
+
     def waiting_for(self) -> list[str]:
-        return [f'{p.topic_name} ({p.get_subscription_count()}/{n})'
-                for p, n in self._pubs if p.get_subscription_count() < n]
+        out = []   # each count queried once: the same numbers decide and are logged
+        for p, n in self._pubs:
+            have = p.get_subscription_count()
+            if have < n:
+                out.append(f'{p.topic_name} ({have}/{n})')
+        for sub, n in self._subs:
+            have = sub.get_publisher_count()
+            if have < n:
+                out.append(f'{sub.topic_name} ({have}/{n} publishers)')
+        return out
 
     def _check(self) -> None:
         if self.is_open:
             return
         waiting = self.waiting_for()
         if waiting:
-            self._node.get_logger().info(f'waiting for subscribers: {", ".join(waiting)}',
+            self._node.get_logger().info(f'waiting for matches: {", ".join(waiting)}',
                                          throttle_duration_sec=5.0)
             return
         self.is_open = True
@@ -102,7 +122,7 @@ class MatchGate:
         for pub, msg in queued:
             pub.publish(msg)
         self._node.get_logger().info(
-            f'all subscribers matched; sent {len(queued)} queued messages')
+            f'all expected matches made; sent {len(queued)} queued messages')
         self._announce_open()
         if self._on_open is not None:
             self._on_open()
@@ -132,8 +152,9 @@ def gate_from_parameters(node, lockstep: bool, announce_topic: str | None = None
 
     ``lockstep.expected_subscribers`` ("/topic:count" list): in lockstep the publications
     are held until matched. With ``announce_topic``, ``realtime.expected_subscribers``
-    too: in realtime the gate announces there once matched (at once with nothing
-    expected); without it the realtime gate is open.
+    and ``realtime.expected_publishers`` (for the subscriptions made through the gate)
+    too: in realtime the gate announces there once both sides are matched (at once with
+    nothing expected); without it the realtime gate is open.
     """
     lock = parse_counts(declare(node, 'lockstep.expected_subscribers', [''],
         'Lockstep: hold publications until these topics have this many matched '
@@ -143,9 +164,13 @@ def gate_from_parameters(node, lockstep: bool, announce_topic: str | None = None
     real = parse_counts(declare(node, 'realtime.expected_subscribers', [''],
         f'Realtime: announce on {announce_topic} once these topics have this many matched '
         'subscribers ("/topic:count"); nothing is held.', read_only=True))
+    real_pubs = parse_counts(declare(node, 'realtime.expected_publishers', [''],
+        f'Realtime: and once the subscriptions to these topics have this many matched '
+        'publishers ("/topic:count").', read_only=True))
     if lockstep:
         return MatchGate(node, lock)
-    return MatchGate(node, real, hold=False, announce_topic=announce_topic)
+    return MatchGate(node, real, hold=False, announce_topic=announce_topic,
+                     expected_publishers=real_pubs)
 
 
 class GatedPublisher:
