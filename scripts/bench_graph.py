@@ -108,7 +108,6 @@ def ping_pong_floor(domain: int, n: int = 3000, paced_n: int = 2500) -> dict:
 
     from hexapod_msgs.msg import LegState, ValveCommand
     from hexapod_ros.qos import STEP_QOS
-    from hexapod_ros.spin import make_executor
 
     echo = subprocess.Popen([sys.executable, '-c', _ECHO], env=_child_env(domain),
                             start_new_session=True)

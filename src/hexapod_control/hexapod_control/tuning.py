@@ -31,7 +31,7 @@ import datetime as _dt
 import math
 import pathlib
 import re
-from typing import Any, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 

@@ -165,7 +165,7 @@ def gate_from_parameters(node, lockstep: bool, announce_topic: str | None = None
         f'Realtime: announce on {announce_topic} once these topics have this many matched '
         'subscribers ("/topic:count"); nothing is held.', read_only=True))
     real_pubs = parse_counts(declare(node, 'realtime.expected_publishers', [''],
-        f'Realtime: and once the subscriptions to these topics have this many matched '
+        'Realtime: and once the subscriptions to these topics have this many matched '
         'publishers ("/topic:count").', read_only=True))
     if lockstep:
         return MatchGate(node, lock)
