@@ -26,8 +26,9 @@ Parameters (read-only, read at start):
   realtime bag starts with the run although its writers keep no history for late readers.
 * ``drain_timeout_s`` (float, 1.0): longest drain after a stop signal (see Shutdown).
 * ``qos_depth`` (int, 1000): keep-last depth of the subscriptions; at 500 Hz this is 2 s
-  of buffer per topic, so nothing is dropped while the bag is written (measured: 6
-  topics x 500 Hz for 10 s, all 30000 messages recorded, ~0.6 CPU core).
+  of buffer per topic, so nothing is dropped while the bag is written (measured: 7
+  topics x 500 Hz for 10 s, all 35007 messages recorded, 2.4 CPU-s with the
+  EventsExecutor, 8.2 with the SingleThreadedExecutor).
 
 Subscriptions are raw (``raw=True``): the CDR bytes are written without deserialising.
 Timestamps: the receive time from the node clock, i.e. system time, or sim time (from
@@ -57,7 +58,7 @@ from collections.abc import Sequence
 
 import rclpy
 import rclpy.logging
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from rcl_interfaces.msg import ParameterDescriptor
@@ -67,7 +68,7 @@ from std_msgs.msg import String
 
 from hexapod_ros.gate import parse_counts
 from hexapod_ros.qos import LATCHED_QOS
-from hexapod_ros.spin import freeze_startup_objects
+from hexapod_ros.spin import freeze_startup_objects, make_executor
 from hexapod_ros.topics import RECORDER_READY
 
 from .bag_writer import BagWriter, make_qos, normalize_type
@@ -257,7 +258,7 @@ class _Stop:
         signal.signal(signal.SIGTERM, self)
 
 
-def run(node: RecorderNode, executor: SingleThreadedExecutor, stop: _Stop,
+def run(node: RecorderNode, executor: Executor, stop: _Stop,
         poll_s: float = 0.1) -> None:
     """Spin until a signal, then drain what is queued for at most ``drain_timeout_s``."""
     while stop.signum is None and executor.context.ok():
@@ -278,7 +279,10 @@ def main(args: Sequence[str] | None = None) -> int:
     stop.install()
     node = None
     rc = 0
-    executor = SingleThreadedExecutor()
+    # The EventsExecutor: 2.4 CPU-s for 10 s of 7 topics x 500 Hz, 8.2 with the
+    # SingleThreadedExecutor (its wait set is rebuilt in Python for every message);
+    # on two cores that is half a core more for the realtime loop beside a bag.
+    executor = make_executor('events')
     try:
         node = RecorderNode()
         executor.add_node(node)
