@@ -12,13 +12,14 @@ With nothing expected (a node run by hand) the gate is open from the start and
 ``publish`` is a plain publish.
 
 Realtime (``hold=False``): nothing is held (a queued command flushed late would be
-stale), the gate only *announces* on a latched topic once every publisher has its
-subscribers, and the realtime plant starts its clock after the announcements
-(``realtime.wait_for_ready``). Why: the realtime writers are volatile, so a writer sends
-nothing to a reader DDS has not matched to it yet, and the two ends of a pair match on
-their own: a recorder that had matched the controller's ValveCommand writer (its
-``get_publisher_count``, the recorder's own announcement) was seen to receive
-nothing from it for the first 1016 periods, until the writer had matched the recorder.
+stale), the gate only *announces* on a latched topic once every publisher made through
+it has its subscribers and every subscription made through it its publishers, and the
+realtime plant starts its clock after the announcements (``realtime.wait_for_ready``).
+Why: the realtime writers are volatile, so a writer sends nothing to a reader DDS has
+not matched to it yet, and the two ends of a pair match on their own: a recorder that
+had matched the controller's ValveCommand writer (its ``get_publisher_count``, the
+recorder's own announcement) received nothing from it for the first 1016 periods of a
+CI run, the writer not having matched the recorder yet.
 """
 from __future__ import annotations
 
