@@ -480,6 +480,36 @@ def test_realtime_watchdog_nan_and_resume(controller):
     assert float(_diag_value(d, 'period_p50_ms')) > 0.0 and _diag_value(d, 'latency_p99_ms') is not None
 
 
+def test_realtime_states_without_a_reference_are_unanswered_and_said(controller):
+    """Realtime, leg states but no reference yet: no command (the plant's stale-command
+    timeout holds the valves safe), a throttled warning and the references_missing
+    count; the first reference is answered at once."""
+    h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=pid')
+    st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
+              F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
+    rf = dict(stroke=np.full((1, 6), 0.26), vel=np.zeros((1, 6)), acc=np.zeros((1, 6)), jerk=np.zeros((1, 6)))
+    state = {'k': 0, 'refs': False}
+
+    def tick():
+        k = state['k']
+        state['k'] += 1
+        m = _state_msg(0, st, stamp_ns=k)
+        m.sequence = k
+        h.ls_pub.publish(m)
+        if state['refs']:
+            h.ref_pub.publish(_ref_msg(0, rf))
+
+    h.node.create_timer(DT, tick)
+    h.spin_for(0.5)
+    assert state['k'] > 100 and h.cmds == [], 'no command without a reference'
+    h.wait(lambda: any(int(_diag_value(d, 'references_missing') or 0) > 50 for d in h.diags[-1:]),
+           timeout_s=5.0, what='references_missing counted')
+    assert 'unanswered: no leg_reference yet' in log.read_text()
+    state['refs'] = True
+    h.wait(lambda: any(c.controller == 'pid' for c in h.cmds), timeout_s=5.0, what='answered')
+    assert proc.poll() is None
+
+
 def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     """realtime, trigger sample: every LegState gets exactly one command with its
     sequence, whatever the spacing; the reference is moved to the state's stamp by its

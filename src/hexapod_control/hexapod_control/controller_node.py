@@ -442,6 +442,12 @@ class ControllerNode(Node):
 
     def _realtime_step(self, now: float):
         if self._state is None or self._ref is None:
+            if self._state is not None:   # the plant runs, no reference has come yet
+                n = self.diag.increment('references_missing')
+                self.get_logger().warning(
+                    f'leg state {self._state[0].sequence} unanswered: no leg_reference yet '
+                    f'({n} so far; the plant holds its valves safe while commands are stale)',
+                    throttle_duration_sec=1.0)
             return
         state, t_state = self._state
         ref, t_ref = self._ref
