@@ -32,7 +32,7 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     n = int(round(DURATION_S / 0.002))
     seqs = bag_sequences(bag)
     ls = seqs['/hexapod/leg_state']
-    assert ls == seqs['/hexapod/plant/truth'], 'LegState and PlantTruth are published together'
+    assert ls == seqs['/hexapod/plant/truth'], f'LegState and PlantTruth are published together\n{logs}'
     assert ls[0] == 0 and ls[-1] == n and all(b > a for a, b in zip(ls, ls[1:])), (ls[:3], ls[-3:])
     assert seqs['/hexapod/setpoint'][0] == 0, 'the reference started before the recorder matched'
     # The writers' matches with the recorder came seconds late here before the recorder's
@@ -41,8 +41,10 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     first = {t: seqs[t][0] for t in ('/hexapod/leg_reference', '/hexapod/valve_command',
                                      '/hexapod/controller/status')}
     print('[realtime bag] first recorded sequence:', first)
-    assert first['/hexapod/leg_reference'] == 0, first
-    assert first['/hexapod/valve_command'] <= 3 and first['/hexapod/controller/status'] <= 3, first
+    # (the nodes' logs in the message: what each start gate waited for, and when)
+    assert first['/hexapod/leg_reference'] == 0, f'{first}\n{logs}'
+    assert first['/hexapod/valve_command'] <= 3 and first['/hexapod/controller/status'] <= 3, \
+        f'{first}\n{logs}'
     missing = sorted(set(range(n + 1)) - set(ls))
     assert len(missing) < 0.05 * n, f'{len(missing)} plant periods caught up, not published'
     notes: list[str] = []
