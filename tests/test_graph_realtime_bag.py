@@ -4,11 +4,11 @@ The realtime writers keep no history (hexapod_ros.qos), so the plant's clock sta
 once the recorder has announced that it matched every writer it records and the
 controller and kinematics nodes that DDS matched their writers to it
 (realtime.wait_for_ready, scripts/graph.sh), and the reference's t = 0 once the
-first LegState arrives: every per-step topic is recorded from the run's start.  Realtime
-sequences can jump where the plant caught up late ticks (those periods are integrated,
-not published); the report then names the missing sequences instead of guessing, and
-otherwise builds the record, skipping the watchdog's safe outputs that repeat the last
-answered sequence after the plant stops.
+first LegState arrives: every per-step topic is recorded from the run's start.  The
+report joins a realtime bag's reference to the plant's samples by stamp (run_info's
+clock_mode): realtime sequences can jump where the plant caught up late ticks (those
+periods are integrated, not published), which it leaves out and counts, and it skips
+the watchdog's safe outputs that repeat the last answered sequence after the plant stops.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ DURATION_S = 3.0
 
 
 def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
-    from hexapod_tools.report import ReportError, record_from_bag
+    from hexapod_tools.report import record_from_bag
 
     bag = tmp_path / 'bag'
     run, logs = run_graph(['--mode', 'realtime', '--scenario', 'paper_sim_nominal', '--controller', 'pid',
@@ -47,13 +47,19 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
         f'{first}\n{logs}'
     missing = sorted(set(range(n + 1)) - set(ls))
     assert len(missing) < 0.05 * n, f'{len(missing)} plant periods caught up, not published'
+    # run_info says realtime: the report joins the reference by stamp (the sequence join
+    # of a realtime bag compares instants up to a period apart) and leaves caught-up
+    # periods out, counted
     notes: list[str] = []
-    if missing:
-        with pytest.raises(ReportError, match='missing sequence'):
-            record_from_bag(bag, notes=notes)
-        print('[realtime bag]', f'{len(missing)} caught-up periods, first {missing[:5]}: report refused, as it must')
-        return
     rec, _ = record_from_bag(bag, notes=notes)
-    print('[realtime bag]', f'{rec.n_steps} steps;', '; '.join(notes))
-    assert rec.n_steps > 0.95 * n
+    by_seq, _ = record_from_bag(bag, overrides={'join': 'sequence'}) if not missing else (None, None)
+    print('[realtime bag]', f'{rec.n_steps} steps ({len(missing)} caught-up periods);', '; '.join(notes))
+    assert any(note.startswith('stamp join') for note in notes), notes
+    assert rec.n_steps >= n + 1 - len(missing) - 0.05 * n
     assert np.ptp(rec.stroke_true_m[:, 0]) > 1e-3     # the platform moved
+    leg_err = np.abs(rec.stroke_true_m - rec.stroke_desired_m).max()
+    msg = f'[realtime bag] max leg error {1e3 * leg_err:.4f} mm (stamp join)'
+    if by_seq is not None:
+        msg += f', {1e3 * np.abs(by_seq.stroke_true_m - by_seq.stroke_desired_m).max():.4f} mm (sequence join)'
+    print(msg)
+    assert leg_err < 0.05, 'realtime tracking diverged'

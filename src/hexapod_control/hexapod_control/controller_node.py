@@ -84,7 +84,7 @@ The defaults of the controller sections come from ``controllers_file``, or, when
 ``scenario_file`` is set, from the scenario's ``controllers`` variants exactly as
 ``hexapod_control.simulate`` builds them (so a lockstep graph reproduces the offline
 run); a params file or ``-p`` overrides them.  ``/hexapod/run_info`` (latched JSON:
-scenario, controller, control_period_s, disturbance_onset_s, theta_min/max) is
+scenario, controller, control_period_s, disturbance_onset_s, theta_min/max, clock_mode) is
 published at start and again after a mode switch.
 
 Executor: ``hexapod_ros.spin.run`` with the EventsExecutor (measured: tighter 500 Hz
@@ -218,7 +218,8 @@ class ControllerNode(Node):
         variant = declare(self, 'scenario_variant', '',
                           "Variant of the scenario's controllers section for the start mode "
                           "('' = the variant named like mode; its law must be mode).", read_only=True)
-        self._run_info = {'scenario': '', 'controller': mode, 'control_period_s': self.period_s}
+        self._run_info = {'scenario': '', 'controller': mode, 'control_period_s': self.period_s,
+                          'clock_mode': self.clock_mode}
         if scenario_file:
             file_cfg, path = self._scenario_config(scenario_file, variant or mode, mode)
         else:

@@ -65,7 +65,9 @@ def write_record_bag(record: RunRecord, path: str | pathlib.Path, *, seq0: int =
                      run_info: bool = True, skip: Iterable[tuple[str, int]] = (),
                      duplicate: Iterable[tuple[str, int]] = (), omit_topics: Iterable[str] = (),
                      safe_repeats: Iterable[tuple[int, int]] = (),
-                     storage: StoragePlugin = StoragePlugin.MCAP) -> dict[str, int]:
+                     storage: StoragePlugin = StoragePlugin.MCAP,
+                     reference: RunRecord | None = None, reference_seq0: int = 0,
+                     run_info_extra: dict | None = None) -> dict[str, int]:
     """Write ``record`` as a bag at ``path``; returns per-topic counts.
 
     ``skip``/``duplicate``: (topic, k) pairs to drop / write twice (to test the report's
@@ -75,6 +77,10 @@ def write_record_bag(record: RunRecord, path: str | pathlib.Path, *, seq0: int =
     sample arrives; ``omit_topics``: topics not written at all;
     ``storage``: MCAP (default) or SQLITE3.  Bag
     (receive) time of step k is ``t0 + t_s[k] - t_s[0]`` (a real-time run).
+    ``reference``: the setpoint and leg_reference messages come from this record instead
+    (its own ``t_s`` as their stamps, sequences from ``reference_seq0``), as a realtime
+    trajectory node's, whose ticks are not the plant's steps; ``skip`` applies to them by
+    their row in it.  ``run_info_extra``: more run_info keys (e.g. ``clock_mode``).
     """
     skip_set, dup_set, omit = set(skip), set(duplicate), set(omit_topics)
     repeats = dict(safe_repeats)
@@ -85,16 +91,23 @@ def write_record_bag(record: RunRecord, path: str | pathlib.Path, *, seq0: int =
         if run_info:
             bag.add_topic(RUN_INFO_TOPIC, 'std_msgs/msg/String',
                           offered_qos=[make_qos(transient_local=True, depth=1)])
-            meta = record.metadata()
+            meta = {**record.metadata(), **(run_info_extra or {})}
             bag.write(RUN_INFO_TOPIC, t0_ns, store.serialize_cdr(
                 store.types['std_msgs/msg/String'](data=json.dumps(meta)), 'std_msgs/msg/String'))
         for topic, msgtype in STEP_TOPICS.items():
             if topic not in omit:
                 bag.add_topic(topic, msgtype)
+        ref_topics = ('/hexapod/setpoint', '/hexapod/leg_reference') if reference is not None else ()
+        if reference is not None:
+            for k in range(reference.n_steps):
+                t_ns = t0_ns + int(round((reference.t_s[k] - record.t_s[0]) * 1e9))
+                for topic, msg in step_messages(reference, store, k, reference_seq0 + k).items():
+                    if topic in ref_topics and topic not in omit and (topic, k) not in skip_set:
+                        bag.write(topic, t_ns, store.serialize_cdr(msg, STEP_TOPICS[topic]))
         for k in range(n):
             t_ns = t0_ns + int(round((record.t_s[k] - record.t_s[0]) * 1e9))
             for topic, msg in step_messages(record, store, k, seq0 + k).items():
-                if topic in omit or (topic, k) in skip_set:
+                if topic in omit or topic in ref_topics or (topic, k) in skip_set:
                     continue
                 data = store.serialize_cdr(msg, STEP_TOPICS[topic])
                 bag.write(topic, t_ns, data)

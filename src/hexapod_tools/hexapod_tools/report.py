@@ -5,11 +5,12 @@ Usage::
     report BAG [BAG ...] --out DIR [--scenario NAME] [--controller NAME]
            [--control-period S] [--disturbance-onset S|none]
            [--theta-min A,B,C,D] [--theta-max A,B,C,D] [--wall-time S]
+           [--join auto|sequence|stamp]
 
 Each BAG (a rosbag2 directory: our recorder's MCAP bags or ``ros2 bag record`` bags,
 MCAP or sqlite3) is read with ``rosbags.highlevel.AnyReader``; hexapod_msgs types are
 registered from the .msg files when the bag carries no definitions for them.  The six
-per-step topics (``STEP_TOPICS``) are joined on ``sequence`` into a
+per-step topics (``STEP_TOPICS``) are joined (see below) into a
 :class:`hexapod_control.results.RunRecord`:
 
 ==========================  ===================  =====================================
@@ -27,9 +28,24 @@ sliding_variable            controller/status    sliding_variable
 theta_hat                   controller/status    parameter_estimates (6 x 4 row-major)
 ==========================  ===================  =====================================
 
-Steps are taken over the range of sequences every topic covers (messages of a topic
-before the others start or after they stop are trimmed and counted); inside that range
-every topic must hold every sequence exactly once.  The one repeat that is not an
+Two joins (``--join``; default ``auto``: ``stamp`` when run_info says
+``"clock_mode": "realtime"``, else ``sequence``):
+
+* ``sequence`` (lockstep): steps are taken over the range of sequences every topic
+  covers (messages of a topic before the others start or after they stop are trimmed
+  and counted); inside that range every topic must hold every sequence exactly once.
+* ``stamp`` (realtime): in a realtime graph the reference's ``sequence`` counts the
+  trajectory node's ticks, not the plant's steps, and the two clocks start at different
+  instants, so a sequence join compares the reference and the plant up to a period
+  apart (at the paper trajectory's 40 mm/s, 0.08 mm for 2 ms). The plant side
+  (leg_state, plant/truth, valve_command, controller/status, which all carry the plant's
+  step k) is joined on ``sequence``; the reference (setpoint, leg_reference) is
+  interpolated linearly to each LegState's ``header.stamp`` between the two reference
+  samples around it (both wall-clock stamps of their instants).  Plant periods that are
+  not in the bag (caught up after a late tick, unanswered by the controller, or lost)
+  are left out and counted, and so are steps outside the reference's span or whose two
+  reference samples are more than ``MAX_REFERENCE_GAP_PERIODS`` periods apart; more than
+  ``MAX_MISSING_FRACTION`` of the plant's range left out fails the report.  The one repeat that is not an
 error: a realtime controller's watchdog publishes its safe output (``ValveCommand``
 from controller ``safe``, ``ControllerStatus`` with ``safe_state``) with the last
 sequence it answered while no fresh sample arrives, e.g. after the plant has stopped;
@@ -43,7 +59,8 @@ JSON object, published once by the graph with reliable, transient-local QoS (dep
 so a recorder started later still receives it::
 
     {"scenario": str, "controller": str, "control_period_s": float,
-     "disturbance_onset_s": float | null, "theta_min": [4 floats], "theta_max": [4 floats]}
+     "disturbance_onset_s": float | null, "theta_min": [4 floats], "theta_max": [4 floats],
+     "clock_mode": "realtime" | "lockstep"}
 
 Other keys are ignored.  Command-line flags override it; without either,
 ``control_period_s`` defaults to 0.002 s, ``controller`` to the ControllerStatus
@@ -99,6 +116,14 @@ _FIELDS: dict[str, list[tuple[str, str, tuple[int, ...]]]] = {
                                    ('theta_hat', 'parameter_estimates', (6, 4))],
 }
 DEFAULT_CONTROL_PERIOD_S = 0.002
+PLANT_TOPICS = ('/hexapod/leg_state', '/hexapod/plant/truth', '/hexapod/valve_command',
+                '/hexapod/controller/status')
+REFERENCE_TOPICS = ('/hexapod/setpoint', '/hexapod/leg_reference')
+JOINS = ('auto', 'sequence', 'stamp')
+#: stamp join: a step whose two reference samples are further apart is left out
+MAX_REFERENCE_GAP_PERIODS = 3.0
+#: stamp join: more of the plant's sequence range left out than this fails the report
+MAX_MISSING_FRACTION = 0.05
 
 
 class ReportError(RuntimeError):
@@ -110,7 +135,8 @@ class BagData:
 
     def __init__(self) -> None:
         self.seq: dict[str, np.ndarray] = {}
-        self.stamp_ns: dict[str, np.ndarray] = {}
+        self.stamp_ns: dict[str, np.ndarray] = {}     # bag (receive) time
+        self.header_ns: dict[str, np.ndarray] = {}    # the messages' header.stamp
         self.fields: dict[str, np.ndarray] = {}  # record field -> (M, ...) in topic order
         self.run_info: dict[str, Any] | None = None
         self.modes: list[str] = []
@@ -164,6 +190,7 @@ def read_bag(path: str | pathlib.Path) -> BagData:
         conns = [c for c in reader.connections if c.topic in STEP_TOPICS or c.topic == RUN_INFO_TOPIC]
         seqs: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
         stamps: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
+        headers: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
         vals: dict[str, list[np.ndarray]] = {f: [] for fl in _FIELDS.values() for f, _, _ in fl}
         seen: dict[str, set[int]] = {t: set() for t in _SAFE_REPEAT}
         for conn, t_ns, raw in reader.messages(connections=conns):
@@ -185,6 +212,8 @@ def read_bag(path: str | pathlib.Path) -> BagData:
                 seen[conn.topic].add(int(msg.sequence))
             seqs[conn.topic].append(int(msg.sequence))
             stamps[conn.topic].append(int(t_ns))
+            headers[conn.topic].append(int(msg.header.stamp.sec) * 1_000_000_000
+                                       + int(msg.header.stamp.nanosec))
             for field, attr, shape in _FIELDS[conn.topic]:
                 vals[field].append(np.asarray(getattr(msg, attr), dtype=float).reshape(shape))
             if conn.topic == '/hexapod/controller/status' and len(data.modes) < 1:
@@ -194,28 +223,49 @@ def read_bag(path: str | pathlib.Path) -> BagData:
     for topic in STEP_TOPICS:
         data.seq[topic] = np.array(seqs[topic], dtype=np.int64)
         data.stamp_ns[topic] = np.array(stamps[topic], dtype=np.int64)
+        data.header_ns[topic] = np.array(headers[topic], dtype=np.int64)
         for field, _, shape in _FIELDS[topic]:
             data.fields[field] = (np.stack(vals[field]) if vals[field]
                                   else np.zeros((0, *shape)))
     return data
 
 
-def _join(path: pathlib.Path, data: BagData) -> tuple[np.ndarray, dict[str, np.ndarray], list[str]]:
-    """Common sequence range and the per-topic index of each step in it; raises on holes."""
-    empty = [t for t in STEP_TOPICS if data.seq[t].size == 0]
+class _Take:
+    """Rows of a topic's messages for each step: ``i0``, or ``i0 + w (i1 - i0)``."""
+
+    def __init__(self, i0: np.ndarray, i1: np.ndarray | None = None, w: np.ndarray | None = None):
+        self.i0, self.i1, self.w = i0, i1, w
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        a = values[self.i0]
+        if self.w is None:
+            return a
+        w = self.w.reshape((-1,) + (1,) * (values.ndim - 1))
+        return a + w * (values[self.i1] - a)
+
+
+def _require_messages(path: pathlib.Path, data: BagData, topics: Sequence[str]) -> None:
+    empty = [t for t in topics if data.seq[t].size == 0]
     if empty:
         raise ReportError(f'{path}: topic(s) without messages: {", ".join(empty)}')
-    lo = max(int(data.seq[t].min()) for t in STEP_TOPICS)
-    hi = min(int(data.seq[t].max()) for t in STEP_TOPICS)
+
+
+def _join(path: pathlib.Path, data: BagData, topics: Sequence[str] = tuple(STEP_TOPICS)
+          ) -> tuple[np.ndarray, dict[str, _Take], list[str]]:
+    """Common sequence range of ``topics`` and each topic's message of each step in it;
+    raises on holes."""
+    _require_messages(path, data, topics)
+    lo = max(int(data.seq[t].min()) for t in topics)
+    hi = min(int(data.seq[t].max()) for t in topics)
     if lo > hi:
-        ranges = ', '.join(f'{t} [{data.seq[t].min()}, {data.seq[t].max()}]' for t in STEP_TOPICS)
+        ranges = ', '.join(f'{t} [{data.seq[t].min()}, {data.seq[t].max()}]' for t in topics)
         raise ReportError(f'{path}: the topics share no sequence range: {ranges}')
     n = hi - lo + 1
     steps = np.arange(lo, hi + 1, dtype=np.int64)
     notes: list[str] = []
     problems: list[str] = []
-    index: dict[str, np.ndarray] = {}
-    for topic in STEP_TOPICS:
+    index: dict[str, _Take] = {}
+    for topic in topics:
         s = data.seq[topic]
         inside = (s >= lo) & (s <= hi)
         trimmed = int((~inside).sum())
@@ -238,11 +288,81 @@ def _join(path: pathlib.Path, data: BagData) -> tuple[np.ndarray, dict[str, np.n
             continue
         pos = np.flatnonzero(inside)
         order = np.argsort(si, kind='stable')
-        index[topic] = pos[order]  # message index of step lo + j
+        index[topic] = _Take(pos[order])  # message index of step lo + j
     if problems:
         raise ReportError(f'{path}: sequences in [{lo}, {hi}] ({n} steps) are not complete:\n'
                           + '\n'.join(problems))
     return steps, index, notes
+
+
+def _unique_rows(path: pathlib.Path, data: BagData, topic: str) -> dict[int, int]:
+    """sequence -> message row of a topic; raises on a duplicate sequence."""
+    s = data.seq[topic]
+    uniq, first, counts = np.unique(s, return_index=True, return_counts=True)
+    if np.any(counts > 1):
+        raise ReportError(f'{path}: {topic}: {int((counts - 1).sum())} duplicate sequence(s), '
+                          f'first at {uniq[counts > 1][:5].tolist()}')
+    return dict(zip(uniq.tolist(), first.tolist()))
+
+
+def _join_by_stamp(path: pathlib.Path, data: BagData, dt: float
+                   ) -> tuple[np.ndarray, dict[str, _Take], list[str]]:
+    """The realtime join (module docstring): plant topics on ``sequence``, the reference
+    interpolated to each LegState's stamp."""
+    _require_messages(path, data, STEP_TOPICS)
+    rows = {t: _unique_rows(path, data, t) for t in PLANT_TOPICS}
+    ls = data.seq['/hexapod/leg_state']
+    lo, hi = int(ls.min()), int(ls.max())
+    common = set(rows[PLANT_TOPICS[0]])
+    for t in PLANT_TOPICS[1:]:
+        common &= set(rows[t])
+    steps = np.array(sorted(k for k in common if lo <= k <= hi), dtype=np.int64)
+    notes: list[str] = []
+    for t in PLANT_TOPICS:
+        absent = (hi - lo + 1) - sum(1 for k in rows[t] if lo <= k <= hi)
+        if absent:
+            notes.append(f'{t}: {absent} of the plant\'s sequences [{lo}, {hi}] not in the bag')
+    t_ns = data.header_ns['/hexapod/leg_state'][[rows['/hexapod/leg_state'][k] for k in steps]]
+    keep = np.ones(steps.size, dtype=bool)
+    brackets = {}
+    for topic in REFERENCE_TOPICS:
+        rt = data.header_ns[topic]
+        order = np.argsort(rt, kind='stable')
+        rs = rt[order]
+        if np.any(np.diff(rs) <= 0):
+            raise ReportError(f'{path}: {topic}: header stamps repeat ({int(np.sum(np.diff(rs) <= 0))} '
+                              'times): cannot interpolate the reference')
+        j = np.clip(np.searchsorted(rs, t_ns, side='right') - 1, 0, max(rs.size - 2, 0))
+        inside = (t_ns >= rs[0]) & (t_ns <= rs[-1]) & (rs.size >= 2)
+        span = (rs[np.minimum(j + 1, rs.size - 1)] - rs[j]).astype(float)
+        gap = inside & (span > MAX_REFERENCE_GAP_PERIODS * dt * 1e9)
+        if np.any(~inside):
+            notes.append(f'{topic}: {int(np.sum(~inside))} step(s) outside the reference\'s '
+                         'stamps left out')
+        if np.any(gap):
+            notes.append(f'{topic}: {int(np.sum(gap))} step(s) in a reference gap of more '
+                         f'than {MAX_REFERENCE_GAP_PERIODS:g} periods left out')
+        keep &= inside & ~gap
+        brackets[topic] = (order, j, span)
+    n_range = hi - lo + 1
+    left_out = n_range - int(keep.sum())
+    if left_out > MAX_MISSING_FRACTION * n_range:
+        raise ReportError(f'{path}: stamp join: {left_out} of the plant\'s {n_range} steps '
+                          f'[{lo}, {hi}] left out (more than {MAX_MISSING_FRACTION:.0%}):\n  '
+                          + '\n  '.join(notes))
+    index: dict[str, _Take] = {}
+    for t in PLANT_TOPICS:
+        index[t] = _Take(np.array([rows[t][k] for k in steps[keep]], dtype=np.int64))
+    tk = t_ns[keep]
+    for topic, (order, j, span) in brackets.items():
+        j, span = j[keep], span[keep]
+        i0 = order[j]
+        i1 = order[np.minimum(j + 1, order.size - 1)]
+        w = np.where(span > 0, (tk - data.header_ns[topic][i0]) / np.where(span > 0, span, 1.0), 0.0)
+        index[topic] = _Take(i0, i1, w)
+    notes.append(f'stamp join: {int(keep.sum())} steps, the reference interpolated to the '
+                 'LegState stamps')
+    return steps[keep], index, notes
 
 
 def _vec4(name: str, value: Any) -> np.ndarray:
@@ -260,27 +380,35 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
     """Build the RunRecord of a bag; returns ``(record, wall_time_s)``.
 
     ``overrides`` (from the CLI) take precedence over ``/hexapod/run_info``; keys are
-    those of the run_info contract plus ``wall_time_s``.  ``notes`` collects remarks
-    (trimmed messages, inferred metadata).
+    those of the run_info contract plus ``wall_time_s`` and ``join`` (``JOINS``).
+    ``notes`` collects remarks (trimmed messages, inferred metadata, the join).
     """
     path = pathlib.Path(path)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     notes = notes if notes is not None else []
+    join = overrides.pop('join', 'auto')
+    if join not in JOINS:
+        raise ReportError(f'join {join!r}: must be one of {", ".join(JOINS)}')
     data = read_bag(path)
-    steps, index, join_notes = _join(path, data)
-    notes.extend(f'{topic}: {n} watchdog safe output(s) repeating an answered sequence skipped'
-                 for topic, n in sorted(data.safe_repeats.items()))
-    notes.extend(join_notes)
     info = dict(data.run_info or {})
     if data.run_info is None:
         notes.append(f'no {RUN_INFO_TOPIC} message in the bag; metadata from flags/defaults')
     info.update({k: v for k, v in overrides.items() if k != 'disturbance_onset_s'})
-
     dt = float(info.get('control_period_s', DEFAULT_CONTROL_PERIOD_S))
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ReportError(f'control_period_s must be a positive number of seconds, got {dt}')
+    if join == 'auto':
+        join = 'stamp' if info.get('clock_mode') == 'realtime' else 'sequence'
+    steps, index, join_notes = (_join_by_stamp(path, data, dt) if join == 'stamp'
+                                else _join(path, data))
+    notes.extend(f'{topic}: {n} watchdog safe output(s) repeating an answered sequence skipped'
+                 for topic, n in sorted(data.safe_repeats.items()))
+    notes.extend(join_notes)
+
     arrays: dict[str, np.ndarray] = {'t_s': steps.astype(float) * dt}
     for topic, fields in _FIELDS.items():
         for field, _, _ in fields:
-            arrays[field] = data.fields[field][index[topic]]
+            arrays[field] = index[topic](data.fields[field])
 
     if 'disturbance_onset_s' in overrides:
         onset = overrides['disturbance_onset_s']
@@ -307,7 +435,7 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
     if 'wall_time_s' in overrides:
         wall = float(overrides['wall_time_s'])
     else:
-        st = data.stamp_ns['/hexapod/leg_state'][index['/hexapod/leg_state']]
+        st = data.stamp_ns['/hexapod/leg_state'][index['/hexapod/leg_state'].i0]
         wall = float(st.max() - st.min()) * 1e-9 + dt
     return record, wall
 
@@ -362,6 +490,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--theta-max', type=_floats4, metavar='A,B,C,D', help='upper parameter bounds')
     p.add_argument('--wall-time', type=float, dest='wall_time_s', metavar='S',
                    help='wall time of the run for the real-time factor (default: bag time span)')
+    p.add_argument('--join', choices=JOINS, default='auto',
+                   help='join the topics on sequence (lockstep) or the reference on the '
+                        'LegState stamps (realtime); auto: from run_info clock_mode')
     return p
 
 
@@ -371,7 +502,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print('report: note: --scenario/--controller apply to every bag', file=sys.stderr)
     overrides = {k: getattr(args, k) for k in ('scenario', 'controller', 'control_period_s',
                                                 'disturbance_onset_s', 'theta_min', 'theta_max',
-                                                'wall_time_s')}
+                                                'wall_time_s', 'join')}
     from hexapod_control.figures import write_comparison_markdown, write_figures
 
     out: pathlib.Path = args.out

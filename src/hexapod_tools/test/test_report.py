@@ -138,3 +138,83 @@ def test_report_reads_sqlite3_bags(tmp_path, record_factory, metrics_close):
     assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
     metrics_close(compute_metrics(rec, 1.0),
                   json.loads((tmp_path / 'out' / 'metrics.json').read_text()))
+
+
+def _realtime_pair(record_factory, n=600, lead_periods=3, offset_s=0.0007):
+    """A plant record with smooth desired signals and the realtime reference beside it:
+    the trajectory's ticks start ``lead_periods`` before the plant's step 0 and sit
+    ``offset_s`` after its period grid, sequence 0 at its first tick."""
+    import dataclasses
+
+    rec = record_factory(n=n, seed=31, onset=0.5)
+    dt = rec.control_period_s
+
+    def desired(t):
+        w = 2.0 * np.pi * np.array([1.0, 0.7, 0.5, 1.3, 0.9, 0.6])
+        pose = np.array([0.0, 0.0, 1.6, 0.0, 0.0, 0.0]) + 0.02 * np.sin(np.outer(t, w))
+        return pose, 0.25 + 0.03 * np.cos(np.outer(t, w))
+
+    pose, stroke = desired(rec.t_s)
+    rec = dataclasses.replace(rec, pose_desired=pose, stroke_desired_m=stroke)
+    t_ref = (np.arange(n + 2 * lead_periods) - lead_periods) * dt + offset_s
+    pose_r, stroke_r = desired(t_ref)
+    ref = dataclasses.replace(record_factory(n=t_ref.size, seed=32), t_s=t_ref,
+                              pose_desired=pose_r, stroke_desired_m=stroke_r)
+    return rec, ref
+
+
+def test_stamp_join_interpolates_the_realtime_reference(tmp_path, record_factory):
+    """--join stamp (and auto with run_info clock_mode realtime): the reference comes back
+    at the plant's sample instants (to linear interpolation, < 1 um here), where the
+    sequence join is 3.35 periods off; the plant side is untouched."""
+    from hexapod_tools.report import ReportError, record_from_bag
+
+    rec, ref = _realtime_pair(record_factory)
+    write_record_bag(rec, tmp_path / 'bag', reference=ref, run_info_extra={'clock_mode': 'realtime'})
+    notes = []
+    got, _ = record_from_bag(tmp_path / 'bag', notes=notes)          # auto -> stamp
+    assert any('stamp join' in n for n in notes), notes
+    assert got.n_steps == rec.n_steps
+    np.testing.assert_array_equal(got.t_s, rec.t_s)
+    np.testing.assert_allclose(got.pose_desired, rec.pose_desired, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(got.stroke_desired_m, rec.stroke_desired_m, rtol=0, atol=1e-6)
+    for field in ('pose_true', 'stroke_true_m', 'valve_input', 'theta_hat', 'disturbance_n'):
+        np.testing.assert_array_equal(getattr(got, field), getattr(rec, field))
+    by_seq, _ = record_from_bag(tmp_path / 'bag', overrides={'join': 'sequence'})
+    assert by_seq.t_s[0] == 0.0 and by_seq.n_steps == rec.n_steps
+    off = np.abs(by_seq.pose_desired - rec.pose_desired)
+    assert off.max() > 1e-4, 'control: the sequence join compares other instants'
+    with pytest.raises(ReportError, match="join 'nearest': must be one of auto, sequence, stamp"):
+        record_from_bag(tmp_path / 'bag', overrides={'join': 'nearest'})
+
+
+@pytest.mark.parametrize('case', ['plant_periods_missing', 'reference_gap', 'too_many_missing'])
+def test_stamp_join_leaves_out_and_counts_what_it_cannot_join(tmp_path, record_factory, case):
+    from hexapod_tools.report import ReportError, record_from_bag
+
+    rec, ref = _realtime_pair(record_factory)
+    skip = {'plant_periods_missing': [('/hexapod/leg_state', 200), ('/hexapod/plant/truth', 200),
+                                      ('/hexapod/valve_command', 301)],
+            'reference_gap': [('/hexapod/setpoint', j) for j in range(250, 255)],
+            'too_many_missing': [('/hexapod/leg_state', k) for k in range(100, 140)]}[case]
+    write_record_bag(rec, tmp_path / 'bag', reference=ref, skip=skip)
+    notes = []
+    if case == 'too_many_missing':
+        with pytest.raises(ReportError, match='40 of the plant.s 600 steps .* left out'):
+            record_from_bag(tmp_path / 'bag', overrides={'join': 'stamp'}, notes=notes)
+        return
+    got, _ = record_from_bag(tmp_path / 'bag', overrides={'join': 'stamp'}, notes=notes)
+    text = '\n'.join(notes)
+    if case == 'plant_periods_missing':
+        assert got.n_steps == rec.n_steps - 2
+        assert "/hexapod/leg_state: 1 of the plant's sequences [0, 599] not in the bag" in text
+        assert "/hexapod/valve_command: 1 of the plant's sequences" in text
+        kept = np.setdiff1d(np.arange(rec.n_steps), [200, 301])
+    else:
+        # setpoint row j is at (j - 3) periods + 0.7 ms: rows 249 and 255 bracket a
+        # 6-period hole, which holds the plant steps 247..252
+        assert '/hexapod/setpoint: 6 step(s) in a reference gap of more than 3 periods left out' in text
+        kept = np.setdiff1d(np.arange(rec.n_steps), np.arange(247, 253))
+        assert got.n_steps == kept.size
+    np.testing.assert_array_equal(got.t_s, rec.t_s[kept])
+    np.testing.assert_allclose(got.pose_desired, rec.pose_desired[kept], rtol=0, atol=1e-6)
