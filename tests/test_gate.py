@@ -67,21 +67,23 @@ def test_realtime_gate_holds_nothing_and_announces_once_matched(rclpy_context, s
     from hexapod_ros.gate import MatchGate
     from hexapod_ros.qos import LATCHED_QOS, VOLATILE_STEP_QOS
 
+    # topics of this case only: the session shares one domain, and a previous case's
+    # participant can outlive its context briefly (its publisher matched here once)
+    out_t, in_t, ready_t = (f'/rt_gate_{side}_{name}' for name in ('out', 'in', 'ready'))
     gate_node = rclpy.create_node('rt_gate', context=rclpy_context)
     peer = rclpy.create_node('rt_gate_peer', context=rclpy_context)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(gate_node)
     ex.add_node(peer)
-    gate = MatchGate(gate_node, {'/rt_gate_out': int(side == 'writer')}, hold=False,
-                     announce_topic='/rt_gate_test/ready',
-                     expected_publishers={'/rt_gate_in': int(side == 'reader')})
-    pub = gate.create_publisher(Int32, '/rt_gate_out', VOLATILE_STEP_QOS)
+    gate = MatchGate(gate_node, {out_t: int(side == 'writer')}, hold=False,
+                     announce_topic=ready_t, expected_publishers={in_t: int(side == 'reader')})
+    pub = gate.create_publisher(Int32, out_t, VOLATILE_STEP_QOS)
     got_in = []
-    gate.create_subscription(Int32, '/rt_gate_in', lambda m: got_in.append(m.data), VOLATILE_STEP_QOS)
+    gate.create_subscription(Int32, in_t, lambda m: got_in.append(m.data), VOLATILE_STEP_QOS)
     pub.publish(Int32(data=0))
     assert gate.is_open == (side == 'none')
     ready, got = [], []
-    peer.create_subscription(String, '/rt_gate_test/ready', lambda m: ready.append(m.data), LATCHED_QOS)
+    peer.create_subscription(String, ready_t, lambda m: ready.append(m.data), LATCHED_QOS)
 
     def spin(seconds, until=lambda: False):
         end = time.monotonic() + seconds
@@ -91,17 +93,19 @@ def test_realtime_gate_holds_nothing_and_announces_once_matched(rclpy_context, s
     if side != 'none':
         spin(1.0)
         assert ready == [] and gate.waiting_for() == [
-            '/rt_gate_out (0/1)' if side == 'writer' else '/rt_gate_in (0/1 publishers)']
-    sub = peer.create_subscription(Int32, '/rt_gate_out', lambda m: got.append(m.data), VOLATILE_STEP_QOS)
-    in_pub = peer.create_publisher(Int32, '/rt_gate_in', VOLATILE_STEP_QOS)
+            f'{out_t} (0/1)' if side == 'writer' else f'{in_t} (0/1 publishers)']
+    sub = peer.create_subscription(Int32, out_t, lambda m: got.append(m.data), VOLATILE_STEP_QOS)
+    in_pub = peer.create_publisher(Int32, in_t, VOLATILE_STEP_QOS)
     spin(20, lambda: ready and pub.get_subscription_count() and sub.get_publisher_count())
     spin(0.5)
     assert ready == ['/rt_gate'] and gate.is_open and gate.waiting_for() == []
     pub.publish(Int32(data=1))
     spin(10, lambda: 1 in got)
-    ex.shutdown()
-    assert got == [1], 'nothing was held for the late reader'
     assert in_pub.get_subscription_count() == 1
+    ex.shutdown()
+    gate_node.destroy_node()
+    peer.destroy_node()
+    assert got == [1], 'nothing was held for the late reader'
 
 
 def test_publish_after_shutdown_is_dropped_but_real_errors_raise(ros_domain_id):

@@ -36,8 +36,9 @@ Two joins (``--join``; default ``auto``: ``stamp`` when run_info says
   and counted); inside that range every topic must hold every sequence exactly once.
 * ``stamp`` (realtime): in a realtime graph the reference's ``sequence`` counts the
   trajectory node's ticks, not the plant's steps, and the two clocks start at different
-  instants, so a sequence join compares the reference and the plant up to a period
-  apart (at the paper trajectory's 40 mm/s, 0.08 mm for 2 ms). The plant side
+  instants, so a sequence join compares the reference and the plant at different
+  instants (0.56 ms apart in a realtime bag here: a 3 s PID run's max leg error was
+  0.035 mm by stamp, 0.097 mm by sequence; 0.080 and 0.320 mm in another). The plant side
   (leg_state, plant/truth, valve_command, controller/status, which all carry the plant's
   step k) is joined on ``sequence``; the reference (setpoint, leg_reference) is
   interpolated linearly to each LegState's ``header.stamp`` between the two reference
@@ -45,7 +46,9 @@ Two joins (``--join``; default ``auto``: ``stamp`` when run_info says
   not in the bag (caught up after a late tick, unanswered by the controller, or lost)
   are left out and counted, and so are steps outside the reference's span or whose two
   reference samples are more than ``MAX_REFERENCE_GAP_PERIODS`` periods apart; more than
-  ``MAX_MISSING_FRACTION`` of the plant's range left out fails the report.  The one repeat that is not an
+  ``MAX_MISSING_FRACTION`` of the plant's range left out fails the report.
+
+The one repeat that is not an
 error: a realtime controller's watchdog publishes its safe output (``ValveCommand``
 from controller ``safe``, ``ControllerStatus`` with ``safe_state``) with the last
 sequence it answered while no fresh sample arrives, e.g. after the plant has stopped;
@@ -250,10 +253,9 @@ def _require_messages(path: pathlib.Path, data: BagData, topics: Sequence[str]) 
         raise ReportError(f'{path}: topic(s) without messages: {", ".join(empty)}')
 
 
-def _join(path: pathlib.Path, data: BagData, topics: Sequence[str] = tuple(STEP_TOPICS)
-          ) -> tuple[np.ndarray, dict[str, _Take], list[str]]:
-    """Common sequence range of ``topics`` and each topic's message of each step in it;
-    raises on holes."""
+def _join(path: pathlib.Path, data: BagData) -> tuple[np.ndarray, dict[str, _Take], list[str]]:
+    """Common sequence range and each topic's message of each step in it; raises on holes."""
+    topics = tuple(STEP_TOPICS)
     _require_messages(path, data, topics)
     lo = max(int(data.seq[t].min()) for t in topics)
     hi = min(int(data.seq[t].max()) for t in topics)
@@ -394,9 +396,13 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
     if data.run_info is None:
         notes.append(f'no {RUN_INFO_TOPIC} message in the bag; metadata from flags/defaults')
     info.update({k: v for k, v in overrides.items() if k != 'disturbance_onset_s'})
-    dt = float(info.get('control_period_s', DEFAULT_CONTROL_PERIOD_S))
+    try:
+        dt = float(info.get('control_period_s', DEFAULT_CONTROL_PERIOD_S))
+    except (TypeError, ValueError):
+        dt = math.nan
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ReportError(f'control_period_s must be a positive number of seconds, got {dt}')
+        raise ReportError(f'{path}: control_period_s must be a positive number of seconds, '
+                          f'got {info.get("control_period_s")!r}')
     if join == 'auto':
         join = 'stamp' if info.get('clock_mode') == 'realtime' else 'sequence'
     steps, index, join_notes = (_join_by_stamp(path, data, dt) if join == 'stamp'

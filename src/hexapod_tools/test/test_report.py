@@ -218,3 +218,11 @@ def test_stamp_join_leaves_out_and_counts_what_it_cannot_join(tmp_path, record_f
         assert got.n_steps == kept.size
     np.testing.assert_array_equal(got.t_s, rec.t_s[kept])
     np.testing.assert_allclose(got.pose_desired, rec.pose_desired[kept], rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize('period', ['0', '-0.002', 'nan'])
+def test_report_refuses_a_bad_control_period(tmp_path, record_factory, capsys, period):
+    write_record_bag(record_factory(n=50), tmp_path / 'bag')
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), f'--control-period={period}']) == 1
+    assert 'control_period_s must be a positive number of seconds' in capsys.readouterr().err
+    assert not (tmp_path / 'out' / 'metrics.json').exists()
