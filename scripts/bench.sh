@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmarks (not tests): each prints ONE JSON line with its figures beside the
 # baseline it is compared to, measured in the same run.
-#   scripts/bench.sh kinematics|plant|closed_loop|graph|all
+#   scripts/bench.sh kinematics|plant|closed_loop|graph|recorder|all
 #   scripts/bench.sh graph --realtime-controller pid    (extra arguments go to bench_graph.py)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -16,15 +16,16 @@ run_one() {
     plant) python -m hexapod_plant.bench ;;
     closed_loop) python -m hexapod_control.bench ;;
     graph) python "$ROOT/scripts/bench_graph.py" "$@" ;;   # e.g. --realtime-controller pid
-    *) echo "unknown benchmark '$name': kinematics, plant, closed_loop, graph or all" >&2; return 2 ;;
+    recorder) python "$ROOT/scripts/bench_recorder.py" "$@" ;;   # e.g. --seconds 20
+    *) echo "unknown benchmark '$name': kinematics, plant, closed_loop, graph, recorder or all" >&2; return 2 ;;
   esac
 }
 if [[ $# -eq 0 ]]; then
-  echo "usage: scripts/bench.sh kinematics|plant|closed_loop|graph|all" >&2
+  echo "usage: scripts/bench.sh kinematics|plant|closed_loop|graph|recorder|all" >&2
   exit 2
 fi
 if [[ "$1" == all ]]; then
-  for b in kinematics plant closed_loop graph; do run_one "$b"; done
+  for b in kinematics plant closed_loop graph recorder; do run_one "$b"; done
 else
   run_one "$@"
 fi

@@ -27,8 +27,8 @@ Parameters (read-only, read at start):
 * ``drain_timeout_s`` (float, 1.0): longest drain after a stop signal (see Shutdown).
 * ``qos_depth`` (int, 1000): keep-last depth of the subscriptions; at 500 Hz this is 2 s
   of buffer per topic, so nothing is dropped while the bag is written (measured: 7
-  topics x 500 Hz for 10 s, all 35007 messages recorded, 2.4 CPU-s with the
-  EventsExecutor, 8.2 with the SingleThreadedExecutor).
+  topics x 500 Hz for 10 s, all 35000 messages recorded, 1.9 CPU-s with the
+  EventsExecutor, 7.0 with the SingleThreadedExecutor: ``scripts/bench.sh recorder``).
 
 Subscriptions are raw (``raw=True``): the CDR bytes are written without deserialising.
 Timestamps: the receive time from the node clock, i.e. system time, or sim time (from
@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import datetime
 import importlib
+import os
 import pathlib
 import signal
 import sys
@@ -279,10 +280,16 @@ def main(args: Sequence[str] | None = None) -> int:
     stop.install()
     node = None
     rc = 0
-    # The EventsExecutor: 2.4 CPU-s for 10 s of 7 topics x 500 Hz, 8.2 with the
+    # The EventsExecutor: 1.9 CPU-s for 10 s of 7 topics x 500 Hz, 7.0 with the
     # SingleThreadedExecutor (its wait set is rebuilt in Python for every message);
-    # on two cores that is half a core more for the realtime loop beside a bag.
-    executor = make_executor('events')
+    # on two cores that is half a core more for the realtime loop beside a bag
+    # (scripts/bench.sh recorder measures both; HEXAPOD_EXECUTOR chooses).
+    try:
+        executor = make_executor(os.environ.get('HEXAPOD_EXECUTOR', 'events'))
+    except ValueError as exc:
+        print(f'recorder_node: error: HEXAPOD_EXECUTOR: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     try:
         node = RecorderNode()
         executor.add_node(node)

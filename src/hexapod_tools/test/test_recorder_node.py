@@ -173,6 +173,17 @@ def test_bad_types_parameter(tmp_path, ros_env):
     assert not (tmp_path / 'bag').exists()
 
 
+def test_bad_executor_refused(tmp_path, ros_env):
+    env = _recorder_env(ros_env)
+    env['HEXAPOD_EXECUTOR'] = 'multi'
+    proc = subprocess.run([sys.executable, '-m', 'hexapod_tools.recorder_node', '--ros-args',
+                           '-p', f'bag_path:={tmp_path / "bag"}'], env=env, capture_output=True,
+                          text=True, timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    assert "HEXAPOD_EXECUTOR: executor 'multi': must be events or single" in proc.stderr
+    assert not (tmp_path / 'bag').exists()
+
+
 @pytest.mark.parametrize('bad, needle', [
     ("['/hexapod/not_recorded:1']", 'names topics not recorded'),
     ("['/hexapod/leg_state']", 'expected "/topic:count"'),
