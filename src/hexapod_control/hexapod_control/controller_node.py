@@ -77,9 +77,10 @@ Parameters (``ros2 param describe /controller_node <name>`` gives units and rang
 ``scenario_variant``, ``watchdog_periods``, ``geometry.*`` (read-only); ``mode``
 (ncfs | ncfo | pid), ``switch_blend_s`` and the gains ``ncfs.*``, ``ncfo.*``, ``pid.*``
 (dynamic, validated as a whole by the params dataclasses, applied between steps);
-``hydraulics.*``, ``estimators.*`` (read-only); ``lockstep.expected_subscribers`` and
-``realtime.expected_subscribers`` (read-only, :func:`hexapod_ros.gate.gate_from_parameters`:
-realtime announces on ``/hexapod/controller/ready`` once DDS matched those readers).
+``hydraulics.*``, ``estimators.*`` (read-only); ``lockstep.expected_subscribers``,
+``realtime.expected_subscribers`` and ``realtime.expected_publishers`` (read-only,
+:func:`hexapod_ros.gate.gate_from_parameters`: realtime announces on
+``/hexapod/controller/ready`` once DDS matched those readers and writers).
 The defaults of the controller sections come from ``controllers_file``, or, when
 ``scenario_file`` is set, from the scenario's ``controllers`` variants exactly as
 ``hexapod_control.simulate`` builds them (so a lockstep graph reproduces the offline

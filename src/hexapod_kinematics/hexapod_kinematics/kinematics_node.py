@@ -10,9 +10,10 @@ throttled error and the last valid reference is held; FK failures are counted an
 logged, and no pose is published for them. Counters go to ``/diagnostics``.
 
 Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic),
-``fk.tol_m``, ``fk.max_iter``, ``publish_pose_estimate``, ``lockstep.expected_subscribers``
-and ``realtime.expected_subscribers`` (read-only, :func:`hexapod_ros.gate.gate_from_parameters`:
-realtime announces on ``/hexapod/kinematics/ready`` once DDS matched those readers).
+``fk.tol_m``, ``fk.max_iter``, ``publish_pose_estimate``, ``lockstep.expected_subscribers``,
+``realtime.expected_subscribers`` and ``realtime.expected_publishers`` (read-only,
+:func:`hexapod_ros.gate.gate_from_parameters`: realtime announces on
+``/hexapod/kinematics/ready`` once DDS matched those readers and writers).
 """
 from __future__ import annotations
 
