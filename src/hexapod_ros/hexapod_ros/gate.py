@@ -45,7 +45,8 @@ def parse_counts(items) -> dict[str, int]:
 
 
 class MatchGate:
-    """Queues the publications of the publishers it made until all are matched.
+    """Queues the publications of the publishers it made until all are matched (lockstep),
+    or only announces once they are (realtime, ``hold=False``).
 
     Parameters
     ----------
@@ -60,12 +61,14 @@ class MatchGate:
     hold : bool
         Queue publications while closed (lockstep); False: publish them at once.
     announce_topic : str, optional
-        Publish the node's name there (std_msgs/String, latched) when the gate opens
+        Publish ``announce_data`` there (std_msgs/String, latched) when the gate opens
         (at once if nothing is expected).
+    announce_data : str, optional
+        What to announce; default the node's fully qualified name.
     """
 
     def __init__(self, node, expected: dict[str, int], on_open=None, *, hold: bool = True,
-                 announce_topic: str | None = None,
+                 announce_topic: str | None = None, announce_data: str | None = None,
                  expected_publishers: dict[str, int] | None = None):
         self._node = node
         self._expected = dict(expected)
@@ -75,6 +78,8 @@ class MatchGate:
         self._queue: list[tuple[object, object]] = []
         self._on_open = on_open
         self._hold = hold
+        self._announce_data = (node.get_fully_qualified_name() if announce_data is None
+                               else announce_data)
         self._announce = (node.create_publisher(String, announce_topic, LATCHED_QOS)
                           if announce_topic else None)
         self.is_open = not any(self._expected.values()) and not any(self._expected_pubs.values())
@@ -90,9 +95,10 @@ class MatchGate:
         self._pubs.append((pub, self._expected.get(topic, 0)))
         return GatedPublisher(self, pub)
 
-    def create_subscription(self, msg_type, topic: str, callback, qos):
-        """A plain subscription, counted in the gate's ``expected_publishers``."""
-        sub = self._node.create_subscription(msg_type, topic, callback, qos)
+    def create_subscription(self, msg_type, topic: str, callback, qos, **kwargs):
+        """A plain subscription (``kwargs`` go to ``Node.create_subscription``), counted in
+        the gate's ``expected_publishers``."""
+        sub = self._node.create_subscription(msg_type, topic, callback, qos, **kwargs)
         self._subs.append((sub, self._expected_pubs.get(topic, 0)))
         return sub
 
@@ -130,7 +136,7 @@ class MatchGate:
 
     def _announce_open(self) -> None:
         if self._announce is not None:
-            self._announce.publish(String(data=self._node.get_fully_qualified_name()))
+            self._announce.publish(String(data=self._announce_data))
             self._node.get_logger().info(f'ready: announced on {self._announce.topic_name}')
 
     def publish(self, pub, msg) -> None:

@@ -64,11 +64,8 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.signals import SignalHandlerOptions
-from rclpy.clock import Clock, ClockType
-from std_msgs.msg import String
 
-from hexapod_ros.gate import parse_counts
-from hexapod_ros.qos import LATCHED_QOS
+from hexapod_ros.gate import MatchGate, parse_counts
 from hexapod_ros.spin import freeze_startup_objects, make_executor
 from hexapod_ros.topics import RECORDER_READY
 
@@ -168,8 +165,13 @@ class RecorderNode(Node):
         self.bag = BagWriter(pathlib.Path(path), typestore=store)
         self.bag_path = self.bag.path
         self._types = dict(zip(topics, types))
-        self._subs = []
         try:
+            # the announcement: the reader's side of each realtime pair (hexapod_ros.gate)
+            self._gate = MatchGate(
+                self, {}, on_open=lambda: self.get_logger().info(
+                    f'ready: every expected writer matched ({RECORDER_READY})'),
+                hold=False, announce_topic=RECORDER_READY, announce_data=str(self.bag_path),
+                expected_publishers=ready_counts)
             for topic, cls in zip(topics, classes):
                 qos = QoSProfile(
                     history=HistoryPolicy.KEEP_LAST, depth=depth,
@@ -177,37 +179,12 @@ class RecorderNode(Node):
                                  else ReliabilityPolicy.RELIABLE),
                     durability=(DurabilityPolicy.TRANSIENT_LOCAL if topic in latched
                                 else DurabilityPolicy.VOLATILE))
-                self._subs.append(self.create_subscription(
-                    cls, topic, self._make_callback(topic, qos), qos, raw=True))
+                self._gate.create_subscription(cls, topic, self._make_callback(topic, qos), qos,
+                                               raw=True)
         except BaseException:
             self.bag.close()   # leave a valid (empty) bag behind, not a half-written one
             raise
         self.get_logger().info(f'recording {len(topics)} topics into {self.bag_path} (MCAP)')
-        self._ready_counts = [(sub, n) for sub in self._subs
-                              for topic, n in ready_counts.items() if sub.topic_name == topic]
-        self._ready_pub = self.create_publisher(String, RECORDER_READY, LATCHED_QOS)
-        self._ready_timer = self.create_timer(0.02, self._check_ready,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._check_ready()
-
-    def waiting_for(self) -> list[str]:
-        """The ``ready_publishers`` entries not matched yet, as "topic (matched/expected)"."""
-        return [f'{s.topic_name} ({s.get_publisher_count()}/{n})'
-                for s, n in self._ready_counts if s.get_publisher_count() < n]
-
-    def _check_ready(self) -> None:
-        if self._ready_timer is None:
-            return
-        waiting = self.waiting_for()
-        if waiting:
-            self.get_logger().info(f'not ready, waiting for writers on: {", ".join(waiting)}',
-                                   throttle_duration_sec=5.0)
-            return
-        self._ready_timer.cancel()
-        self.destroy_timer(self._ready_timer)
-        self._ready_timer = None
-        self._ready_pub.publish(String(data=str(self.bag_path)))
-        self.get_logger().info(f'ready: every expected writer matched ({RECORDER_READY})')
 
     def _make_callback(self, topic: str, sub_qos: QoSProfile):
         clock = self.get_clock()
