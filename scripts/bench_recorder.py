@@ -64,7 +64,6 @@ def _cpu_s(pid: int) -> float:
 
 def run_once(executor: str, seconds: float, domain: int, tmp: pathlib.Path) -> dict:
     from hexapod_ros.dds import PROFILE_FILE, localhost_env
-    from hexapod_tools.report import read_bag  # noqa: F401  (fail early if not installed)
 
     env = localhost_env(os.environ, ROOT / 'config' / PROFILE_FILE)
     env.update(ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1', HEXAPOD_EXECUTOR=executor)

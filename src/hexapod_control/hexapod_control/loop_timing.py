@@ -206,10 +206,10 @@ class CommandDelayEstimator:
         self.sample_to_publish_s = statistics.median(self._publish)
         self.measured_s = statistics.median(self._measured) if self._measured else math.nan
         if 2 * len(self._measured) >= self.window:
-            self.estimate_s, self.source = min(self.measured_s, 0.999 * self.period_s), 'plant'
+            delay_s, self.source = self.measured_s, 'plant'
         else:
-            self.estimate_s = min(self.sample_to_publish_s + self.inbound_s, 0.999 * self.period_s)
-            self.source = 'own clock'
+            delay_s, self.source = self.sample_to_publish_s + self.inbound_s, 'own clock'
+        self.estimate_s = min(delay_s, 0.999 * self.period_s)
         self._receive.clear()
         self._publish.clear()
         self._measured.clear()
