@@ -48,6 +48,13 @@ def spin_until(ex, cond, timeout_s: float, what: str, step_s: float = 0.01) -> N
     raise AssertionError(f'timed out waiting for {what}')
 
 
+def spin_for(ex, seconds: float, until=None, step_s: float = 0.01) -> None:
+    """Spin ``ex`` for ``seconds``, or less once ``until()`` is true (no error either way)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not (until is not None and until()):
+        ex.spin_once(timeout_sec=step_s)
+
+
 STEP_TOPICS = ['/hexapod/setpoint', '/hexapod/leg_reference', '/hexapod/leg_state',
                '/hexapod/plant/truth', '/hexapod/valve_command', '/hexapod/controller/status']
 

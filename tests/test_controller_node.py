@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, spin_until, start_process, stop_process
+from hexapod_testing import REPO, spin_for, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -97,9 +97,7 @@ class _Harness:
         spin_until(self.ex, cond, timeout_s, what, 0.01)
 
     def spin_for(self, seconds):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.005)
+        spin_for(self.ex, seconds, step_s=0.005)
 
     def set_param(self, name, value):
         from rclpy.parameter import Parameter

@@ -5,6 +5,8 @@ import time
 
 import pytest
 
+from hexapod_testing import spin_for
+
 pytestmark = pytest.mark.dds
 
 
@@ -85,22 +87,17 @@ def test_realtime_gate_holds_nothing_and_announces_once_matched(rclpy_context, s
     ready, got = [], []
     peer.create_subscription(String, ready_t, lambda m: ready.append(m.data), LATCHED_QOS)
 
-    def spin(seconds, until=lambda: False):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and not until():
-            ex.spin_once(timeout_sec=0.02)
-
     if side != 'none':
-        spin(1.0)
+        spin_for(ex, 1.0)
         assert ready == [] and gate.waiting_for() == [
             f'{out_t} (0/1)' if side == 'writer' else f'{in_t} (0/1 publishers)']
     sub = peer.create_subscription(Int32, out_t, lambda m: got.append(m.data), VOLATILE_STEP_QOS)
     in_pub = peer.create_publisher(Int32, in_t, VOLATILE_STEP_QOS)
-    spin(20, lambda: ready and pub.get_subscription_count() and sub.get_publisher_count())
-    spin(0.5)
+    spin_for(ex, 20, lambda: ready and pub.get_subscription_count() and sub.get_publisher_count())
+    spin_for(ex, 0.5)
     assert ready == ['/rt_gate'] and gate.is_open and gate.waiting_for() == []
     pub.publish(Int32(data=1))
-    spin(10, lambda: 1 in got)
+    spin_for(ex, 10, lambda: 1 in got)
     assert in_pub.get_subscription_count() == 1
     ex.shutdown()
     gate_node.destroy_node()

@@ -21,7 +21,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, spin_until
+from hexapod_testing import REPO, spin_for, spin_until
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -62,9 +62,7 @@ class _Listener:
                                       lambda m: self.cmds.append((time.monotonic(), m)), VOLATILE_STEP_QOS)
 
     def spin_for(self, seconds: float):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
+        spin_for(self.ex, seconds)
 
     def spin_until(self, cond, timeout_s: float, what: str):
         spin_until(self.ex, cond, timeout_s, what, 0.01)

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import installed_executable, spin_until, start_process, stop_process
+from hexapod_testing import installed_executable, spin_for, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -39,9 +39,7 @@ class _Rig:
         spin_until(self.ex, cond, timeout_s, what, 0.01)
 
     def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
+        spin_for(self.ex, seconds)
 
     def counters(self) -> dict:
         for arr in reversed(self.diags):
