@@ -60,11 +60,16 @@ def leg_kinematics(A, B, X, Xd, q, qd, J, qdd_bias):
     (row i: ``[l_i / q_i, (Q^T (r_i x l_i)) / q_i]``) and ``qdd_bias`` (6,) m/s^2, the
     leg accelerations at ``X'' = 0`` (so ``q'' = J X'' + qdd_bias``).
     """
-    ca, sa = math.cos(X[3]), math.sin(X[3])
-    cb, sb = math.cos(X[4]), math.sin(X[4])
-    cc, sc = math.cos(X[5]), math.sin(X[5])
-    R = np.empty((3, 3))
-    rotation(X[3], X[4], X[5], R)
+    _leg_rows(A, B, X, Xd, math.cos(X[3]), math.sin(X[3]), math.cos(X[4]), math.sin(X[4]), math.cos(X[5]),
+              math.sin(X[5]), q, qd, J, qdd_bias)
+
+
+@njit
+def _leg_rows(A, B, X, Xd, ca, sa, cb, sb, cc, sc, q, qd, J, qdd_bias):
+    """:func:`leg_kinematics` with the pose angles' cosines and sines given."""
+    r00, r01, r02 = cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa
+    r10, r11, r12 = sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa
+    r20, r21, r22 = -sb, cb * sa, cb * ca
     ad, bd, cd = Xd[3], Xd[4], Xd[5]
     # body angular velocity w_b = Q_b psi' and its derivative at psi'' = 0
     wbx = ad - sb * cd
@@ -73,19 +78,19 @@ def leg_kinematics(A, B, X, Xd, q, qd, J, qdd_bias):
     wdx = -cb * bd * cd
     wdy = -sa * ad * bd + (ca * cb * ad - sa * sb * bd) * cd
     wdz = -ca * ad * bd + (-sa * cb * ad - ca * sb * bd) * cd
-    w0 = R[0, 0] * wbx + R[0, 1] * wby + R[0, 2] * wbz
-    w1 = R[1, 0] * wbx + R[1, 1] * wby + R[1, 2] * wbz
-    w2 = R[2, 0] * wbx + R[2, 1] * wby + R[2, 2] * wbz
-    a0 = R[0, 0] * wdx + R[0, 1] * wdy + R[0, 2] * wdz
-    a1 = R[1, 0] * wdx + R[1, 1] * wdy + R[1, 2] * wdz
-    a2 = R[2, 0] * wdx + R[2, 1] * wdy + R[2, 2] * wdz
+    w0 = r00 * wbx + r01 * wby + r02 * wbz
+    w1 = r10 * wbx + r11 * wby + r12 * wbz
+    w2 = r20 * wbx + r21 * wby + r22 * wbz
+    a0 = r00 * wdx + r01 * wdy + r02 * wdz
+    a1 = r10 * wdx + r11 * wdy + r12 * wdz
+    a2 = r20 * wdx + r21 * wdy + r22 * wdz
     # columns of Q: Q1 = Rz Ry e_x = [cc cb, sc cb, -sb], Q2 = Rz e_y = [-sc, cc, 0], Q3 = e_z
     u0, u1 = cc * cb, sc * cb
     for i in range(6):
         bx, by, bz = B[i, 0], B[i, 1], B[i, 2]
-        rx = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
-        ry = R[1, 0] * bx + R[1, 1] * by + R[1, 2] * bz
-        rz = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
+        rx = r00 * bx + r01 * by + r02 * bz
+        ry = r10 * bx + r11 * by + r12 * bz
+        rz = r20 * bx + r21 * by + r22 * bz
         lx = X[0] + rx - A[i, 0]
         ly = X[1] + ry - A[i, 1]
         lz = X[2] + rz - A[i, 2]
@@ -117,9 +122,13 @@ def leg_kinematics(A, B, X, Xd, q, qd, J, qdd_bias):
 @njit
 def mass_matrix(mass_kg, inertia_diag, X, M):
     """Fill ``M`` (6, 6) with ``blockdiag(m I3, Q_b^T diag(I) Q_b)`` (kg, kg m^2)."""
+    _mass_rows(mass_kg, inertia_diag, math.cos(X[3]), math.sin(X[3]), math.cos(X[4]), math.sin(X[4]), M)
+
+
+@njit
+def _mass_rows(mass_kg, inertia_diag, ca, sa, cb, sb, M):
+    """:func:`mass_matrix` with the cosines and sines of psi_x, psi_y given."""
     I1, I2, I3 = inertia_diag[0], inertia_diag[1], inertia_diag[2]
-    ca, sa = math.cos(X[3]), math.sin(X[3])
-    cb, sb = math.cos(X[4]), math.sin(X[4])
     for i in range(6):
         for j in range(6):
             M[i, j] = 0.0
@@ -135,9 +144,14 @@ def mass_matrix(mass_kg, inertia_diag, X, M):
 def bias_force(mass_kg, gravity_m_s2, inertia_diag, X, Xd, out):
     """Fill ``out`` (6,) with ``V(X, X') X' + G`` (N, N m), the Newton-Euler form
     ``[0, 0, m g, Q_b^T (I w_b' + w_b x I w_b)]`` with ``w_b'`` at ``X'' = 0``."""
+    _bias_rows(mass_kg, gravity_m_s2, inertia_diag, math.cos(X[3]), math.sin(X[3]), math.cos(X[4]),
+               math.sin(X[4]), Xd, out)
+
+
+@njit
+def _bias_rows(mass_kg, gravity_m_s2, inertia_diag, ca, sa, cb, sb, Xd, out):
+    """:func:`bias_force` with the cosines and sines of psi_x, psi_y given."""
     I1, I2, I3 = inertia_diag[0], inertia_diag[1], inertia_diag[2]
-    ca, sa = math.cos(X[3]), math.sin(X[3])
-    cb, sb = math.cos(X[4]), math.sin(X[4])
     ad, bd, cd = Xd[3], Xd[4], Xd[5]
     wbx = ad - sb * cd
     wby = ca * bd + sa * cb * cd
@@ -154,6 +168,17 @@ def bias_force(mass_kg, gravity_m_s2, inertia_diag, X, Xd, out):
     out[3] = tx
     out[4] = ca * ty - sa * tz
     out[5] = -sb * tx + sa * cb * ty + ca * cb * tz
+
+
+@njit
+def platform_terms(A, B, mass_kg, gravity_m_s2, inertia_diag, X, Xd, q, qd, J, qdd_bias, M, bias):
+    """:func:`leg_kinematics`, :func:`mass_matrix` and :func:`bias_force` at one (X, X') in one
+    call (the trigonometry shared): fills ``q``, ``qd``, ``J``, ``qdd_bias``, ``M``, ``bias``."""
+    ca, sa = math.cos(X[3]), math.sin(X[3])
+    cb, sb = math.cos(X[4]), math.sin(X[4])
+    _leg_rows(A, B, X, Xd, ca, sa, cb, sb, math.cos(X[5]), math.sin(X[5]), q, qd, J, qdd_bias)
+    _mass_rows(mass_kg, inertia_diag, ca, sa, cb, sb, M)
+    _bias_rows(mass_kg, gravity_m_s2, inertia_diag, ca, sa, cb, sb, Xd, bias)
 
 
 @njit
@@ -186,3 +211,382 @@ def cholesky_solve(M, b, x):
             s -= M[k, i] * x[k]
         x[i] = s / M[i, i]
     return True
+
+
+@njit
+def leg_vectors(A, B, X, L):
+    """Fill ``L`` (6, 3) with the leg vectors ``l_i = p + R b_i - a_i`` (m), frame {B}."""
+    R = np.empty((3, 3))
+    rotation(X[3], X[4], X[5], R)
+    for i in range(6):
+        for k in range(3):
+            L[i, k] = X[k] + R[k, 0] * B[i, 0] + R[k, 1] * B[i, 1] + R[k, 2] * B[i, 2] - A[i, k]
+
+
+# ---------------------------------------------------------------- Taylor mode, order 3
+# A series f(t0 + h) = sum_k f_k h^k is held as its normalized coefficients
+# f_k = f^(k)(t0) / k!, k = 0..3, in a (4,) array; products are Cauchy products.
+
+#: Highest derivative order the series kernels propagate.
+SERIES_ORDER = 3
+
+
+@njit
+def _series_mul(a, b, out):
+    # (ab)_k = sum_j a_j b_{k-j}, truncated at order 3
+    for k in range(4):
+        s = 0.0
+        for j in range(k + 1):
+            s += a[j] * b[k - j]
+        out[k] = s
+
+
+@njit
+def _series_sin_cos(a, s, c):
+    # s = sin(a), c = cos(a) from s' = a' c, c' = -a' s:
+    # s_k = (1/k) sum_{j=1..k} j a_j c_{k-j},  c_k = -(1/k) sum_{j=1..k} j a_j s_{k-j}
+    s[0] = math.sin(a[0])
+    c[0] = math.cos(a[0])
+    for k in range(1, 4):
+        ss = 0.0
+        cs = 0.0
+        for j in range(1, k + 1):
+            ss += j * a[j] * c[k - j]
+            cs += j * a[j] * s[k - j]
+        s[k] = ss / k
+        c[k] = -cs / k
+
+
+@njit
+def rotation_series(psi_c, R_c):
+    """Series coefficients of ``R = Rz Ry Rx``.
+
+    Parameters
+    ----------
+    psi_c : ndarray, shape (4, 3)
+        ``psi_c[k] = psi^(k)(t0) / k!`` for ``[psi_x, psi_y, psi_z]`` (rad/s^k).
+    R_c : ndarray, shape (4, 3, 3)
+        Filled with ``R^(k)(t0) / k!`` (1/s^k).
+    """
+    a = np.empty(4)
+    sx, cx = np.empty(4), np.empty(4)
+    sy, cy = np.empty(4), np.empty(4)
+    sz, cz = np.empty(4), np.empty(4)
+    for k in range(4):
+        a[k] = psi_c[k, 0]
+    _series_sin_cos(a, sx, cx)
+    for k in range(4):
+        a[k] = psi_c[k, 1]
+    _series_sin_cos(a, sy, cy)
+    for k in range(4):
+        a[k] = psi_c[k, 2]
+    _series_sin_cos(a, sz, cz)
+    czsy, szsy = np.empty(4), np.empty(4)
+    _series_mul(cz, sy, czsy)
+    _series_mul(sz, sy, szsy)
+    t1, t2 = np.empty(4), np.empty(4)
+    _series_mul(cz, cy, t1)
+    R_c[:, 0, 0] = t1
+    _series_mul(czsy, sx, t1)
+    _series_mul(sz, cx, t2)
+    R_c[:, 0, 1] = t1 - t2
+    _series_mul(czsy, cx, t1)
+    _series_mul(sz, sx, t2)
+    R_c[:, 0, 2] = t1 + t2
+    _series_mul(sz, cy, t1)
+    R_c[:, 1, 0] = t1
+    _series_mul(szsy, sx, t1)
+    _series_mul(cz, cx, t2)
+    R_c[:, 1, 1] = t1 + t2
+    _series_mul(szsy, cx, t1)
+    _series_mul(cz, sx, t2)
+    R_c[:, 1, 2] = t1 - t2
+    R_c[:, 2, 0] = -sy
+    _series_mul(cy, sx, t1)
+    R_c[:, 2, 1] = t1
+    _series_mul(cy, cx, t1)
+    R_c[:, 2, 2] = t1
+
+
+@njit
+def leg_series(A, B, X_c, q_c):
+    """Normalized Taylor coefficients of the leg lengths, exact to order 3.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (6, 3)
+        Base joints in {B}, platform joints in {P} (m).
+    X_c : ndarray, shape (4, 6)
+        ``X_c[k] = X^(k)(t0) / k!`` (m or rad, per s^k).
+    q_c : ndarray, shape (4, 6)
+        Filled with ``q^(k)(t0) / k!`` (m/s^k), one column per leg. Coefficient ``k``
+        depends only on ``X_c[:k + 1]``.
+    """
+    psi_c = np.empty((4, 3))
+    for k in range(4):
+        for j in range(3):
+            psi_c[k, j] = X_c[k, 3 + j]
+    R_c = np.empty((4, 3, 3))
+    rotation_series(psi_c, R_c)
+    l = np.empty((4, 3))
+    for i in range(6):
+        # l_i = p + R b_i - a_i as a series
+        for k in range(4):
+            for x in range(3):
+                l[k, x] = R_c[k, x, 0] * B[i, 0] + R_c[k, x, 1] * B[i, 1] + R_c[k, x, 2] * B[i, 2] + X_c[k, x]
+        for x in range(3):
+            l[0, x] -= A[i, x]
+        # d = l . l (self-convolution); q = sqrt(d): q_0 = sqrt(d_0),
+        # q_k = (d_k - sum_{j=1..k-1} q_j q_{k-j}) / (2 q_0)
+        q0 = 0.0
+        for x in range(3):
+            q0 += l[0, x] * l[0, x]
+        q0 = math.sqrt(q0)
+        q_c[0, i] = q0
+        h = 0.5 / q0
+        for k in range(1, 4):
+            d = 0.0
+            for j in range(k + 1):
+                d += l[j, 0] * l[k - j, 0] + l[j, 1] * l[k - j, 1] + l[j, 2] * l[k - j, 2]
+            for j in range(1, k):
+                d -= q_c[j, i] * q_c[k - j, i]
+            q_c[k, i] = d * h
+
+
+@njit
+def leg_derivatives(A, B, X, Xd, Xdd, Xddd, q, qd, qdd, qddd):
+    """Leg lengths and their first three time derivatives (via :func:`leg_series`).
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (6, 3)
+        Base and platform joints (m).
+    X, Xd, Xdd, Xddd : ndarray, shape (6,)
+        Pose (m, rad) and its time derivatives (per s, s^2, s^3; Euler-angle rates).
+    q, qd, qdd, qddd : ndarray, shape (6,)
+        Filled with the leg lengths (m) and their derivatives (m/s, m/s^2, m/s^3).
+    """
+    X_c = np.empty((4, 6))
+    for j in range(6):
+        X_c[0, j] = X[j]
+        X_c[1, j] = Xd[j]
+        X_c[2, j] = 0.5 * Xdd[j]
+        X_c[3, j] = Xddd[j] / 6.0
+    q_c = np.empty((4, 6))
+    leg_series(A, B, X_c, q_c)
+    for i in range(6):
+        q[i] = q_c[0, i]
+        qd[i] = q_c[1, i]
+        qdd[i] = 2.0 * q_c[2, i]
+        qddd[i] = 6.0 * q_c[3, i]
+
+
+# ---------------------------------------------------------------- forward kinematics
+
+#: Status codes of :func:`forward_kinematics` (messages: ``kinematics._fk_message``).
+FK_CONVERGED = 0
+FK_LEFT_REGION = 1       # iterate outside the plausible pose region
+FK_MAX_ITER = 3          # no convergence within max_iter
+FK_SINGULAR = 4          # exact zero pivot
+FK_NEAR_SINGULAR = 5     # pivot ratio below FK_PIVOT_RATIO_MIN
+FK_Q_NONFINITE = 6
+FK_Q_RANGE = 7           # some q_i outside (qmin, qmax]
+FK_GUESS_NONFINITE = 8
+
+# Reciprocal LU pivot ratio (min |u_kk| / max |u_kk|, roughly 1/cond(J)) below which J is
+# treated as singular: beyond cond ~1e7 double-precision leg lengths (~1e-16 relative)
+# no longer pin the pose to the 1e-9 the solver promises.
+FK_PIVOT_RATIO_MIN = 1e-7
+# Plausible pose region; bounding the iterate keeps every residual finite.
+FK_PSI_Y_MAX = math.radians(89.0)   # ~1 deg short of gimbal lock
+FK_XY_MAX_M = 100.0
+
+
+@njit
+def lu_factor(M, piv):
+    """LU factorization with partial pivoting, in place: ``P M = L U``.
+
+    Parameters
+    ----------
+    M : ndarray, shape (n, n)
+        Overwritten by ``U`` (upper triangle) and the unit lower ``L`` (below).
+    piv : ndarray of int64, shape (n,)
+        Filled: row ``k`` was swapped with row ``piv[k]`` at step ``k``.
+
+    Returns
+    -------
+    float
+        Pivot ratio ``min |u_kk| / max |u_kk|`` (1 is perfect); 0.0 at an exact zero
+        pivot (the factorization stops there). NaN if ``M`` holds NaN.
+    """
+    n = M.shape[0]
+    for k in range(n):
+        p = k
+        amax = abs(M[k, k])
+        for i in range(k + 1, n):
+            a = abs(M[i, k])
+            if a > amax:
+                amax = a
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                t = M[k, j]
+                M[k, j] = M[p, j]
+                M[p, j] = t
+        if amax == 0.0:
+            return 0.0
+        inv = 1.0 / M[k, k]
+        for i in range(k + 1, n):
+            f = M[i, k] * inv
+            M[i, k] = f
+            for j in range(k + 1, n):
+                M[i, j] -= f * M[k, j]
+    dmin = abs(M[0, 0])
+    dmax = dmin
+    for k in range(1, n):
+        d = abs(M[k, k])
+        dmin = min(dmin, d)
+        dmax = max(dmax, d)
+    return dmin / dmax
+
+
+@njit
+def lu_solve(LU, piv, b, x):
+    """Solve ``M x = b`` with the factorization of :func:`lu_factor`; fills ``x`` (n,)."""
+    n = LU.shape[0]
+    for i in range(n):
+        x[i] = b[i]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            t = x[k]
+            x[k] = x[p]
+            x[p] = t
+    for i in range(n):
+        s = x[i]
+        for k in range(i):
+            s -= LU[i, k] * x[k]
+        x[i] = s
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= LU[i, k] * x[k]
+        x[i] = s / LU[i, i]
+
+
+@njit
+def _in_pose_region(X):
+    return (X[2] > 0.0 and -FK_PSI_Y_MAX < X[4] < FK_PSI_Y_MAX and -math.pi < X[3] < math.pi
+            and -2.0 * math.pi < X[5] < 2.0 * math.pi
+            and -FK_XY_MAX_M < X[0] < FK_XY_MAX_M and -FK_XY_MAX_M < X[1] < FK_XY_MAX_M)
+
+
+@njit
+def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
+    """Pose from leg lengths by Newton-Raphson from a warm start.
+
+    Each step solves ``J(X) dX = IK(X) - q`` (:func:`leg_kinematics`' ``J``, LU with
+    partial pivoting) and sets ``X <- X - dX``. Converged when ``max_i |IK_i(X) - q_i|
+    <= tol`` at the current iterate and the pivot ratio of ``J`` factored there (or at
+    the last step) is at least :data:`FK_PIVOT_RATIO_MIN`.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (6, 3)
+        Base and platform joints (m).
+    q : ndarray, shape (6,)
+        Leg lengths (m); each must lie in ``(q_min, q_max]``.
+    X_guess : ndarray, shape (6,)
+        Warm start (m, rad).
+    q_min, q_max : float
+        Plausible leg-length range (m).
+    tol : float
+        Residual tolerance on the leg lengths (m), > 0.
+    max_iter : int
+        Maximum Newton steps.
+    X : ndarray, shape (6,)
+        Filled with the last iterate (the solution on success); NaN for non-finite
+        input, ``X_guess`` for leg lengths out of range.
+
+    Returns
+    -------
+    status : int
+        ``FK_CONVERGED`` or a failure code (``FK_*``). A failure right after a
+        near-singular factorization reports ``FK_NEAR_SINGULAR``, its root cause.
+    iterations : int
+        Newton steps taken.
+    residual_m : float
+        ``max |IK(X) - q|`` at the returned ``X`` (m); inf if not evaluated there.
+    """
+    for i in range(6):
+        if not math.isfinite(q[i]):
+            X[:] = np.nan
+            return FK_Q_NONFINITE, 0, np.inf
+    for i in range(6):
+        if not q_min < q[i] <= q_max:
+            X[:] = X_guess
+            return FK_Q_RANGE, 0, np.inf
+    for j in range(6):
+        if not math.isfinite(X_guess[j]):
+            X[:] = np.nan
+            return FK_GUESS_NONFINITE, 0, np.inf
+    X[:] = X_guess
+    L = np.empty(6)
+    e = np.empty(6)
+    dX = np.empty(6)
+    J = np.empty((6, 6))
+    piv = np.empty(6, dtype=np.int64)
+    Xd0 = np.zeros(6)           # leg_kinematics at rest: only q and J are used
+    qd = np.empty(6)
+    qdd = np.empty(6)
+    factored = False
+    ratio = 1.0                 # pivot ratio of the last factorization
+    it = 0
+    while True:
+        if not _in_pose_region(X):
+            if factored and not ratio >= FK_PIVOT_RATIO_MIN:
+                return FK_NEAR_SINGULAR, it, np.inf
+            return FK_LEFT_REGION, it, np.inf
+        leg_lengths(A, B, X, L)
+        res = 0.0
+        for i in range(6):
+            e[i] = L[i] - q[i]
+            res = max(res, abs(e[i]))
+        if res <= tol:
+            if not factored:
+                # An exact guess: the conditioning is still checked at the solution.
+                leg_kinematics(A, B, X, Xd0, L, qd, J, qdd)
+                ratio = lu_factor(J, piv)
+            if not ratio >= FK_PIVOT_RATIO_MIN:
+                return FK_NEAR_SINGULAR, it, res
+            return FK_CONVERGED, it, res
+        if it >= max_iter:
+            if factored and not ratio >= FK_PIVOT_RATIO_MIN:
+                return FK_NEAR_SINGULAR, it, res
+            return FK_MAX_ITER, it, res
+        leg_kinematics(A, B, X, Xd0, L, qd, J, qdd)
+        ratio = lu_factor(J, piv)
+        factored = True
+        if ratio == 0.0:
+            return FK_SINGULAR, it, res
+        lu_solve(J, piv, e, dX)
+        for j in range(6):
+            X[j] -= dX[j]
+        it += 1
+
+
+# ---------------------------------------------------------------- rigid body
+
+
+@njit
+def inverse_dynamics(mass_kg, gravity_m_s2, inertia_diag, X, Xd, Xdd, out):
+    """Fill ``out`` (6,) with ``M(X) X'' + V(X, X') X' + G`` (N, N m)."""
+    M = np.empty((6, 6))
+    mass_matrix(mass_kg, inertia_diag, X, M)
+    bias_force(mass_kg, gravity_m_s2, inertia_diag, X, Xd, out)
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += M[i, j] * Xdd[j]
+        out[i] += s

@@ -1,4 +1,4 @@
-"""Hydraulic plant of the Pi & Wang (2011) 6-DOF Stewart platform (pure numpy, no rclpy).
+"""Hydraulic plant of the Pi & Wang (2011) 6-DOF Stewart platform (compiled kernels, no rclpy).
 
 Public API::
 
@@ -13,8 +13,8 @@ Profiles and disturbance scenarios live in ``config/plant.yaml``.
 from .params import PlantParams, SensorParams, load_profile, params_from_dict, load_config, default_config_path
 from .disturbance import Disturbance, DisturbanceSpec, make_disturbance, load_disturbance_spec
 from .plant import HexapodPlant, Measurement, TrueState
-from . import hydraulics
+from . import kernels
 
 __all__ = ["PlantParams", "SensorParams", "load_profile", "params_from_dict", "load_config",
            "default_config_path", "Disturbance", "DisturbanceSpec", "make_disturbance",
-           "load_disturbance_spec", "HexapodPlant", "Measurement", "TrueState", "hydraulics"]
+           "load_disturbance_spec", "HexapodPlant", "Measurement", "TrueState", "kernels"]

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels as _k
+
 G0 = 9.80665
 
 
@@ -63,31 +65,36 @@ class Disturbance:
         self._zero = np.zeros(6)
         self.needs_jacobian = s.kind == "payload_step"
         self._g = g
+        self._w = np.zeros((6, 1))
+        self._ph = np.zeros((6, 1))
+        rand_amp = 0.0
         if s.kind == "random":
             rng = np.random.default_rng(s.seed)
             n = s.n_components
             self._w = 2 * math.pi * rng.uniform(0.0, s.bandwidth_hz, size=(6, n))
             self._ph = rng.uniform(0.0, 2 * math.pi, size=(6, n))
-            self._amp = s.std_n * math.sqrt(2.0 / n)
+            rand_amp = s.std_n * math.sqrt(2.0 / n)
+        self._kind_code = {"none": _k.D_NONE, "paper": _k.D_PAPER, "payload_step": _k.D_PAYLOAD,
+                           "random": _k.D_RANDOM}[s.kind]
+        dprm = np.zeros(_k.N_DPRM)
+        dprm[[_k.DP_ONSET, _k.DP_AMP, _k.DP_OMEGA, _k.DP_MASS, _k.DP_T0, _k.DP_RAMP, _k.DP_G, _k.DP_RAND_AMP]] = (
+            s.onset_s, s.amplitude_n, s.omega_rad_s, s.mass_kg, s.t0_s, s.ramp_s, g, rand_amp)
+        self._dprm = dprm
+
+    def packed(self):
+        """(kind code, parameters, frequencies, phases) for :func:`hexapod_plant.kernels.disturbance_force`."""
+        return self._kind_code, self._dprm, self._w, self._ph
 
     def __call__(self, t: float, J: np.ndarray | None = None) -> np.ndarray:
-        s = self.spec
-        k = self.kind
-        if k == "none":
+        """Per-leg load d (6,) N at time t (s); J (6, 6) the leg Jacobian (needed by payload_step)."""
+        if self._kind_code == _k.D_NONE:
             return self._zero
-        if k == "paper":
-            if t < s.onset_s:
-                return self._zero
-            return np.full(6, s.amplitude_n * math.sin(s.omega_rad_s * t))
-        if k == "payload_step":
-            if t < s.t0_s or s.mass_kg == 0.0:
-                return self._zero
-            frac = 1.0 if s.ramp_s <= 0 else min(1.0, (t - s.t0_s) / s.ramp_s)
-            tau = np.zeros(6)
-            tau[2] = frac * s.mass_kg * self._g
-            return np.linalg.solve(J.T, tau)
-        # random
-        return self._amp * np.sin(self._w * t + self._ph).sum(axis=1)
+        Jm = np.eye(6) if J is None else np.ascontiguousarray(J, dtype=float)
+        if self.needs_jacobian and J is None:
+            raise ValueError("Disturbance: payload_step needs the leg Jacobian J")
+        d = np.empty(6)
+        _k.disturbance_force(float(t), Jm, self._kind_code, self._dprm, self._w, self._ph, d)
+        return d
 
 
 def onset_s(spec: DisturbanceSpec) -> float | None:

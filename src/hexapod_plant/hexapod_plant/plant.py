@@ -1,4 +1,4 @@
-"""Hydraulic 6-DOF Stewart platform plant (Pi & Wang 2011), pure numpy.
+"""Hydraulic 6-DOF Stewart platform plant (Pi & Wang 2011).
 
 Model
 -----
@@ -22,19 +22,9 @@ the rod transmits to the platform (the load-cell reading),
 
 ``J' X'`` being ``q''`` at ``X'' = 0``.  ``d(t)`` is the per-leg external load
 (``tau_r = J^T d``), so the load cell sees ``d`` in full.  Piston weight is neglected
-as in the paper's eq. (2).  Chamber pressures follow eqs. (5)-(11) (see
-:mod:`hexapod_plant.hydraulics`), limited to ``[P_min, P_relief]`` by ideal
-anti-cavitation / relief valves (derivative set to zero at a limit when pointing
-outward, plus a clamp after each RK4 sub-step).
-
-Kinematics and rigid-body terms are evaluated by a fused, allocation-light
-implementation of exactly the DESIGN.md conventions (ZYX Euler angles,
-``R = Rz Ry Rx``, body angular velocity ``w_b = Wb(psi) psi'``,
-``M = diag(m_p I3, Wb^T I_b Wb)``, ``V X' = [0; Wb^T (I_b Wb' psi' + w_b x I_b w_b)]``,
-``G = [0, 0, m_p g, 0, 0, 0]``); the test-suite checks it against
-``hexapod_kinematics`` (inverse_kinematics, leg_jacobian, leg_derivatives,
-PlatformInertia).  Platform mass, principal inertia and g are read from the given
-``inertia`` object's ``mass_matrix`` / ``gravity_vector`` at zero angles.
+as in the paper's eq. (2).  Chamber pressures follow eqs. (5)-(11), limited to
+``[P_min, P_relief]`` by ideal anti-cavitation / relief valves (derivative set to zero
+at a limit when pointing outward, plus a clamp after each RK4 sub-step).
 
 Integration: fixed-step RK4, ``params.substeps`` sub-steps per call of
 ``step(u, dt)``; ``u`` is held (zero-order hold) over the period.  The RK4 is the
@@ -43,26 +33,17 @@ integrating-factor (Lawson) form for the chamber pressures: the diagonal of
 frozen at the start of each sub-step and integrated exactly (``exp(L h)``), the rest
 by classical RK4 (identical to it for L = 0).  Reason: near a source pressure (a
 chamber draining to tank or filling to supply, e.g. at an end stop with the valve
-open) the square-root orifice gives ``L -> -beta k x_v / (2 V sqrt(dP))``, which made
-plain RK4 stall at a spurious fixed point (P2 held at ~0.1-0.35 MPa with a spurious
-stroke rate); the integrating factor removes that stiffness while keeping order 4.
-``L`` is kept where a pressure limit is active at the start of the sub-step (only the
-derivative is zeroed there): zeroing it too left the stiff chamber to plain RK4 in the
-later stages, the cause of the numerical chatter of a stop held with the valve open at
-2 sub-steps (any ``L`` gives a consistent order-4 scheme; it only changes stability).
-4 sub-steps of 0.5 ms at dt = 2 ms: see the convergence test (observed order ~4; at
-n = 4 about 6.5 nm in stroke and 15 Pa in pressure on its 0.3 s run, n = 2 gives
-0.13 um / 290 Pa).
+open) the square-root orifice gives ``L -> -beta k x_v / (2 V sqrt(dP))``, which
+makes plain RK4 stall at a spurious fixed point; the integrating factor removes that
+stiffness while keeping order 4.  ``L`` is kept where a pressure limit is active at
+the start of the sub-step (only the derivative is zeroed there), so the frozen
+orifice slope keeps damping the stiff chamber in the later stages.
 
-Implementation: ``step``, ``plant_rhs``, ``measure`` and ``truth`` run straight-line
-plain-float code generated per plant by :mod:`hexapod_plant.fastrhs` (six legs
-unrolled, constants baked in, 6x6 Cholesky unrolled, the whole period's RK4 in one
-function; about 5x cheaper per evaluation than numpy on these tiny arrays).  The
-valve-independent part of the right-hand side at the end of a period (kinematics,
-leg forces, ``X''``, load-cell forces) is kept and reused as the first stage of the
-next period (FSAL) and for ``measure``/``truth``.  ``_rhs`` / ``_kin`` /
-``_step_ref`` are the numpy reference of exactly the same model and algorithm
-(``diagnostics()`` uses it); the tests check the two against each other.
+Implementation: the model and the integrator are the compiled kernels of
+:mod:`hexapod_plant.kernels` (whole periods per call); this class packs the
+parameters into arrays once, holds the state and the valve-independent part of the
+right-hand side at the end of the last period (reused as the next period's first
+stage and by ``measure``/``truth``), and models the sensors.
 """
 from __future__ import annotations
 
@@ -71,7 +52,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .disturbance import Disturbance, make_disturbance
+from hexapod_kinematics import kernels as _kk
+
+from . import kernels as _k
+from .disturbance import make_disturbance
 from .params import PlantParams
 
 G0 = 9.80665
@@ -132,15 +116,13 @@ class HexapodPlant:
         self.params = p = params if params is not None else PlantParams()
         if not isinstance(p, PlantParams):
             raise ValueError("params must be a PlantParams")
-        self._disturbance = make_disturbance(disturbance)
         self.seed = seed
         self.track_flows = bool(track_flows)
 
-        self._A = np.array(geometry.base_joints_m, dtype=float).reshape(6, 3)
-        self._B = np.array(geometry.platform_joints_m, dtype=float).reshape(6, 3)
+        self._A = np.ascontiguousarray(geometry.base_joints_m, dtype=float).reshape(6, 3)
+        self._B = np.ascontiguousarray(geometry.platform_joints_m, dtype=float).reshape(6, 3)
         self._q0 = np.broadcast_to(np.asarray(geometry.q0_m, dtype=float), (6,)).copy()
         self._Xn = np.array(geometry.neutral_pose, dtype=float)
-        self._r2 = np.einsum("ij,ij->i", self._B, self._B)  # |R b_i|^2 is pose invariant
         # rigid body
         if inertia is None:
             mass, Ib, g = 550.3, np.array([78.5, 108.25, 185.26]), G0
@@ -158,70 +140,32 @@ class HexapodPlant:
         self.platform_mass_kg = mass
         self.platform_inertia = _ro(Ib)
         self.g = g
-        self._Ib = tuple(float(v) for v in Ib)
-
-        # hydraulic constants, (2, 1) columns for the [cap; rod] stacked form
-        A1, A2, L = p.cap_area_m2, p.rod_area_m2, p.stroke_m
-        self._L = L
-        self._sv = np.array([[-1.0], [1.0]])
-        self._Acol = np.array([[A1], [A2]])
-        self._svA = self._sv * self._Acol
-        self._Vc = np.array([[p.cap_dead_volume_m3], [p.rod_dead_volume_m3 + A2 * L]])
-        self._h1 = 0.5 * (p.supply_pressure_pa - p.tank_pressure_pa)
-        self._pc = 0.5 * (p.supply_pressure_pa + p.tank_pressure_pa)
-        self._kq = p.flow_gain
+        self._L = p.stroke_m
         self._ka = p.spool_gain
-        self._kqka = self._kq * self._ka
-        self._sqrt_reg = math.sqrt(p.dp_reg_pa)
-        self._dpreg = p.dp_reg_pa
-        self._idpreg = 1.0 / p.dp_reg_pa
-        self._beta = p.bulk_modulus_pa
-        self._leak = p.leakage_m3_s_pa > 0.0
-        self._pmid = 0.5 * (p.min_pressure_pa + p.relief_pressure_pa)
-        self._phalf = 0.5 * (p.relief_pressure_pa - p.min_pressure_pa)
-        self._hL = 0.5 * L
-        self._mp = p.piston_mass_kg
-        self._ivc = 1.0 / p.coulomb_velocity_m_s
-        self._2zeta = 2.0 * p.valve_damping
-        self._zero6 = np.zeros(6)
-        self._dist_on = self.disturbance.kind != "none"
-        try:
-            from scipy.linalg.lapack import dgesv
-
-            def _solve(A, b):
-                x = dgesv(A, b)[2]
-                return x
-            _solve(np.eye(6), np.ones(6))
-        except Exception:  # pragma: no cover
-            _solve = np.linalg.solve
-        self._solve = _solve
-        self._friction = p.viscous_n_s_m > 0 or p.coulomb_n > 0
+        self._kqka = p.flow_gain * p.spool_gain
         self._valve2 = p.valve_dynamics == "second_order"
-        self._wv = 2 * math.pi * p.valve_bandwidth_hz
         self.n_state = 24 + (12 if self._valve2 else 0)
         self._iflow = self.n_state
         self.n_total = self.n_state + (18 if self.track_flows else 0)
-        # work arrays / constants of the fused kinematics
-        self._J = np.zeros((6, 6))
-        self._top = np.zeros((4, 18))
-        self._B1 = np.hstack([self._B, np.ones((6, 1))])
-        self._Aoff = np.zeros((6, 18))
-        self._Aoff[:, 0:3] = -self._A
-        lb = [0, 1, 2]
-        self._ia = np.array(lb * 3 + [3, 4, 5] + lb * 3)
-        self._ib = np.array(lb + [3, 4, 5] + [6, 7, 8] + [3, 4, 5] + list(range(9, 18)))
-        self._Ssum = np.kron(np.eye(7), np.ones((3, 1)))
-        self._Mtr = np.zeros((6, 6))
-        self._Mtr[0, 0] = self._Mtr[1, 1] = self._Mtr[2, 2] = mass
-        self._mg = mass * g
-        self._Avec = np.array([A1, -A2])
-        self._k = [np.zeros(self.n_total) for _ in range(4)]
-        self._ytmp = np.zeros(self.n_total)
-        self._ztmp = np.zeros(self.n_total)
-        self._u_cached = None
-        self._Lv = np.zeros(self.n_total)
-        self._gvec = np.zeros(6)
-        self._build_fast()
+        prm = np.zeros(_k.N_PRM)
+        prm[_k.I_A1], prm[_k.I_A2], prm[_k.I_L], prm[_k.I_MP] = p.cap_area_m2, p.rod_area_m2, p.stroke_m, p.piston_mass_kg
+        prm[_k.I_KQ], prm[_k.I_PS], prm[_k.I_PR], prm[_k.I_DPREG] = (p.flow_gain, p.supply_pressure_pa,
+                                                                    p.tank_pressure_pa, p.dp_reg_pa)
+        prm[_k.I_BETA], prm[_k.I_V10] = p.bulk_modulus_pa, p.cap_dead_volume_m3
+        prm[_k.I_V2L] = p.rod_dead_volume_m3 + p.rod_area_m2 * p.stroke_m
+        prm[_k.I_CT], prm[_k.I_PMIN], prm[_k.I_PREL] = p.leakage_m3_s_pa, p.min_pressure_pa, p.relief_pressure_pa
+        prm[_k.I_VISC], prm[_k.I_COUL], prm[_k.I_IVC] = p.viscous_n_s_m, p.coulomb_n, 1.0 / p.coulomb_velocity_m_s
+        prm[_k.I_KS], prm[_k.I_CS] = p.stop_stiffness_n_m, p.stop_damping_n_s_m
+        prm[_k.I_WV], prm[_k.I_2ZETA] = 2 * math.pi * p.valve_bandwidth_hz, 2.0 * p.valve_damping
+        prm[_k.I_MASS], prm[_k.I_G] = mass, g
+        prm[_k.I_I1:_k.I_I3 + 1] = Ib
+        prm[_k.I_VALVE2], prm[_k.I_FLOWS], prm[_k.I_NSTATE] = float(self._valve2), float(self.track_flows), self.n_state
+        prm.setflags(write=False)
+        self._prm = prm
+        self._mech = np.zeros((_k.N_MECH, 6))
+        self._cached = False
+        self._uin = np.zeros(6)
+        self.disturbance = disturbance
         # sensors
         s = p.sensors
         self._sens_std = None
@@ -231,252 +175,58 @@ class HexapodPlant:
 
     @property
     def disturbance(self):
-        """The external-load scenario (assigning one recompiles the scalar kernels)."""
+        """The external-load scenario (a Disturbance; assign a spec, dict, name or None)."""
         return self._disturbance
 
     @disturbance.setter
     def disturbance(self, spec):
         self._disturbance = make_disturbance(spec)
-        self._dist_on = self._disturbance.kind != "none"
-        self._build_fast()
-        self._cache = None
+        self._dist = self._disturbance.packed()
+        self._cached = False
         self._diag = None
 
     # ------------------------------------------------------------------ model
-    def _build_fast(self):
-        """Compile the scalar kernels (:mod:`hexapod_plant.fastrhs`) for this configuration."""
-        from . import fastrhs
-        p = self.params
-        dist = self.disturbance
-        mode, DIST = None, None
-        if self._dist_on:
-            s = dist.spec
-            if type(dist) is Disturbance and dist.kind == "paper":
-                onset, amp, om, zero = float(s.onset_s), float(s.amplitude_n), float(s.omega_rad_s), (0.0,) * 6
-                sin = math.sin
+    def _valve_input(self, u) -> np.ndarray:
+        """Kernel valve input for an applied u (6,): k_q k_a u (ideal valve) or k_a u (2nd order)."""
+        return np.asarray(u, dtype=float) * (self._ka if self._valve2 else self._kqka)
 
-                def DIST(t):
-                    if t < onset:
-                        return zero
-                    v = amp * sin(om * t)
-                    return (v, v, v, v, v, v)
-                mode = "t"
-            elif type(dist) is Disturbance and dist.kind == "random":
-                def DIST(t):
-                    return dist(t).tolist()
-                mode = "t"
-            else:
-                def DIST(t, Jflat):
-                    return np.asarray(dist(t, np.array(Jflat).reshape(6, 6)), dtype=float).reshape(6).tolist()
-                mode = "jac"
-        c = dict(n_state=self.n_state, n_total=self.n_total, Ib=self._Ib, A=self._A.tolist(), B=self._B.tolist(),
-                 q0=self._q0.tolist(), mp=p.piston_mass_kg, mass=self.platform_mass_kg, g=self.g,
-                 dist=mode, DIST=DIST, A1=p.cap_area_m2, A2=p.rod_area_m2, L=p.stroke_m, valve2=self._valve2,
-                 kq=self._kq, Ps=p.supply_pressure_pa, Pr=p.tank_pressure_pa, dpreg=p.dp_reg_pa,
-                 sqreg=math.sqrt(p.dp_reg_pa), beta=p.bulk_modulus_pa, V10=p.cap_dead_volume_m3,
-                 V2L=p.rod_dead_volume_m3 + p.rod_area_m2 * p.stroke_m, leak=self._leak, Ct=p.leakage_m3_s_pa,
-                 Pmin=p.min_pressure_pa, Prel=p.relief_pressure_pa, visc=p.viscous_n_s_m, coul=p.coulomb_n,
-                 ivc=self._ivc, ks=p.stop_stiffness_n_m, cs=p.stop_damping_n_s_m, wv=self._wv,
-                 **{"2zeta": self._2zeta}, flows=self.track_flows)
-        self._fast_consts = c
-        self._fast = fastrhs.build(c)
-
-    def _prm(self, u):
-        """Per-period valve inputs of the scalar kernels: k_q k_a u (ideal valve) or k_a u (2nd order)."""
-        return (u * (self._ka if self._valve2 else self._kqka)).tolist()
-
-    def _kin(self, y):
-        """Kinematics and rigid-body terms at state y.
-
-        Returns (q, qd, J, qdd_bias, Mt, gen): leg lengths, rates, Jacobian, ``J' X'``,
-        ``M + m J^T J`` and ``gen = -V X' - G``.  One (6,4)@(4,18) product gives, per
-        leg, ``[l, l', l''(X''=0), W1 x r, W2 x r, W3 x r]``; one more gives the row dots.
-        """
-        X0, X1, X2, a, b, c, pd0, pd1, pd2, ad, bd, cd = y[0:12].tolist()
-        ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
-        r00, r01, r02 = cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa
-        r10, r11, r12 = sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa
-        r20, r21, r22 = -sb, cb * sa, cb * ca
-        # body angular velocity w_b = Wb psi', and its psi''=0 derivative Wb' psi'
-        wbx = ad - sb * cd
-        wby = ca * bd + sa * cb * cd
-        wbz = -sa * bd + ca * cb * cd
-        wdx = -cb * bd * cd
-        wdy = -sa * ad * bd + (ca * cb * ad - sa * sb * bd) * cd
-        wdz = -ca * ad * bd + (-sa * cb * ad - ca * sb * bd) * cd
-        I1, I2, I3 = self._Ib
-        tx = I1 * wdx + (I3 - I2) * wby * wbz
-        ty = I2 * wdy + (I1 - I3) * wbz * wbx
-        tz = I3 * wdz + (I2 - I1) * wbx * wby
-        # world angular velocity / acceleration (psi''=0)
-        w0 = r00 * wbx + r01 * wby + r02 * wbz
-        w1 = r10 * wbx + r11 * wby + r12 * wbz
-        w2 = r20 * wbx + r21 * wby + r22 * wbz
-        a0 = r00 * wdx + r01 * wdy + r02 * wdz
-        a1 = r10 * wdx + r11 * wdy + r12 * wdz
-        a2 = r20 * wdx + r21 * wdy + r22 * wdz
-        ww = w0 * w0 + w1 * w1 + w2 * w2
-        # right-multiplying matrices (rows r_i^T): r S(v)^T gives v x r
-        # K^T = S(alpha)^T + w w^T - |w|^2 I   (l'' = alpha x r + w x (w x r))
-        u0, u1, u2 = cc * cb, sc * cb, -sb   # W1 = Rz Ry e_x ; W2 = [-sc, cc, 0] ; W3 = e_z
-        Tm = np.array([
-            [r00, r10, r20, 0.0, w2, -w1, w0 * w0 - ww, w0 * w1 + a2, w0 * w2 - a1, 0.0, u2, -u1, 0.0, 0.0, -cc, 0.0, 1.0, 0.0],
-            [r01, r11, r21, -w2, 0.0, w0, w1 * w0 - a2, w1 * w1 - ww, w1 * w2 + a0, -u2, 0.0, u0, 0.0, 0.0, -sc, -1.0, 0.0, 0.0],
-            [r02, r12, r22, w1, -w0, 0.0, w2 * w0 + a1, w2 * w1 - a0, w2 * w2 - ww, u1, -u0, 0.0, cc, sc, 0.0, 0.0, 0.0, 0.0],
-        ])
-        top = self._top
-        # rows of B @ R^T are r_i; compose so that B1 @ top = [r, w x r, l'', W_j x r] + [p, pd, 0...]
-        Rt = Tm[:, 0:3]  # = R^T
-        np.matmul(Rt, Tm, out=top[0:3])
-        top[0:3, 0:3] = Rt
-        top[3, 0:6] = (X0, X1, X2, pd0, pd1, pd2)
-        U = self._B1 @ top
-        U += self._Aoff
-        D = (U[:, self._ia] * U[:, self._ib]) @ self._Ssum   # (6,7): ll, l.l', l.l'', l'.l', l.(Wj x r)
-        q = np.sqrt(D[:, 0])
-        iq = 1.0 / q
-        qd = D[:, 1] * iq
-        qdd_b = (D[:, 2] + D[:, 3] - qd * qd) * iq
-        J = self._J
-        iqc = iq[:, None]
-        np.multiply(U[:, 0:3], iqc, out=J[:, 0:3])
-        np.multiply(D[:, 4:7], iqc, out=J[:, 3:6])
-        # M + m J^T J ; M = diag(m_p I3, Wb^T diag(I) Wb)
-        Mt = J.T @ J
-        Mt *= self.params.piston_mass_kg
-        Mt += self._Mtr
-        Mt[3, 3] += I1
-        m35 = -I1 * sb
-        Mt[3, 5] += m35
-        Mt[5, 3] += m35
-        Mt[4, 4] += I2 * ca * ca + I3 * sa * sa
-        c45 = (I2 - I3) * ca * sa * cb
-        Mt[4, 5] += c45
-        Mt[5, 4] += c45
-        Mt[5, 5] += I1 * sb * sb + (I2 * sa * sa + I3 * ca * ca) * cb * cb
-        gen = np.array((0.0, 0.0, -self._mg, -tx, -(ca * ty - sa * tz), sb * tx - sa * cb * ty - ca * cb * tz))
-        return q, qd, J, qdd_b, Mt, gen
-
-    def _rhs(self, t, y, u, out, diag=False, Lout=None):
-        p = self.params
-        q, qd, J, qdd_b, Mt, gen = self._kin(y)
-        xl = q - self._q0
-        P = y[12:24].reshape(2, 6)
-        # valve opening
-        if self._valve2:
-            xv = y[24:30]
-            out[24:30] = y[30:36]
-            out[30:36] = self._wv * (self._wv * (self._ka * u - xv) - self._2zeta * y[30:36])
-            kx = self._kq * xv
-            sgsv = np.sign(kx) * self._sv
-            C1 = sgsv * np.abs(kx)                     # = sv * kx
-        else:
-            if u is not self._u_cached:
-                self._set_input(u)
-            kx, sgsv, C1 = self._kx, self._sgsv, self._C1
-        # dP1 = P_s - P1, dP2 = P2 - P_r for x_v >= 0; P1 - P_r, P_s - P2 for x_v < 0
-        dP = P - self._pc
-        dP *= sgsv
-        dP += self._h1
-        adP = np.abs(dP)
-        ssq = np.sqrt(adP)
-        ssq *= np.sign(dP)
-        small = adP < self._dpreg
-        if small.any():
-            rr = dP[small] * self._idpreg
-            ssq[small] = self._sqrt_reg * rr * (5.0 - rr * rr) * 0.25
-        V = self._Vc - self._svA * xl
-        # P1' = beta/V1 (-A1 x_L' + Q1 - leak), P2' = beta/V2 (A2 x_L' - Q2 + leak); sv = [-1, 1]
-        Pd = self._svA * qd
-        Pd -= C1 * ssq
-        if self._leak:
-            leak = p.leakage_m3_s_pa * (P[0] - P[1])
-            Pd += self._sv * leak
-        else:
-            leak = None
-        Pd /= V
-        Pd *= self._beta
-        # ideal relief / anti-cavitation valves
-        if np.abs(P - self._pmid).max() >= self._phalf:
-            lim = ((P <= p.min_pressure_pa) & (Pd < 0.0)) | ((P >= p.relief_pressure_pa) & (Pd > 0.0))
-            Pd[lim] = 0.0
-        out[12:24] = Pd.ravel()
-        if Lout is not None:
-            # diagonal of d P' / d P (own orifice + leakage), for the integrating factor
-            dss = np.empty_like(adP)
-            big = ~small
-            dss[big] = 0.5 / ssq[big] * np.sign(dP[big])
-            if small.any():
-                rr = dP[small] * self._idpreg
-                dss[small] = (5.0 - 3.0 * rr * rr) * 0.25 / self._sqrt_reg
-            Ld = np.abs(kx) * dss
-            if self._leak:
-                Ld += p.leakage_m3_s_pa
-            Ld *= -self._beta
-            Ld /= V
-            # kept at an active pressure limit (derivative zeroed there): the frozen orifice
-            # slope must keep damping the stiff chamber in the later stages of the sub-step
-            Lout[12:24] = Ld.ravel()
-        # leg force
-        Fh = self._Avec @ P
-        if self._friction:
-            Fh = Fh - p.viscous_n_s_m * qd - p.coulomb_n * np.tanh(qd * self._ivc)
-        if np.abs(xl - self._hL).max() > self._hL:
-            k, c = p.stop_stiffness_n_m, p.stop_damping_n_s_m
-            Fh = Fh + np.maximum(k * (-xl) - c * qd, 0.0) * (xl < 0.0) \
-                - np.maximum(k * (xl - self._L) + c * qd, 0.0) * (xl > self._L)
-        f = Fh - self._mp * qdd_b
-        if self._dist_on:
-            d = self.disturbance(t, J)
-            f -= d
-        else:
-            d = self._zero6
-        rhs = J.T @ f
-        rhs += gen
-        Xdd = self._solve(Mt, rhs)
-        out[0:6] = y[6:12]
-        out[6:12] = Xdd
-        if self.track_flows or diag:
-            Q = kx * ssq                               # (2,6): Q1 (into cap), Q2 (out of rod)
-        if self.track_flows:
-            i = self._iflow
-            out[i:i + 6] = Q[0]
-            out[i + 6:i + 12] = Q[1]
-            out[i + 12:i + 18] = 0.0 if leak is None else leak
-        if diag:
-            qdd = J @ Xdd + qdd_b
-            return dict(q=q, qd=qd, qdd=qdd, J=J.copy(), Fh=Fh, Fd=Fh - p.piston_mass_kg * qdd, d=np.array(d),
-                        Q1=Q[0].copy(), Q2=Q[1].copy(), V1=V[0].copy(), V2=V[1].copy(), Xdd=Xdd, Pd=Pd.copy(),
-                        qdd_bias=qdd_b, Mt=Mt, gen=gen)
-        return out
-
-    def _set_input(self, u):
-        """Per-period constants of the ideal (no-dynamics) valve for the held input u."""
-        self._u_cached = u
-        self._kx = self._kqka * u
-        self._sgsv = np.sign(self._kx) * self._sv
-        self._C1 = self._sgsv * np.abs(self._kx)
+    def _eval(self, t, y, u):
+        """Kernel right-hand side at (t, y) for an applied input u: (dy, L, ext, J, ok)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        dy, L, ext, J = np.empty(y.shape[0]), np.empty(12), np.empty((_k.N_EXT, 6)), np.empty((6, 6))
+        dk, dp, dw, dph = self._dist
+        ok = _k.rhs(float(t), y, self._valve_input(u), self._A, self._B, self._q0, self._prm, dk, dp, dw, dph,
+                    dy, L, ext, J)
+        return dy, L, ext, J, ok
 
     def plant_rhs(self, t, y, u):
         """dy/dt for scipy.integrate.solve_ivp (``fun=plant.plant_rhs, args=(u,)``); u passes
         the valve input stage as in :meth:`step` (:meth:`applied_input`)."""
-        u = self.applied_input(u)
-        return np.array(self._fast.rhs(float(t), np.asarray(y, dtype=float).tolist(), self._prm(u))[0])
+        return self._eval(t, y, self.applied_input(u))[0]
 
     def diagnostics(self, y=None, u=None, t=None):
-        """Internal quantities (q, qd, qdd, J, F_h, F_d, d, Q1, Q2, V1, V2, X'') at a state."""
+        """Internal quantities at a state (default: the current one), each (6,) unless noted:
+        q, qd, qdd, J (6, 6), Fh, Fd, d, Q1, Q2, V1, V2, Xdd, Pd (2, 6) = (P1', P2'), qdd_bias, leak,
+        dPd_dP (12,) the diagonal of d(P1', P2')/d(P1, P2) the integrator's exponential uses."""
         y = self._y if y is None else np.asarray(y, dtype=float)
         u = self._u if u is None else self.applied_input(u)
-        return self._rhs(self._t if t is None else t, y, u, np.zeros(y.shape[0]), diag=True)
+        dy, L, ext, J, ok = self._eval(self._t if t is None else t, y, u)
+        e = {name: ext[row].copy() for name, row in (
+            ("q", _k.E_Q), ("qd", _k.E_QD), ("Fd", _k.E_FD), ("d", _k.E_D), ("Fh", _k.E_FH), ("Q1", _k.E_Q1),
+            ("Q2", _k.E_Q2), ("V1", _k.E_V1), ("V2", _k.E_V2), ("qdd", _k.E_QDD), ("qdd_bias", _k.E_QDDB),
+            ("leak", _k.E_LEAK))}
+        e.update(J=J, Xdd=dy[6:12].copy(), Pd=dy[12:24].reshape(2, 6).copy(), dPd_dP=L)
+        return e
 
     # ------------------------------------------------------------- public API
     def static_leg_force(self, X, t=0.0):
         """Leg forces holding the platform at rest at pose X: J^{-T} G(X) + d(t)."""
-        y = np.zeros(self.n_total)
-        y[0:6] = X
-        q, qd, J, qdd_b, Mt, gen = self._kin(y)
-        J = J.copy()
-        return np.linalg.solve(J.T, -gen) + self.disturbance(t, J)
+        X = np.asarray(X, dtype=float).reshape(6)
+        q, qd, J, qb = np.empty(6), np.empty(6), np.empty((6, 6)), np.empty(6)
+        _kk.leg_kinematics(self._A, self._B, X, np.zeros(6), q, qd, J, qb)
+        G = np.empty(6)
+        _kk.bias_force(self.platform_mass_kg, self.g, np.asarray(self.platform_inertia), X, np.zeros(6), G)
+        return np.linalg.solve(J.T, G) + self.disturbance(t, J)
 
     def reset(self, X0=None, t0: float = 0.0):
         """Start at rest at pose X0 (default neutral) with pressures holding the load.
@@ -488,7 +238,8 @@ class HexapodPlant:
         X = self._Xn.copy() if X0 is None else np.asarray(X0, dtype=float).reshape(6).copy()
         y = np.zeros(self.n_total)
         y[0:6] = X
-        q, *_ = self._kin(y)
+        q = np.empty(6)
+        _kk.leg_lengths(self._A, self._B, X, q)
         xl = q - self._q0
         if np.any(xl < 0.0) or np.any(xl > self._L):
             raise ValueError(f"reset: pose {X} is outside the stroke (x_L = {xl})")
@@ -504,7 +255,7 @@ class HexapodPlant:
         self._u = np.zeros(6)
         self._rng = np.random.default_rng(self.seed)
         self._diag = None
-        self._cache = None
+        self._cached = False
         self._filt = None
         self._meas_raw = None
         if self._sensors_on:
@@ -566,95 +317,42 @@ class HexapodPlant:
         if not pieces or offs[0] != 0.0 or any(b <= a for a, b in zip(offs, offs[1:])) or not offs[-1] < dt_s:
             raise ValueError(f"step_schedule: offsets must start at 0, ascend and stay below dt_s, got {offs}")
         p = self.params
-        g = self._kqka if not self._valve2 else self._ka
         t0 = self._t
-        y, cache = self._y.tolist(), self._cache
+        y = self._y.copy()
+        dk, dp, dw, dph = self._dist
         ends = offs[1:] + [dt_s]
+        ok = True
         for (off, ul), end in zip(pieces, ends):
             n = p.substeps if len(pieces) == 1 else max(1, round(p.substeps * (end - off) / dt_s))
             te = t0 + dt_s if end == dt_s else t0 + end
-            y, cache = self._fast.period(t0 + off, y, [g * v for v in ul], (end - off) / n, n, cache, te)
-        self._cache = cache
+            ok = _k.period(t0 + off, y, self._valve_input(ul), (end - off) / n, n, te, self._A, self._B, self._q0,
+                           self._prm, dk, dp, dw, dph, self._mech, self._cached)
+            self._cached = ok
+            if not ok:
+                break
         self._u = np.array(pieces[-1][1])
         self._t = t0 + dt_s
         self._diag = None
-        if not math.isfinite(sum(y)):
-            self._y = np.array(y)
-            self._cache = None
-            raise FloatingPointError(f"plant state became non-finite at t={self._t}")
-        self._y = np.array(y)
-        if self._sensors_on:
-            self._update_sensors(dt_s)
-
-    def _step_ref(self, u, dt_s: float = 0.002):
-        """Reference (numpy) implementation of :meth:`step`, same algorithm; for the tests."""
-        p = self.params
-        u = self.applied_input(u)
-        self._u = u
-        n = p.substeps
-        h = dt_s / n
-        y = self._y
-        t = self._t
-        k1, k2, k3, k4 = self._k
-        yt = self._ytmp
-        rhs = self._rhs
-        pmin, prel = p.min_pressure_pa, p.relief_pressure_pa
-        h2, h6 = 0.5 * h, h / 6.0
-        Lv = self._Lv
-        z = self._ztmp
-        for i in range(n):
-            ti = t + i * h
-            # Integrating-factor (Lawson) RK4: y' = L (y - y_i) + N(y), L the diagonal of
-            # dP'/dP (orifice + leakage) frozen at y_i, exact exponential on that part.
-            # With L = 0 this is classical RK4 (all non-pressure states).
-            rhs(ti, y, u, k1, False, Lv)
-            np.multiply(Lv, h2, out=z)
-            E2 = np.exp(z)
-            E = E2 * E2
-            # stage 2
-            np.multiply(k1, h2, out=z); z *= E2
-            np.add(y, z, out=yt)
-            rhs(ti + h2, yt, u, k2)
-            z *= Lv; k2 -= z                       # N2
-            # stage 3
-            np.multiply(k2, h2, out=z)
-            np.add(y, z, out=yt)
-            rhs(ti + h2, yt, u, k3)
-            z *= Lv; k3 -= z                       # N3
-            # stage 4
-            np.multiply(k3, h, out=z); z *= E2
-            np.add(y, z, out=yt)
-            rhs(ti + h, yt, u, k4)
-            z *= Lv; k4 -= z                       # N4
-            k2 += k3
-            k2 *= E2
-            k2 *= 2.0
-            k1 *= E
-            k1 += k4
-            k1 += k2
-            k1 *= h6
-            y += k1
-            Pv = y[12:24]
-            np.maximum(Pv, pmin, out=Pv)
-            np.minimum(Pv, prel, out=Pv)
-        self._t = t + dt_s
-        self._diag = None
-        self._cache = None
-        if not np.all(np.isfinite(y[:24])):
+        self._y = y
+        if not ok:
+            self._cached = False
             raise FloatingPointError(f"plant state became non-finite at t={self._t}")
         if self._sensors_on:
             self._update_sensors(dt_s)
 
     def _d(self):
-        """q, qd, Fd, d at the current state (scalar kernel, cached until the state changes)."""
+        """q, qd, Fd, d at the current state (the kernels' end-of-period part, or evaluated)."""
         if self._diag is None:
-            c = self._cache
-            if c is None:
-                q, qd, Fd, d = self._fast.rhs(self._t, self._y.tolist(), self._prm(self._u))[2]
-            else:   # layout: d0..d11, xl, qd, q, Fd (, d) per leg
-                q, qd, Fd = c[24:30], c[18:24], c[30:36]
-                d = c[36:42] if len(c) > 36 else self._zero6
-            self._diag = dict(q=np.array(q), qd=np.array(qd), Fd=np.array(Fd), d=np.array(d))
+            if not self._cached:
+                dy, L, ext, J, ok = self._eval(self._t, self._y, self._u)
+                self._mech[_k.M_Q], self._mech[_k.M_QD] = ext[_k.E_Q], ext[_k.E_QD]
+                self._mech[_k.M_FD], self._mech[_k.M_D] = ext[_k.E_FD], ext[_k.E_D]
+                self._mech[_k.M_XL] = ext[_k.E_Q] - self._q0
+                self._mech[_k.M_XDD] = dy[6:12]
+                self._cached = bool(ok)
+            m = self._mech
+            self._diag = dict(q=m[_k.M_Q].copy(), qd=m[_k.M_QD].copy(), Fd=m[_k.M_FD].copy(),
+                              d=m[_k.M_D].copy())
         return self._diag
 
     def _update_sensors(self, dt):
@@ -725,7 +423,7 @@ class HexapodPlant:
         if t is not None:
             self._t = float(t)
         self._diag = None
-        self._cache = None
+        self._cached = False
 
     @property
     def flow_integrals(self):

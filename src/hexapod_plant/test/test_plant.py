@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import hexapod_kinematics as hk
-from hexapod_plant import (DisturbanceSpec, HexapodPlant, PlantParams, SensorParams, hydraulics,
+from hexapod_plant import (DisturbanceSpec, HexapodPlant, PlantParams, SensorParams, kernels,
                            load_disturbance_spec, load_profile, make_disturbance)
 
 DT = 0.002
@@ -27,77 +27,84 @@ def sine_u(t, amp=0.8, f=2.0):
     return amp * np.sin(2 * np.pi * f * t + np.arange(6))
 
 
-# ---------------------------------------------------------------- kinematics
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_fused_kinematics_match_library(geom, inertia, seed):
-    """The plant's fused q, J, J'X', M, V X', G equal hexapod_kinematics' ones."""
-    rng = np.random.default_rng(seed)
-    pl = make(geom, inertia)
-    X = geom.neutral_pose + rng.uniform(-1, 1, 6) * [0.08, 0.08, 0.08, 0.1, 0.1, 0.1]
-    Xd = rng.uniform(-1, 1, 6) * 0.5
-    y = np.zeros(24)
-    y[:6], y[6:12] = X, Xd
-    q, qd, J, qdd_b, Mt, gen = pl._kin(y)
-    q2, qd2, qdd2, _ = hk.leg_derivatives(geom, X, Xd, np.zeros(6), np.zeros(6))
-    J2 = hk.leg_jacobian(geom, X)
-    np.testing.assert_allclose(q, q2, atol=1e-13)
-    np.testing.assert_allclose(qd, qd2, atol=1e-13)
-    np.testing.assert_allclose(qdd_b, qdd2, atol=1e-12)
-    np.testing.assert_allclose(J, J2, atol=1e-13)
-    M = inertia.mass_matrix(X)
-    np.testing.assert_allclose(Mt, M + pl.params.piston_mass_kg * J2.T @ J2, rtol=1e-12, atol=1e-9)
-    VXd = inertia.coriolis_matrix(X, Xd) @ Xd
-    np.testing.assert_allclose(-gen, VXd + inertia.gravity_vector(X), rtol=1e-10, atol=1e-9)
-
-
-# ---------------------------------------------------------------- scalar kernels vs numpy reference
-@pytest.mark.parametrize("profile", ["paper", "realistic"])
-@pytest.mark.parametrize("dist", [None, "paper", "random", "payload_step"])
-def test_scalar_kernel_matches_numpy_reference(geom, inertia, profile, dist):
-    """The generated plain-float right-hand side (used by step / plant_rhs / measure) equals the
-    numpy reference HexapodPlant._rhs term by term: states beyond both end stops, pressures at
-    and beyond the limits and inside the orifice regularization band, x_v of both signs and 0,
-    flow integrals, every disturbance kind (t = 61.3 s, after the onsets)."""
-    rng = np.random.default_rng(11)
-    pl = HexapodPlant(geom, inertia, load_profile(profile), load_disturbance_spec(dist) if dist else None,
-                      track_flows=True)
-    pl.reset()
-    n = pl.n_total
-    floor = np.r_[np.full(6, 1e-9), np.full(6, 1e-3), np.full(12, 1e3), np.full(n - 24, 1e-12)]
-    for trial in range(60):
+# ---------------------------------------------------------------- right-hand side
+def _random_states(pl, geom, rng, n):
+    """States beyond both end stops, pressures at and beyond the limits and inside the orifice
+    regularization band, spool positions of both signs."""
+    for trial in range(n):
         y = pl.state
         y[:6] = geom.neutral_pose + rng.uniform(-1, 1, 6) * [0.1, 0.1, 0.25, 0.1, 0.1, 0.1]
         if trial % 3 == 0:
             y[2] += rng.choice([-1.0, 1.0]) * 0.27        # legs past an end stop
         y[6:12] = rng.uniform(-1, 1, 6) * 0.5
         y[12:24] = np.clip(rng.uniform(-0.2e6, 3.2e6, 12), 0.0, 3e6)
-        if trial % 4 == 0:                                # at the limits / inside the dp_reg band
+        if trial % 4 == 0:
             y[12:24] = rng.choice([0.0, 3e6, 2e6, 2e6 + 5e3, 2e6 - 3e3, 4e3], 12)
-        if pl._valve2:
+        if pl.n_state > 24:
             y[24:36] = rng.uniform(-1, 1, 12) * np.r_[np.full(6, 3e-3), np.full(6, 0.3)]
         u = np.clip(rng.uniform(-12, 12, 6), -10, 10)
         u[trial % 6] = 0.0
-        u = pl.applied_input(u)     # on the D/A grid (realistic): diagnostics and plant_rhs apply it
-        t = 61.3 if trial % 2 else 10.0
-        ref, Lref = np.zeros(n), np.zeros(n)
-        pl._u_cached = None
-        pl._rhs(t, y, u, ref, False, Lref)
-        dy, L, (q, qd, Fd, d) = pl._fast.rhs(t, y.tolist(), pl._prm(u))
-        np.testing.assert_array_less(np.abs(np.array(dy) - ref), 1e-10 * (np.abs(ref) + floor))
-        np.testing.assert_allclose(L, Lref[12:24], rtol=1e-10, atol=1e-12)
-        dg = pl.diagnostics(y, u, t)
-        np.testing.assert_allclose(q, dg["q"], rtol=0, atol=1e-14)
-        np.testing.assert_allclose(qd, dg["qd"], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(Fd, dg["Fd"], rtol=1e-10, atol=1e-7)
-        np.testing.assert_allclose(d, dg["d"], rtol=1e-10, atol=1e-9)
-    np.testing.assert_allclose(pl.plant_rhs(t, y, u), dy)
+        yield trial, y, pl.applied_input(u), (61.3 if trial % 2 else 10.0)
 
 
 @pytest.mark.parametrize("profile", ["paper", "realistic"])
-def test_step_matches_numpy_reference_integrator(geom, inertia, profile):
-    """HexapodPlant.step (generated kernel, FSAL cache of the valve-independent first stage) and
-    the numpy reference integrator _step_ref agree to round-off over 2.5 s that reach an end stop
-    and the pressure limits; truth() from the cache equals the reference diagnostics."""
+@pytest.mark.parametrize("dist", [None, "paper", "random", "payload_step"])
+def test_platform_acceleration_solves_equations_of_motion(geom, inertia, profile, dist):
+    """X'' of the right-hand side satisfies M X'' + V X' + G + J^T d = J^T F_d with M, V (the
+    Christoffel form) and J from hexapod_kinematics, F_d = F_h - m q'' the load-cell force and
+    q'' = J X'' + J'X', on states beyond the end stops and with every disturbance kind."""
+    rng = np.random.default_rng(11)
+    pl = HexapodPlant(geom, inertia, load_profile(profile), load_disturbance_spec(dist) if dist else None)
+    pl.reset()
+    mp = pl.params.piston_mass_kg
+    for trial, y, u, t in _random_states(pl, geom, rng, 30):
+        X, Xd = y[:6], y[6:12]
+        dg = pl.diagnostics(y, u, t)
+        J = hk.leg_jacobian(geom, X)
+        np.testing.assert_allclose(dg["J"], J, atol=1e-12)
+        np.testing.assert_allclose(dg["q"], hk.inverse_kinematics(geom, X), atol=1e-12)
+        np.testing.assert_allclose(dg["qd"], J @ Xd, atol=1e-12)
+        Xdd = dg["Xdd"]
+        lhs = inertia.mass_matrix(X) @ Xdd + inertia.coriolis_matrix(X, Xd) @ Xd + inertia.gravity_vector(X)
+        lhs += J.T @ dg["d"]
+        np.testing.assert_allclose(lhs, J.T @ dg["Fd"], rtol=1e-9, atol=1e-6)
+        np.testing.assert_allclose(dg["Fd"], dg["Fh"] - mp * dg["qdd"], rtol=1e-12, atol=1e-6)
+        np.testing.assert_allclose(dg["qdd"], J @ Xdd + dg["qdd_bias"], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(pl.plant_rhs(t, y, u)[6:12], Xdd)
+
+
+@pytest.mark.parametrize("profile", ["paper", "realistic"])
+def test_pressure_diagonal_is_the_derivative_of_the_rates(geom, inertia, profile):
+    """The integrating factor's L = d P'/d P (own orifice slope + leakage) equals central finite
+    differences of the right-hand side, away from an active pressure limit."""
+    rng = np.random.default_rng(5)
+    pl = HexapodPlant(geom, inertia, load_profile(profile).replace(leakage_m3_s_pa=2e-13), None)
+    pl.reset()
+    checked = 0
+    for trial, y, u, t in _random_states(pl, geom, rng, 40):
+        L = pl.diagnostics(y, u, t)["dPd_dP"]
+        for j in range(12):
+            P = y[12 + j]
+            h = 1.0
+            if not 2 * h < P < 3e6 - 2 * h:
+                continue
+            yp, ym = y.copy(), y.copy()
+            yp[12 + j] += h
+            ym[12 + j] -= h
+            fd = (pl.plant_rhs(t, yp, u)[12 + j] - pl.plant_rhs(t, ym, u)[12 + j]) / (2 * h)
+            if fd == 0.0 and L[j] != 0.0:
+                continue   # the rate is held at zero at a limit (the valve absorbs the flow)
+            assert fd == pytest.approx(L[j], rel=1e-4, abs=1e-6), (trial, j, P)
+            checked += 1
+    assert checked > 300
+
+
+@pytest.mark.parametrize("profile", ["paper", "realistic"])
+def test_step_cache_is_the_state_it_ends_at(geom, inertia, profile):
+    """The valve-independent part the integrator keeps from the end of a period (reused as the
+    next period's first stage and by truth/measure) is the right-hand side at that state: a run
+    through an end stop and the pressure limits stepped with the cache equals the same run with
+    the cache dropped before every period, and truth() equals a fresh evaluation."""
     a = make(geom, inertia, profile, dist=DisturbanceSpec(kind="paper", onset_s=0.5))
     b = make(geom, inertia, profile, dist=DisturbanceSpec(kind="paper", onset_s=0.5))
     a.reset()
@@ -109,19 +116,43 @@ def test_step_matches_numpy_reference_integrator(geom, inertia, profile):
         else:
             u = 10.0 * np.sign(np.sin(2 * np.pi * 0.4 * k * DT + np.arange(6)))
         a.step(u, DT)
-        b._step_ref(u, DT)
-        yb = b.state
-        hit_limit |= bool(np.any(yb[12:24] <= 0.0) or np.any(yb[12:24] >= 3e6))
+        b.set_state(b.state)       # drops the cache
+        b.step(u, DT)
+        ya = a.state
+        hit_limit |= bool(np.any(ya[12:24] <= 0.0) or np.any(ya[12:24] >= 3e6))
         ta = a.truth()
         hit_stop |= bool(np.any(ta.stroke_m < 0) or np.any(ta.stroke_m > 0.5))
         if k % 50 == 0:
-            dg = b.diagnostics()
-            np.testing.assert_allclose(ta.stroke_m, dg["q"] - geom.q0_m, atol=1e-9)
-            np.testing.assert_allclose(ta.load_force_n, dg["Fd"], atol=1e-3)
-            np.testing.assert_allclose(ta.stroke_velocity_m_s, dg["qd"], atol=1e-9)
+            dg = a.diagnostics()
+            np.testing.assert_allclose(ta.stroke_m, dg["q"] - geom.q0_m, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(ta.load_force_n, dg["Fd"], rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(ta.stroke_velocity_m_s, dg["qd"], rtol=0, atol=1e-15)
     assert hit_stop and hit_limit, (hit_stop, hit_limit)
-    np.testing.assert_allclose(a.state[:12], b.state[:12], atol=1e-9)
-    np.testing.assert_allclose(a.state[12:24], b.state[12:24], atol=1e-3)
+    np.testing.assert_allclose(a.state, b.state, rtol=1e-12, atol=1e-9)
+
+
+def test_interpreted_kernels_match_compiled(geom, inertia):
+    """The same 40 periods with NUMBA_DISABLE_JIT=1 (the kernels as plain Python, in a
+    subprocess) and compiled agree to round-off."""
+    import os
+    import subprocess
+    import sys
+    code = (
+        "import numpy as np, hexapod_kinematics as hk\n"
+        "from hexapod_plant import HexapodPlant, load_profile\n"
+        "pl = HexapodPlant(hk.Geometry(), hk.PlatformInertia(), load_profile('realistic'), 'random')\n"
+        "pl.reset(t0=0.0)\n"
+        "for k in range(40):\n"
+        "    pl.step(3.0 * np.sin(0.3 * k + np.arange(6)), 0.002)\n"
+        "print(repr(np.r_[pl.state, pl.truth().load_force_n].tolist()))\n")
+    out = {}
+    for jit in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=jit)
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        out[jit] = np.array(eval(r.stdout.strip().splitlines()[-1]))
+    scale = np.r_[np.full(12, 1.0), np.full(12, 1e6), np.full(12, 1e-3), np.full(6, 1e4)]
+    np.testing.assert_array_less(np.abs(out["0"] - out["1"]), 1e-12 * scale)
 
 
 # ---------------------------------------------------------------- equilibrium
@@ -195,8 +226,9 @@ def test_heave_natural_frequency(geom, inertia):
     d = pl.diagnostics()
     J = d["J"]
     xl = d["q"] - geom.q0_m
-    k_leg = hydraulics.hydraulic_stiffness(xl[0], p.bulk_modulus_pa, p.cap_dead_volume_m3, p.rod_dead_volume_m3,
-                                           p.cap_area_m2, p.rod_area_m2, p.stroke_m)
+    V1 = p.cap_dead_volume_m3 + p.cap_area_m2 * xl[0]
+    V2 = p.rod_dead_volume_m3 + p.rod_area_m2 * (p.stroke_m - xl[0])
+    k_leg = p.bulk_modulus_pa * (p.cap_area_m2 ** 2 / V1 + p.rod_area_m2 ** 2 / V2)   # oil-column stiffness
     Mt = inertia.mass_matrix(geom.neutral_pose) + p.piston_mass_kg * J.T @ J
     s = np.sum(J[:, 2] ** 2)
     m_eff = Mt[2, 2] / s
@@ -321,8 +353,8 @@ def test_rk4_convergence_order_and_chosen_substeps(geom, inertia):
 @pytest.mark.parametrize("p1,p2", [(0.5e6, 1.0e6), (1.5e6, 0.3e6)])
 def test_valve_flow_direction(xv, p1, p2):
     p = PlantParams()
-    q1, q2 = hydraulics.valve_flows(np.array([xv]), np.array([p1]), np.array([p2]), p.flow_gain,
-                                    p.supply_pressure_pa, 0.0, p.dp_reg_pa)
+    q1, q2, _, _ = kernels.valve_flows(p.flow_gain * xv, p1, p2, p.supply_pressure_pa, 0.0, p.dp_reg_pa)
+    q1, q2 = [q1], [q2]
     k = p.flow_gain * abs(xv)
     if xv > 0:  # supply -> cap, rod -> tank
         assert q1[0] == pytest.approx(k * math.sqrt(p.supply_pressure_pa - p1))
@@ -338,8 +370,8 @@ def test_reverse_flow_remark2(xv):
     p = PlantParams()
     ps = p.supply_pressure_pa
     P_hi = 2.5e6
-    q1, q2 = hydraulics.valve_flows(np.array([xv]), np.array([P_hi]), np.array([P_hi]), p.flow_gain, ps, 0.0,
-                                    p.dp_reg_pa)
+    q1, q2, _, _ = kernels.valve_flows(p.flow_gain * xv, P_hi, P_hi, ps, 0.0, p.dp_reg_pa)
+    q1, q2 = [q1], [q2]
     k = p.flow_gain * abs(xv)
     if xv > 0:
         assert q1[0] == pytest.approx(-k * math.sqrt(P_hi - ps))   # back into the supply line
@@ -349,7 +381,9 @@ def test_reverse_flow_remark2(xv):
 
 def test_orifice_regularization_is_c1_and_finite():
     reg = 1e4
-    f = lambda x: hydraulics.signed_sqrt_reg(np.array(x), reg)
+
+    def f(x):
+        return np.array([kernels.signed_sqrt_reg(float(v), reg)[0] for v in x])
     e = 1e-3
     assert f([reg])[0] == pytest.approx(math.sqrt(reg), rel=1e-12)
     slope_in = (f([reg])[0] - f([reg - e])[0]) / e
@@ -361,6 +395,11 @@ def test_orifice_regularization_is_c1_and_finite():
     x = np.linspace(-3 * reg, 3 * reg, 2001)
     assert np.all(np.diff(f(x)) > 0)  # monotone
     np.testing.assert_allclose(f(-x), -f(x))
+    # the returned slope (the integrating factor's orifice term) is the derivative
+    for v in (-5 * reg, -reg, -0.3 * reg, 0.0, 0.7 * reg, reg, 4 * reg):
+        h = 1e-3
+        fd = (f([v + h])[0] - f([v - h])[0]) / (2 * h)
+        assert kernels.signed_sqrt_reg(v, reg)[1] == pytest.approx(fd, rel=1e-6)
 
 
 def test_regularization_effect_negligible(geom, inertia):
@@ -407,7 +446,7 @@ def test_load_cell_sees_disturbance_in_full(geom, inertia, scenario):
 
 
 def test_assigning_disturbance_takes_effect(geom, inertia):
-    """The scalar kernels bind the disturbance at construction; assigning plant.disturbance rebuilds them."""
+    """Assigning plant.disturbance replaces the load the kernels are given from the next period on."""
     pl = make(geom, inertia, "paper")
     pl.reset(t0=61.3)
     pl.disturbance = DisturbanceSpec(kind="paper", onset_s=0.0, amplitude_n=2500.0)
