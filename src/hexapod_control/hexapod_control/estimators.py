@@ -25,16 +25,26 @@ Every class has ``reset(x0)`` and ``update(x, dt_s) -> estimate``; inputs and ou
 are shape (6,).  The first ``update`` after construction without ``reset`` initialises
 the state from that sample (zero rate).  States are kept finite (clipped to +-1e12) so
 that an absurd sample can never poison later steps with inf/NaN.
+
+The arithmetic is in :mod:`hexapod_control.kernels` (one implementation, also used by
+the controllers' step kernels); each object holds its parameters and state in one
+float64 block (``block``, layout in the kernels' docstring).  A controller passes views
+into its own state array as ``block``, so its estimators are these objects and its
+step kernel updates them in place.
 """
 from __future__ import annotations
 
-import cmath
 import math
 
 import numpy as np
 
 from . import _validation as _v
+from . import kernels as _k
 from .hydraulics import HydraulicConstants, raw_leg_acceleration
+
+#: The "not given" array of the kernels' optional inputs (read-only, like every LegSensors array).
+NO_VALUE = np.zeros(6)
+NO_VALUE.setflags(write=False)
 
 
 def _dt(dt_s: float) -> float:
@@ -44,54 +54,45 @@ def _dt(dt_s: float) -> float:
     return dt
 
 
-class VelocityEstimator:
-    """Second-order tracking differentiator for position -> (position, velocity).
+def _block(block, rows: int) -> np.ndarray:
+    if block is None:
+        return np.zeros((rows, 6))
+    if not (isinstance(block, np.ndarray) and block.shape == (rows, 6) and block.dtype == np.float64):
+        raise ValueError(f"block must be a float64 array of shape ({rows}, 6)")
+    block[...] = 0.0
+    return block
 
-    Parameters
-    ----------
-    bandwidth_hz : float
-        Natural frequency ``w / 2 pi`` of the error dynamics (Hz), > 0.
-    damping : float, optional
-        Damping ratio ``zeta`` (> 0), default 1 (critically damped, no overshoot).
 
-    Attributes
-    ----------
-    position : ndarray, shape (6,)
-        Filtered position (m).
-    velocity : ndarray, shape (6,)
-        Velocity estimate (m/s).
-    """
+class _Tracker:
+    """Common storage of the two trackers: a (6, 6) block, see :mod:`hexapod_control.kernels`."""
 
-    def __init__(self, bandwidth_hz: float, damping: float = 1.0) -> None:
+    _kind = 0.0
+
+    def __init__(self, bandwidth_hz: float, damping: float, block) -> None:
         self.bandwidth_hz = _v.positive("velocity_bandwidth_hz", bandwidth_hz)
-        self.damping = _v.positive("velocity_damping", damping)
-        self._w = 2.0 * math.pi * self.bandwidth_hz
-        self._coef_dt = None
-        self._alpha = self._beta = 0.0
-        self.position = np.zeros(6)
-        self.velocity = np.zeros(6)
-        self._last_acceleration = np.zeros(6)
-        self._initialised = False
+        self.block = _block(block, 6)
+        self.block[4, 1:4] = (self._kind, 2.0 * math.pi * self.bandwidth_hz, damping)
+        self.block[5, 0] = math.nan            # no gains cached yet
 
-    def _coefficients(self, dt: float) -> tuple[float, float]:
-        if self._coef_dt != dt:
-            z = self.damping
-            root = cmath.sqrt(z * z - 1.0)
-            s1 = self._w * (-z + root)
-            s2 = self._w * (-z - root)
-            z1, z2 = cmath.exp(s1 * dt), cmath.exp(s2 * dt)
-            # characteristic polynomial of the tracker: z^2 - (2 - a - b) z + (1 - a)
-            alpha = 1.0 - (z1 * z2).real
-            beta = 2.0 - alpha - (z1 + z2).real
-            self._alpha, self._beta, self._coef_dt = alpha, beta, dt
-        return self._alpha, self._beta
+    @property
+    def position(self) -> np.ndarray:
+        """Filtered position (m), shape (6,) (a copy)."""
+        return self.block[0].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity estimate (m/s), shape (6,) (a copy)."""
+        return self.block[1].copy()
+
+    def gains(self, dt_s: float) -> np.ndarray:
+        """The correction gains for step ``dt_s`` (s): ``[alpha, beta/dt, 0]`` (velocity
+        estimator) or ``L`` of ``[x, v, b] += L r`` (biased tracker), shape (3,)."""
+        _k.tracker_gains(self.block, _dt(dt_s))
+        return self.block[5, 1:4].copy()
 
     def reset(self, x0, v0=None) -> None:
-        """Set the state: position ``x0`` (m, (6,)), velocity ``v0`` (m/s, default 0)."""
-        self.position = _v.bounded(np.array(_v.legs(x0)))
-        self.velocity = np.zeros(6) if v0 is None else _v.bounded(np.array(_v.legs(v0)))
-        self._last_acceleration = np.zeros(6)
-        self._initialised = True
+        """Position ``x0`` (m, (6,)), velocity ``v0`` (m/s, default 0), bias 0."""
+        _k.tracker_reset(self.block, _v.legs(x0), NO_VALUE if v0 is None else _v.legs(v0), v0 is not None)
 
     def update(self, x, dt_s: float, acceleration=None) -> np.ndarray:
         """Process one position sample ``x`` (m, (6,)) taken ``dt_s`` after the last.
@@ -104,7 +105,7 @@ class VelocityEstimator:
             Time since the previous sample (s), > 0.
         acceleration : array_like, shape (6,), optional
             Acceleration at this sample (m/s^2); with the previous one it drives the
-            prediction.  None: pure tracking differentiator (zero acceleration).
+            prediction.  None: zero acceleration.
 
         Returns
         -------
@@ -112,28 +113,37 @@ class VelocityEstimator:
             Velocity estimate (m/s).
         """
         dt = _dt(dt_s)
-        x = _v.bounded(np.array(_v.legs(x)), _v.INPUT_CLIP)
-        if not self._initialised:
-            self.reset(x)
-            return self.velocity.copy()
-        a, b = self._coefficients(dt)
-        if acceleration is None:
-            pred = self.position + dt * self.velocity
-            pred_v = self.velocity
-            self._last_acceleration = np.zeros(6)
-        else:
-            acc = _v.bounded(np.array(_v.legs(acceleration)))
-            a0 = self._last_acceleration
-            pred = self.position + dt * self.velocity + dt * dt * (2.0 * a0 + acc) / 6.0
-            pred_v = self.velocity + 0.5 * dt * (a0 + acc)
-            self._last_acceleration = acc
-        r = x - pred
-        self.position = _v.bounded(pred + a * r)
-        self.velocity = _v.bounded(pred_v + (b / dt) * r)
-        return self.velocity.copy()
+        has = acceleration is not None
+        _k.tracker_update(self.block, _v.legs(x), dt, _v.legs(acceleration) if has else NO_VALUE, has)
+        return self.block[1].copy()
 
 
-class BiasedAccelerationTracker:
+class VelocityEstimator(_Tracker):
+    """Second-order tracking differentiator for position -> (position, velocity).
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        Natural frequency ``w / 2 pi`` of the error dynamics (Hz), > 0.
+    damping : float, optional
+        Damping ratio ``zeta`` (> 0), default 1 (critically damped, no overshoot).
+    block : ndarray (6, 6), optional
+        Storage (e.g. a view into a controller's state); default its own.
+
+    Attributes
+    ----------
+    position, velocity : ndarray, shape (6,)
+        Filtered position (m) and velocity estimate (m/s).
+    """
+
+    _kind = 0.0
+
+    def __init__(self, bandwidth_hz: float, damping: float = 1.0, *, block=None) -> None:
+        self.damping = _v.positive("velocity_damping", damping)
+        super().__init__(bandwidth_hz, self.damping, block)
+
+
+class BiasedAccelerationTracker(_Tracker):
     """Three-state tracker: position, velocity and the bias of a measured acceleration.
 
     Model per leg: ``x' = v``, ``v' = a_m - b``, ``b' = 0`` with ``a_m`` the measured
@@ -142,69 +152,34 @@ class BiasedAccelerationTracker:
     and ``x`` the position sample.  Predict with ``a_m`` (trapezoid, as
     :class:`VelocityEstimator`), correct with the position residual ``r``:
     ``[x, v, b] += L r``.  The gains place the three poles of the
-    discrete error dynamics ``(I - L H) Phi`` at ``exp(-w dt)`` (Ackermann), so the
-    velocity is unbiased for any constant (and tracks a slowly varying) bias, and the
-    fast part of the velocity still comes from ``a_m`` without the lag of a pure
-    differentiator.  ``bias`` (m/s^2) is the estimate of ``b``; ``a_m - bias`` is an
-    unbiased acceleration.
+    discrete error dynamics ``(I - L H) Phi`` at ``exp(-w dt)`` (Ackermann, closed form in
+    :func:`hexapod_control.kernels.tracker_gains`), so the velocity is unbiased for any
+    constant (and tracks a slowly varying) bias, and the fast part of the velocity still
+    comes from ``a_m`` without the lag of a pure differentiator.  ``bias`` (m/s^2) is the
+    estimate of ``b``; ``a_m - bias`` is an unbiased acceleration.
 
     Parameters
     ----------
     bandwidth_hz : float
         ``w / 2 pi`` (Hz), > 0: the triple pole of the error dynamics.
+    block : ndarray (6, 6), optional
+        Storage; default its own.
     """
 
-    def __init__(self, bandwidth_hz: float) -> None:
-        self.bandwidth_hz = _v.positive("velocity_bandwidth_hz", bandwidth_hz)
-        self._w = 2.0 * math.pi * self.bandwidth_hz
-        self._coef_dt = None
-        self._L = np.zeros(3)
-        self.position = np.zeros(6)
-        self.velocity = np.zeros(6)
-        self.bias = np.zeros(6)
-        self._last_acceleration = np.zeros(6)
-        self._initialised = False
+    _kind = 1.0
 
-    def _gains(self, dt: float) -> np.ndarray:
-        if self._coef_dt != dt:
-            Phi = np.array([[1.0, dt, -0.5 * dt * dt], [0.0, 1.0, -dt], [0.0, 0.0, 1.0]])
-            C = np.array([[1.0, 0.0, 0.0]]) @ Phi
-            O = np.vstack([C, C @ Phi, C @ Phi @ Phi])
-            z = math.exp(-self._w * dt)
-            I = np.eye(3)
-            pPhi = (Phi - z * I) @ (Phi - z * I) @ (Phi - z * I)
-            self._L = (pPhi @ np.linalg.solve(O, np.array([0.0, 0.0, 1.0]))).ravel()
-            self._coef_dt = dt
-        return self._L
+    def __init__(self, bandwidth_hz: float, *, block=None) -> None:
+        super().__init__(bandwidth_hz, 1.0, block)
 
-    def reset(self, x0, v0=None) -> None:
-        """Position ``x0`` (m), velocity ``v0`` (m/s, default 0), bias 0."""
-        self.position = _v.bounded(np.array(_v.legs(x0)))
-        self.velocity = np.zeros(6) if v0 is None else _v.bounded(np.array(_v.legs(v0)))
-        self.bias = np.zeros(6)
-        self._last_acceleration = np.zeros(6)
-        self._initialised = True
+    @property
+    def bias(self) -> np.ndarray:
+        """Estimated acceleration bias (m/s^2), shape (6,) (a copy)."""
+        return self.block[2].copy()
 
     def update(self, x, dt_s: float, acceleration=None) -> np.ndarray:
         """Position sample ``x`` (m) and measured acceleration (m/s^2, default 0); returns
         the velocity (m/s)."""
-        dt = _dt(dt_s)
-        x = _v.bounded(np.array(_v.legs(x)), _v.INPUT_CLIP)
-        if not self._initialised:
-            self.reset(x)
-            return self.velocity.copy()
-        l1, l2, l3 = self._gains(dt)
-        acc = np.zeros(6) if acceleration is None else _v.bounded(np.array(_v.legs(acceleration)))
-        a0 = self._last_acceleration
-        b = self.bias
-        pred = self.position + dt * self.velocity + dt * dt * ((2.0 * a0 + acc) / 6.0 - 0.5 * b)
-        pred_v = self.velocity + dt * (0.5 * (a0 + acc) - b)
-        self._last_acceleration = acc
-        r = x - pred
-        self.position = _v.bounded(pred + l1 * r)
-        self.velocity = _v.bounded(pred_v + l2 * r)
-        self.bias = _v.bounded(b + l3 * r)   # L is for the state [x, v, b] of Phi (l3 < 0)
-        return self.velocity.copy()
+        return super().update(x, dt_s, acceleration)
 
 
 class LowPassFilter:
@@ -214,29 +189,28 @@ class LowPassFilter:
     ----------
     bandwidth_hz : float
         Corner frequency ``w / 2 pi`` (Hz), > 0.
+    block : ndarray (2, 6), optional
+        Storage; default its own.
     """
 
-    def __init__(self, bandwidth_hz: float, name: str = "bandwidth_hz") -> None:
+    def __init__(self, bandwidth_hz: float, name: str = "bandwidth_hz", *, block=None) -> None:
         self.bandwidth_hz = _v.positive(name, bandwidth_hz)
-        self._w = 2.0 * math.pi * self.bandwidth_hz
-        self.value = np.zeros(6)
-        self._initialised = False
+        self.block = _block(block, 2)
+        self.block[1, 1] = 2.0 * math.pi * self.bandwidth_hz
+
+    @property
+    def value(self) -> np.ndarray:
+        """Filtered value, shape (6,) (a copy)."""
+        return self.block[0].copy()
 
     def reset(self, x0) -> None:
         """Set the output to ``x0`` (shape (6,))."""
-        self.value = _v.bounded(np.array(_v.legs(x0)))
-        self._initialised = True
+        _k.lowpass_reset(self.block, _v.legs(x0))
 
     def update(self, x, dt_s: float) -> np.ndarray:
         """Filter one sample ``x`` (6,); returns the filtered value (6,)."""
-        dt = _dt(dt_s)
-        x = _v.bounded(np.array(_v.legs(x)), _v.STATE_CLIP)
-        if not self._initialised:
-            self.reset(x)
-            return self.value.copy()
-        c = -math.expm1(-self._w * dt)
-        self.value = _v.bounded(self.value + c * (x - self.value))
-        return self.value.copy()
+        _k.lowpass_update(self.block, _v.legs(x), _dt(dt_s))
+        return self.block[0].copy()
 
 
 class AccelerationEstimator(LowPassFilter):
@@ -247,10 +221,12 @@ class AccelerationEstimator(LowPassFilter):
     hydraulics : HydraulicConstants
     bandwidth_hz : float
         Low-pass corner (Hz), > 0.
+    block : ndarray (2, 6), optional
+        Storage; default its own.
     """
 
-    def __init__(self, hydraulics: HydraulicConstants, bandwidth_hz: float) -> None:
-        super().__init__(bandwidth_hz, "acceleration_bandwidth_hz")
+    def __init__(self, hydraulics: HydraulicConstants, bandwidth_hz: float, *, block=None) -> None:
+        super().__init__(bandwidth_hz, "acceleration_bandwidth_hz", block=block)
         self.hydraulics = hydraulics
 
     def update_from_pressures(self, P1, P2, F_d, dt_s: float) -> np.ndarray:
@@ -268,36 +244,36 @@ class FilteredDerivative:
     bandwidth_hz : float or None
         Filter corner ``w / 2 pi`` (Hz), > 0.  ``None`` gives the raw backward
         difference ``(x_k - x_{k-1})/dt``.
+    block : ndarray (3, 6), optional
+        Storage; default its own.
     """
 
-    def __init__(self, bandwidth_hz: float | None, name: str = "bandwidth_hz") -> None:
+    def __init__(self, bandwidth_hz: float | None, name: str = "bandwidth_hz", *, block=None) -> None:
         self.bandwidth_hz = None if bandwidth_hz is None else _v.positive(name, bandwidth_hz)
-        self._w = math.inf if bandwidth_hz is None else 2.0 * math.pi * self.bandwidth_hz
-        self.previous = np.zeros(6)
-        self.derivative = np.zeros(6)
-        self._initialised = False
+        self.block = _block(block, 3)
+        self.block[2, 1] = math.inf if bandwidth_hz is None else 2.0 * math.pi * self.bandwidth_hz
 
     @classmethod
-    def from_time_constant(cls, tau_s: float, name: str = "tau_s") -> "FilteredDerivative":
+    def from_time_constant(cls, tau_s: float, name: str = "tau_s", *, block=None) -> "FilteredDerivative":
         """Build from a time constant ``tau_s`` (s, >= 0; 0 = raw difference)."""
         tau = _v.nonnegative(name, tau_s)
-        return cls(None if tau == 0.0 else 1.0 / (2.0 * math.pi * tau), name)
+        return cls(None if tau == 0.0 else 1.0 / (2.0 * math.pi * tau), name, block=block)
+
+    @property
+    def previous(self) -> np.ndarray:
+        """The previous sample, shape (6,) (a copy)."""
+        return self.block[0].copy()
+
+    @property
+    def derivative(self) -> np.ndarray:
+        """The filtered derivative, shape (6,) (a copy)."""
+        return self.block[1].copy()
 
     def reset(self, x0, d0=None) -> None:
         """Take ``x0`` (6,) as the previous sample and ``d0`` (default 0) as the rate."""
-        self.previous = _v.bounded(np.array(_v.legs(x0)), _v.INPUT_CLIP)
-        self.derivative = np.zeros(6) if d0 is None else _v.bounded(np.array(_v.legs(d0)))
-        self._initialised = True
+        _k.derivative_reset(self.block, _v.legs(x0), NO_VALUE if d0 is None else _v.legs(d0), d0 is not None)
 
     def update(self, x, dt_s: float) -> np.ndarray:
         """Process sample ``x`` (6,); returns the filtered derivative (units of x per s)."""
-        dt = _dt(dt_s)
-        x = _v.bounded(np.array(_v.legs(x)), _v.INPUT_CLIP)
-        if not self._initialised:
-            self.reset(x)
-            return self.derivative.copy()
-        a = math.exp(-self._w * dt)
-        raw = (x - self.previous) / dt
-        self.derivative = _v.bounded(a * self.derivative + (1.0 - a) * raw)
-        self.previous = x
-        return self.derivative.copy()
+        _k.derivative_update(self.block, _v.legs(x), _dt(dt_s))
+        return self.block[1].copy()

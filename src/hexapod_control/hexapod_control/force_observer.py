@@ -6,25 +6,30 @@ degrades once the disturbance (43) starts while NCFS (load cells) does not.
 
 Signals: the pose ``X`` by forward kinematics of ``q = q0 + x_L`` (warm-started at
 the previous pose), ``X' = J^-1 q'`` and ``X'' = J^-1 (q'' - J' X')`` with ``J' X'`` the
-leg acceleration at ``X'' = 0`` (``hexapod_kinematics.leg_jdot_xdot``).
+leg acceleration at ``X'' = 0``.  ``J_f = J`` in these coordinates.
 
 The leg acceleration ``q''`` itself is not measured.  :meth:`ForceObserver.from_pressures`
 closes the algebraic loop between the observer and the piston force balance (2),
-``q'' = a_p - F/m`` with ``a_p = (A1 P1 - A2 P2)/m``: substituting in (3),
+``q'' = a_p - F/m`` with ``a_p = (A1 P1 - A2 P2)/m``: with ``q'' = J X'' + J'X'`` in (3),
 
-    (I + K/m) F = K (a_p - J'X') + J_f^-T (V X' + G),   K = J_f^-T M J^-1,
+    (M + m J^T J) X'' = m J^T (a_p - J'X') - (V X' + G),   F = m (a_p - J'X' - J X''),
 
-a 6x6 linear solve, so ``F_d_hat`` and ``q''`` are mutually consistent at the same
-sample, with no one-step delay.  :meth:`ForceObserver.from_legs` takes ``q''`` from
-elsewhere, and :meth:`ForceObserver.estimate` is eq. (3) itself.
+a symmetric positive definite 6x6 solve, so ``F_d_hat`` and ``q''`` are mutually
+consistent at the same sample, with no one-step delay.  :meth:`ForceObserver.from_legs`
+takes ``q''`` from elsewhere, and :meth:`ForceObserver.estimate` is eq. (3) itself.
+The arithmetic is :func:`hexapod_control.kernels.observer_from_pressures` and its
+neighbours, on :mod:`hexapod_kinematics.kernels`; the forward kinematics is
+:func:`hexapod_kinematics.forward_kinematics`.
 
-``inertia`` is any object with ``mass_matrix(X)``, ``coriolis_matrix(X, Xd)`` and
-``gravity_vector(X)`` (``hexapod_kinematics.PlatformInertia``).
+``inertia`` is a ``hexapod_kinematics.PlatformInertia`` (``mass_kg``,
+``inertia_diag_kg_m2``, ``gravity_m_s2``).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from . import _validation as _v
+from . import kernels as _k
 from .hydraulics import HydraulicConstants
 
 
@@ -34,9 +39,8 @@ class ForceObserver:
     Parameters
     ----------
     geometry : hexapod_kinematics.Geometry
-    inertia : object
-        Provides ``mass_matrix(X) (6,6)``, ``coriolis_matrix(X, Xd) (6,6)``,
-        ``gravity_vector(X) (6,)`` in the generalized coordinates of ``docs/DESIGN.md``.
+    inertia : hexapod_kinematics.PlatformInertia
+        Platform mass (kg), principal moments (kg m^2) and gravity (m/s^2).
     hydraulics : HydraulicConstants
         For ``A1``, ``A2``, ``m`` in :meth:`from_pressures`.
     fk_tol_m : float
@@ -49,6 +53,10 @@ class ForceObserver:
         Last pose used (m, rad); the warm start of the next FK.
     fk_ok : bool
         False if the last FK failed; the previous good pose was used instead.
+    kernel_params : ndarray, shape (41,)
+        The kernels' packing ``[platform mass, g, I1, I2, I3, A (6x3), B (6x3)]``.
+    hydraulics_vector : ndarray, shape (8,)
+        :meth:`HydraulicConstants.vector` of ``hydraulics``.
     """
 
     def __init__(self, geometry, inertia, hydraulics: HydraulicConstants,
@@ -58,6 +66,12 @@ class ForceObserver:
         self._hk = hk
         self.geometry, self.inertia, self.hydraulics = geometry, inertia, hydraulics
         self.fk_tol_m, self.fk_max_iter = float(fk_tol_m), int(fk_max_iter)
+        self.kernel_params = np.concatenate((
+            [float(inertia.mass_kg), float(inertia.gravity_m_s2)],
+            np.asarray(inertia.inertia_diag_kg_m2, dtype=float).reshape(3),
+            np.asarray(geometry.base_joints_m, dtype=float).reshape(18),
+            np.asarray(geometry.platform_joints_m, dtype=float).reshape(18)))
+        self.hydraulics_vector = hydraulics.vector()
         self.pose = np.array(geometry.neutral_pose, dtype=float)
         self.fk_ok = True
 
@@ -77,26 +91,25 @@ class ForceObserver:
             self.pose = np.array(res.pose, dtype=float)
         return self.pose.copy()
 
-    def estimate(self, X, Xd, Xdd) -> np.ndarray:
-        """Eq. (3): ``(J_f^T)^-1 (M X'' + V X' + G)`` (N, (6,)) at pose ``X`` with rates."""
-        X, Xd, Xdd = (np.asarray(a, dtype=float) for a in (X, Xd, Xdd))
-        Jf = self._hk.force_jacobian(self.geometry, X)
-        rhs = (self.inertia.mass_matrix(X) @ Xdd + self.inertia.coriolis_matrix(X, Xd) @ Xd
-               + self.inertia.gravity_vector(X))
-        return np.linalg.solve(Jf.T, rhs)
+    @staticmethod
+    def _check(ok: bool) -> None:
+        if not ok:
+            raise np.linalg.LinAlgError("singular leg Jacobian")
 
-    def _twist(self, x_L, x_L_d):
-        X = self.pose_from_strokes(x_L)
-        J = self._hk.leg_jacobian(self.geometry, X)
-        Xd = np.linalg.solve(J, np.asarray(x_L_d, dtype=float))
-        jdxd = self._hk.leg_jdot_xdot(self.geometry, X, Xd)[2]
-        return X, Xd, J, jdxd
+    def estimate(self, X, Xd, Xdd) -> np.ndarray:
+        """Eq. (3): ``(J_f^T)^-1 (M X'' + V X' + G)`` (N, (6,)) at pose ``X`` with rates.
+
+        Raises ``numpy.linalg.LinAlgError`` at a singular Jacobian."""
+        F = np.empty(6)
+        self._check(_k.observer_estimate(self.kernel_params, _v.legs(X), _v.legs(Xd), _v.legs(Xdd), F))
+        return F
 
     def from_legs(self, x_L, x_L_d, x_L_dd) -> np.ndarray:
         """``F_d_hat`` (N, (6,)) from stroke (m), its rate (m/s) and acceleration (m/s^2)."""
-        X, Xd, J, jdxd = self._twist(x_L, x_L_d)
-        Xdd = np.linalg.solve(J, np.asarray(x_L_dd, dtype=float) - jdxd)
-        return self.estimate(X, Xd, Xdd)
+        X = self.pose_from_strokes(x_L)
+        F = np.empty(6)
+        self._check(_k.observer_from_legs(self.kernel_params, _v.legs(X), _v.legs(x_L_d), _v.legs(x_L_dd), F))
+        return F
 
     def from_pressures(self, x_L, x_L_d, P1, P2) -> tuple[np.ndarray, np.ndarray]:
         """``F_d_hat`` and the consistent leg acceleration from pressures.
@@ -115,14 +128,8 @@ class ForceObserver:
         x_L_dd : ndarray, shape (6,)
             ``(A1 P1 - A2 P2 - F_hat)/m`` (m/s^2).
         """
-        hc = self.hydraulics
-        m = hc.piston_mass_kg
-        a_p = (hc.cap_area_m2 * np.asarray(P1, float) - hc.rod_area_m2 * np.asarray(P2, float)) / m
-        X, Xd, J, jdxd = self._twist(x_L, x_L_d)
-        Jf = self._hk.force_jacobian(self.geometry, X)
-        M = self.inertia.mass_matrix(X)
-        MJinv = np.linalg.solve(J.T, M.T).T                 # M J^-1
-        K = np.linalg.solve(Jf.T, MJinv)                     # J_f^-T M J^-1
-        b = np.linalg.solve(Jf.T, self.inertia.coriolis_matrix(X, Xd) @ Xd + self.inertia.gravity_vector(X))
-        F = np.linalg.solve(np.eye(6) + K / m, K @ (a_p - jdxd) + b)
-        return F, a_p - F / m
+        X = self.pose_from_strokes(x_L)
+        F, acc = np.empty(6), np.empty(6)
+        self._check(_k.observer_from_pressures(self.kernel_params, self.hydraulics_vector, _v.legs(X),
+                                               _v.legs(x_L_d), _v.legs(P1), _v.legs(P2), F, acc))
+        return F, acc

@@ -44,6 +44,7 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from . import _validation as _v
+from . import kernels as _k
 
 _ALIASES = {
     "A1": "cap_area_m2", "A2": "rod_area_m2", "V10": "cap_dead_volume_m3",
@@ -119,6 +120,11 @@ class HydraulicConstants:
             kwargs[name] = value
         return cls(**kwargs)
 
+    def vector(self) -> np.ndarray:
+        """The kernels' packing (8,): ``[A1, A2, V10, V20, L, P_s, P_r, m]`` (SI)."""
+        return np.array([self.cap_area_m2, self.rod_area_m2, self.cap_dead_volume_m3, self.rod_dead_volume_m3,
+                         self.stroke_m, self.supply_pressure_pa, self.return_pressure_pa, self.piston_mass_kg])
+
 
 class Regressors(NamedTuple):
     """Regressors of eqs. (17)-(18), each shape (6,).
@@ -140,8 +146,12 @@ class Regressors(NamedTuple):
     dp2: np.ndarray
 
 
-def chamber_volumes(hc: HydraulicConstants, x_L: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Chamber volumes of eqs. (7)-(8).
+def _legs(a) -> np.ndarray:
+    return np.array(np.broadcast_to(np.asarray(a, dtype=float), (6,)))
+
+
+def chamber_volumes(hc: HydraulicConstants, x_L) -> tuple[np.ndarray, np.ndarray]:
+    """Chamber volumes of eqs. (7)-(8) (:func:`hexapod_control.kernels.chamber_volumes`).
 
     Parameters
     ----------
@@ -155,13 +165,15 @@ def chamber_volumes(hc: HydraulicConstants, x_L: np.ndarray) -> tuple[np.ndarray
     V1, V2 : ndarray, shape (6,)
         Cap and rod chamber volumes (m^3).
     """
-    x = np.clip(np.asarray(x_L, dtype=float), 0.0, hc.stroke_m)
-    return hc.cap_dead_volume_m3 + hc.cap_area_m2 * x, hc.rod_dead_volume_m3 + hc.rod_area_m2 * (hc.stroke_m - x)
+    V1, V2 = np.empty(6), np.empty(6)
+    _k.chamber_volumes6(hc.vector(), _legs(x_L), V1, V2)
+    return V1, V2
 
 
 def regressors(hc: HydraulicConstants, x_L, P1, P2, direction, dp_floor_pa: float,
                supply_pressure_pa=None, clamp_pressure_pa=None) -> Regressors:
-    """``phi1, phi2, phi4`` of eqs. (14)-(18) for the six legs.
+    """``phi1, phi2, phi4`` of eqs. (14)-(18) for the six legs
+    (:func:`hexapod_control.kernels.regressor`).
 
     Parameters
     ----------
@@ -191,28 +203,18 @@ def regressors(hc: HydraulicConstants, x_L, P1, P2, direction, dp_floor_pa: floa
     Regressors
     """
     ps = hc.supply_pressure_pa if supply_pressure_pa is None else supply_pressure_pa
-    pr = hc.return_pressure_pa
-    P1 = np.asarray(P1, dtype=float)
-    P2 = np.asarray(P2, dtype=float)
-    d = np.where(np.asarray(direction, dtype=float) >= 0.0, 1.0, -1.0)
-    V1, V2 = chamber_volumes(hc, x_L)
-    a1v1 = hc.cap_area_m2 / V1
-    a2v2 = hc.rod_area_m2 / V2
-    if clamp_pressure_pa is not None:
-        a1v1 = np.where(P1 <= clamp_pressure_pa, 0.0, a1v1)
-        a2v2 = np.where(P2 <= clamp_pressure_pa, 0.0, a2v2)
-    phi1 = hc.cap_area_m2 * a1v1 + hc.rod_area_m2 * a2v2
-    phi2 = a1v1 + a2v2
-    dp1 = np.maximum(np.where(d > 0, ps - P1, P1 - pr), dp_floor_pa)
-    dp2 = np.maximum(np.where(d > 0, P2 - pr, ps - P2), dp_floor_pa)
-    phi4 = a1v1 * np.sqrt(dp1) + a2v2 * np.sqrt(dp2)
-    return Regressors(phi1, phi2, phi4, d, dp1, dp2)
+    out = np.empty((6, 6))
+    use_clamp = clamp_pressure_pa is not None
+    _k.regressors6(hc.vector(), _legs(x_L), _legs(P1), _legs(P2), _legs(direction), float(dp_floor_pa),
+                   _legs(ps), float(clamp_pressure_pa) if use_clamp else 0.0, use_clamp, out)
+    return Regressors(*out)
 
 
 def raw_leg_acceleration(hc: HydraulicConstants, P1, P2, F_d) -> np.ndarray:
     """Piston acceleration from the force balance (2) with b = 0 (m/s^2), shape (6,).
 
-    ``x_L'' = (A1 P1 - A2 P2 - F_d) / m``.
+    ``x_L'' = (A1 P1 - A2 P2 - F_d) / m`` (:func:`hexapod_control.kernels.raw_acceleration`).
     """
-    return (hc.cap_area_m2 * np.asarray(P1, float) - hc.rod_area_m2 * np.asarray(P2, float)
-            - np.asarray(F_d, float)) / hc.piston_mass_kg
+    out = np.empty(6)
+    _k.raw_acceleration6(hc.vector(), _legs(P1), _legs(P2), _legs(F_d), out)
+    return out

@@ -16,12 +16,15 @@ With ``e = x_Ld - x_L`` (m; note the PID's own sign, reported as ``x_L - x_Ld`` 
   ``I += (ki e + (u - u_unsat) / T_t) dt`` with ``1/T_t = back_calculation_gain_1_s``.
 
 The gains are tuned later in the closed-loop simulator; :class:`PIDParams` is the struct.
+One step is one call of :func:`hexapod_control.kernels.pid_step` (the derivative filter
+is the kernels' filtered derivative, as in :mod:`.estimators`).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from . import _validation as _v
+from . import kernels as _k
 from .estimators import FilteredDerivative
 from .interface import ControlOutput, LegReference, LegSensors, check_inputs, safe_output
 from .params import PIDParams
@@ -37,7 +40,9 @@ class PIDController:
     Attributes
     ----------
     integral : ndarray, shape (6,)
-        Integrator state ``I`` (V).
+        Integrator state ``I`` (V) (a copy).
+    derivative : FilteredDerivative
+        The derivative filter (a view into the controller's state).
     """
 
     mode = "pid"
@@ -46,27 +51,40 @@ class PIDController:
         if not isinstance(params, PIDParams):
             raise ValueError("params must be a PIDParams")
         self.params = params
-        self.derivative = FilteredDerivative.from_time_constant(params.derivative_tau_s, "derivative_tau_s")
-        self.integral = np.zeros(6)
-        self.last_u = np.zeros(6)
+        self._state = np.zeros((_k.PID_ROWS, 6))
+        self.derivative = FilteredDerivative.from_time_constant(
+            params.derivative_tau_s, "derivative_tau_s", block=self._state[_k.R_DER:_k.R_DER + 3])
+        p = np.zeros(_k.PID_SIZE)
+        p[[_k.Q_KP, _k.Q_KI, _k.Q_KD, _k.Q_KB, _k.Q_UMAX, _k.Q_FF, _k.Q_KV]] = (
+            params.kp_v_per_m, params.ki_v_per_m_s, params.kd_v_s_per_m, params.back_calculation_gain_1_s,
+            params.u_max_v, params.velocity_ff_gain, params.nominal_velocity_gain_m_s_per_v)
+        p[_k.Q_ON_MEASUREMENT] = float(params.derivative_on == "measurement")
+        p[_k.Q_BACK_CALCULATION] = float(params.anti_windup == "back_calculation")
+        self._p = p
+        self._warm_up()
+
+    @property
+    def integral(self) -> np.ndarray:
+        return self._state[_k.R_INTEGRAL].copy()
+
+    @property
+    def last_u(self) -> np.ndarray:
+        """The last output (V), shape (6,) (a copy)."""
+        return self._state[_k.R_LAST_U].copy()
+
+    def _warm_up(self) -> None:
+        """Compile (or load) the kernels for the loop's argument types, on a scratch state."""
+        saved = self._state.copy()
+        x = np.full(6, 0.25)
+        sens, ref = LegSensors(x, x, x, x, 2e6), LegReference.hold(x)
+        self.reset(x)
+        self.step_checked(0.0, 0.002, sens, ref)
+        self.initialize_from(np.zeros(6), sens, ref)
+        self._state[...] = saved
 
     def reset(self, x_L0) -> None:
         """Zero the integrator; derivative filter at rest at ``x_L0`` (m, (6,))."""
-        self.integral = np.zeros(6)
-        self.last_u = np.zeros(6)
-        x0 = _v.legs(x_L0)
-        self.derivative.reset(-x0 if self.params.derivative_on == "measurement" else np.zeros(6))
-        self.derivative._initialised = self.params.derivative_on == "measurement"
-
-    def _feedforward(self, ref: LegReference) -> np.ndarray:
-        p = self.params
-        return p.velocity_ff_gain * _v.bounded(ref.velocity_m_s, _v.INPUT_CLIP) / p.nominal_velocity_gain_m_s_per_v
-
-    def _derivative_signal(self, sensors, ref):
-        x = _v.bounded(sensors.stroke_m, _v.INPUT_CLIP)
-        if self.params.derivative_on == "measurement":
-            return -x
-        return _v.bounded(ref.stroke_m, _v.INPUT_CLIP) - x
+        _k.pid_reset(self._p, self._state, _v.legs(x_L0))
 
     def initialize_from(self, u_prev, sensors: LegSensors, ref: LegReference) -> None:
         """Bumpless hand-over: the next :meth:`step` with this ``sensors``/``ref`` returns
@@ -77,12 +95,7 @@ class PIDController:
         """
         if not (sensors.is_finite() and ref.is_finite()):
             raise ValueError("sensors and ref must be finite for a hand-over")
-        p = self.params
-        u0 = np.clip(np.nan_to_num(_v.legs(u_prev)), -p.u_max_v, p.u_max_v)
-        e = _v.bounded(ref.stroke_m, _v.INPUT_CLIP) - _v.bounded(sensors.stroke_m, _v.INPUT_CLIP)
-        self.derivative.reset(self._derivative_signal(sensors, ref))
-        self.integral = _v.bounded(u0 - p.kp_v_per_m * e - self._feedforward(ref))
-        self.last_u = u0
+        _k.pid_initialize(self._p, self._state, _v.legs(u_prev), sensors.stroke_m, ref.stroke_m, ref.velocity_m_s)
 
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """One control period; see :class:`~hexapod_control.interface.LegController`."""
@@ -94,22 +107,11 @@ class PIDController:
     def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
-        p, dt = self.params, float(dt_s)
-        x = _v.bounded(sensors.stroke_m, _v.INPUT_CLIP)
-        e = _v.bounded(ref.stroke_m, _v.INPUT_CLIP) - x
-        d = self.derivative.update(self._derivative_signal(sensors, ref), dt)
-        with np.errstate(all="ignore"):
-            u_unsat = _v.bounded(p.kp_v_per_m * e + self.integral + p.kd_v_s_per_m * d + self._feedforward(ref))
-        u = np.clip(u_unsat, -p.u_max_v, p.u_max_v)
-        saturated = np.abs(u_unsat) > p.u_max_v
-        if p.anti_windup == "conditional":
-            pushing = ((u_unsat > p.u_max_v) & (e > 0.0)) | ((u_unsat < -p.u_max_v) & (e < 0.0))
-            self.integral = _v.bounded(self.integral + np.where(pushing, 0.0, p.ki_v_per_m_s * e * dt))
-        else:
-            self.integral = _v.bounded(
-                self.integral + (p.ki_v_per_m_s * e + p.back_calculation_gain_1_s * (u - u_unsat)) * dt)
-        self.last_u = u
-        return ControlOutput(u=u, e=-e, s=np.zeros(6), theta_hat=np.zeros((6, 4)),
-                             load_force_used_n=_v.bounded(sensors.load_force_n, _v.INPUT_CLIP),
-                             saturated=saturated, theta_at_bound=np.zeros((6, 4), bool),
-                             mode=self.mode, message="u saturated" if saturated.any() else "")
+        out = np.empty((3, 6))
+        saturated = np.empty(6, dtype=bool)
+        sat_any = _k.pid_step(self._p, self._state, sensors.stroke_m, sensors.load_force_n, ref.stroke_m,
+                              ref.velocity_m_s, float(dt_s), out, saturated)
+        return ControlOutput.from_owned(u=out[0], e=out[1], s=np.zeros(6), theta_hat=np.zeros((6, 4)),
+                                        load_force_used_n=out[2], saturated=saturated,
+                                        theta_at_bound=np.zeros((6, 4), bool), mode=self.mode,
+                                        message="u saturated" if sat_any else "")

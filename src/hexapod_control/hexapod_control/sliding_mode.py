@@ -66,6 +66,16 @@ the measurements that motivated them):
 Per-step order inside :meth:`_SlidingModeController.step`: velocity estimate ->
 ``F_d``, ``F_d'``, ``x_L''`` -> (switch-on of the adaptation test) -> law with the
 previous ``theta_hat`` -> adaptation update with the applied ``u``.
+
+Implementation: the whole step is one call of
+:func:`hexapod_control.kernels.sliding_mode_step` (the law, regressors, projection and
+estimators exist only there); the classes validate at the edge, pack the parameters
+into a float64 vector when they are set, and hold the state in arrays that the kernel
+updates (the estimator objects ``velocity``, ``bias_tracker``, ``acceleration``,
+``force_rate`` are views into that state).  NCFO's forward kinematics runs before the
+kernel, through :meth:`~hexapod_control.force_observer.ForceObserver.pose_from_strokes`.
+The functions :func:`sliding_mode_law`, :func:`adaptation_regressor`, :func:`project`
+and :func:`adaptation_step` call the same kernels on their own arguments.
 """
 from __future__ import annotations
 
@@ -74,16 +84,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _scalar, _validation as _v
-from .estimators import AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
-from .hydraulics import HydraulicConstants, Regressors, raw_leg_acceleration, regressors
+from . import _validation as _v
+from . import kernels as _k
+from .estimators import NO_VALUE, AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
+from .hydraulics import HydraulicConstants, Regressors
 from .interface import ControlOutput, LegReference, LegSensors, check_inputs, safe_output
 from .params import AdaptationParams, EstimatorParams, SlidingModeParams
 
-
-def sat(x):
-    """Unit saturation (31): ``x`` clipped to ``[-1, 1]``."""
-    return np.clip(x, -1.0, 1.0)
+#: :func:`hexapod_control.kernels.sat` elementwise: ``x`` clipped to ``[-1, 1]`` (31).
+sat = np.vectorize(_k.sat, otypes=[float])
 
 
 @dataclass(frozen=True)
@@ -114,9 +123,16 @@ class LawResult:
     saturated: np.ndarray
 
 
+def gain_vector(gains: SlidingModeParams) -> np.ndarray:
+    """The law's gains packed for :func:`hexapod_control.kernels.law_legs` (9,)."""
+    return np.array([gains.lambda_1_s, gains.boundary_layer_m_s2, gains.switching_gain_m_s3, gains.u_max_v,
+                     gains.dp_floor_pa, gains.velocity_lead_s, float(gains.velocity_lead_source == "measured"),
+                     gains.measured_velocity_weight, gains.cavitation_clamp_pa])
+
+
 def sliding_mode_law(hc: HydraulicConstants, gains: SlidingModeParams, theta_hat, x_L, x_L_d, x_L_dd,
                      P1, P2, F_d_rate, ref: LegReference, supply_pressure_pa=None, x2_cancel=None) -> LawResult:
-    """Evaluate (23)-(31) for the six legs.
+    """Evaluate (23)-(31) for the six legs (:func:`hexapod_control.kernels.law_legs`).
 
     Parameters
     ----------
@@ -144,61 +160,33 @@ def sliding_mode_law(hc: HydraulicConstants, gains: SlidingModeParams, theta_hat
     -------
     LawResult
     """
-    th = np.asarray(theta_hat, dtype=float).reshape(6, 4)
-    lam = gains.lambda_1_s
-    with np.errstate(all="ignore"):
-        e = np.asarray(x_L, float) - ref.stroke_m
-        e_d = np.asarray(x_L_d, float) - ref.velocity_m_s
-        e_dd = np.asarray(x_L_dd, float) - ref.acceleration_m_s2
-        s = e_dd + 2.0 * lam * e_d + lam * lam * e
-        dP = np.asarray(P1, float) - np.asarray(P2, float)
-        # phi1, phi2 do not depend on the branch; evaluate once with +1 to build f_hat
-        cl = gains.cavitation_clamp_pa if gains.cavitation_clamp_pa > 0.0 else None
-        r = regressors(hc, x_L, P1, P2, np.ones(6), gains.dp_floor_pa, supply_pressure_pa, cl)
-        x2c = np.asarray(x_L_d if x2_cancel is None else x2_cancel, float)
-        f_hat = -th[:, 0] * r.phi1 * x2c - th[:, 1] * r.phi2 * dP \
-            - th[:, 2] * np.asarray(F_d_rate, float)
-        u_hat = -f_hat + ref.jerk_m_s3 - 2.0 * lam * e_dd - lam * lam * e_d
-        v = -gains.switching_gain_m_s3 * sat(s / gains.boundary_layer_m_s2)
-        num = u_hat + v
-        # sign of the intended u = sign of the numerator (g_hat > 0 on either branch)
-        r = regressors(hc, x_L, P1, P2, np.where(num >= 0.0, 1.0, -1.0), gains.dp_floor_pa,
-                       supply_pressure_pa, cl)
-        if cl is not None:      # both chambers clamped: fall back to the unclamped model (g_hat > 0)
-            both = r.phi4 <= 0.0
-            if np.any(both):
-                r0 = regressors(hc, x_L, P1, P2, np.where(num >= 0.0, 1.0, -1.0), gains.dp_floor_pa,
-                                supply_pressure_pa)
-                r = Regressors(*(np.where(both, a0, a1) if isinstance(a1, np.ndarray) else a1
-                                 for a0, a1 in zip(r0, r)))
-        g_hat = th[:, 3] * r.phi4
-        u_unsat = num / g_hat
-    umax = gains.u_max_v
-    u_unsat = np.nan_to_num(u_unsat, nan=0.0, posinf=np.inf, neginf=-np.inf)
-    u = np.clip(u_unsat, -umax, umax)
-    saturated = np.abs(u_unsat) > umax
-    fin = lambda a: _v.bounded(a, np.finfo(float).max)  # noqa: E731  (inf -> max, NaN -> 0)
-    return LawResult(u=u, u_unsat=fin(u_unsat), e=fin(e), e_d=fin(e_d), e_dd=fin(e_dd), s=fin(s),
-                     u_hat=fin(u_hat), v=v, f_hat=fin(f_hat), g_hat=g_hat, regressors=r,
-                     saturated=saturated)
+    th = np.array(theta_hat, dtype=float).reshape(6, 4)
+    ps = hc.supply_pressure_pa if supply_pressure_pa is None else float(supply_pressure_pa)
+    xd = _v.legs(x_L_d)
+    out = np.empty((_k.LAW_ROWS, 6))
+    _k.law_legs(hc.vector(), gain_vector(gains), th, _v.legs(x_L), xd, _v.legs(x_L_dd), _v.legs(P1), _v.legs(P2),
+                _v.legs(F_d_rate), ps, ref.stroke_m, ref.velocity_m_s, ref.acceleration_m_s2, ref.jerk_m_s3,
+                xd if x2_cancel is None else _v.legs(x2_cancel), out)
+    return LawResult(u=out[_k.L_U], u_unsat=out[_k.L_U_UNSAT], e=out[_k.L_E], e_d=out[_k.L_ED], e_dd=out[_k.L_EDD],
+                     s=out[_k.L_S], u_hat=out[_k.L_U_HAT], v=out[_k.L_V], f_hat=out[_k.L_F_HAT],
+                     g_hat=out[_k.L_G_HAT], regressors=Regressors(*out[_k.L_PHI1:_k.L_DP2 + 1]),
+                     saturated=out[_k.L_SAT] != 0.0)
 
 
 def adaptation_regressor(law: LawResult, x_L_d, P1, P2, F_d_rate, u_applied) -> np.ndarray:
     """``Y`` of (34)-(37), shape (6, 4): ``theta_hat' = Proj(Gamma^-1 Y)``.
 
-    ``Y = [-phi1 x2 s, -phi2 (P1 - P2) s, -F_d' s, phi4 u s]`` per leg.
+    ``Y = [-phi1 x2 s, -phi2 (P1 - P2) s, -F_d' s, phi4 u s]`` per leg
+    (:func:`hexapod_control.kernels.adaptation_regressor`).
     """
-    r, s = law.regressors, law.s
-    with np.errstate(all="ignore"):
-        Y = np.stack([-r.phi1 * np.asarray(x_L_d, float) * s,
-                      -r.phi2 * (np.asarray(P1, float) - np.asarray(P2, float)) * s,
-                      -np.asarray(F_d_rate, float) * s,
-                      r.phi4 * np.asarray(u_applied, float) * s], axis=1)
-    return Y
+    r = law.regressors
+    xd, p1, p2, fr, u = (_v.legs(a) for a in (x_L_d, P1, P2, F_d_rate, u_applied))
+    return np.array([_k.adaptation_regressor(r.phi1[i], r.phi2[i], r.phi4[i], xd[i], p1[i] - p2[i], fr[i], u[i],
+                                             law.s[i]) for i in range(6)])
 
 
 def project(theta_hat, rate, theta_min, theta_max) -> np.ndarray:
-    """Discontinuous projection (38), elementwise.
+    """Discontinuous projection (38), elementwise (:func:`hexapod_control.kernels.project`).
 
     Parameters
     ----------
@@ -211,14 +199,16 @@ def project(theta_hat, rate, theta_min, theta_max) -> np.ndarray:
         ``rate`` with the entries zeroed where ``theta_hat >= theta_max`` and
         ``rate > 0`` or ``theta_hat <= theta_min`` and ``rate < 0``.
     """
-    th = np.asarray(theta_hat, float)
-    rate = np.asarray(rate, float)
-    block = ((th >= theta_max) & (rate > 0.0)) | ((th <= theta_min) & (rate < 0.0))
-    return np.where(block, 0.0, rate)
+    th, rate = np.broadcast_arrays(np.asarray(theta_hat, float), np.asarray(rate, float))
+    out = np.empty(th.shape)
+    _k.project_rows(np.ascontiguousarray(th).reshape(-1, 4), np.ascontiguousarray(rate).reshape(-1, 4),
+                    np.array(theta_min, float).reshape(4), np.array(theta_max, float).reshape(4), out.reshape(-1, 4))
+    return out
 
 
 def adaptation_step(theta_hat, Y, params: AdaptationParams, dt_s: float) -> np.ndarray:
-    """One explicit-Euler step of (34)-(38) followed by clipping into the bounds.
+    """One explicit-Euler step of (34)-(38) followed by clipping into the bounds
+    (:func:`hexapod_control.kernels.adapt_row`).
 
     Parameters
     ----------
@@ -236,14 +226,10 @@ def adaptation_step(theta_hat, Y, params: AdaptationParams, dt_s: float) -> np.n
     ndarray, shape (6, 4)
         New estimates, always within ``[theta_min, theta_max]``.
     """
-    th = np.asarray(theta_hat, float).reshape(6, 4)
-    with np.errstate(all="ignore"):
-        rate = params.rate_gain * np.asarray(Y, float)
-        rate = np.where(np.isfinite(rate), rate, 0.0)
-        rate = project(th, rate, params.theta_min, params.theta_max)
-        new = th + float(dt_s) * rate
-    new = np.where(np.isfinite(new), new, th)
-    return np.clip(new, params.theta_min, params.theta_max)
+    th = np.array(theta_hat, dtype=float).reshape(6, 4)
+    _k.adapt_legs(th, np.array(Y, dtype=float).reshape(6, 4), np.array(params.rate_gain),
+                  np.array(params.theta_min), np.array(params.theta_max), float(dt_s))
+    return th
 
 
 def lyapunov_v1(s, theta_true, theta_hat, params: AdaptationParams) -> float:
@@ -252,13 +238,15 @@ def lyapunov_v1(s, theta_true, theta_hat, params: AdaptationParams) -> float:
     return float(0.5 * np.sum(np.asarray(s, float) ** 2) + 0.5 * np.sum(params.gamma * tt ** 2))
 
 
+_NO_OBSERVER = np.zeros(41)     # NCFS: the observer arguments of the step kernel, unused
+_NO_POSE = np.zeros(6)
+
+
 class _SlidingModeController:
     """Shared machinery of NCFS and NCFO (not part of the public API)."""
 
     mode = ""
-    #: Run :mod:`._scalar` (the same arithmetic on floats, several times faster) where it
-    #: applies; False forces this module's numpy formulation (the reference).
-    use_scalar_path = True
+    _is_ncfo = False
 
     def __init__(self, params: SlidingModeParams, hydraulics: HydraulicConstants,
                  estimators: EstimatorParams) -> None:
@@ -268,22 +256,77 @@ class _SlidingModeController:
             raise ValueError("hydraulics must be a HydraulicConstants")
         if not isinstance(estimators, EstimatorParams):
             raise ValueError("estimators must be an EstimatorParams")
-        self.params, self.hydraulics, self.estimator_params = params, hydraulics, estimators
+        self.hydraulics, self.estimator_params = hydraulics, estimators
+        self._state = np.zeros((_k.SM_ROWS, 6))
+        self._theta = np.zeros((6, 4))
+        self._p = np.zeros(_k.SM_SIZE)
+        st, est = self._state, estimators
         self.bias_tracker = None
-        if estimators.velocity_uses_acceleration and estimators.acceleration_bias_estimation:
-            self.velocity = BiasedAccelerationTracker(estimators.velocity_bandwidth_hz)
+        vel = st[_k.S_VEL:_k.S_VEL + 6]
+        if est.velocity_uses_acceleration and est.acceleration_bias_estimation:
+            self.velocity = BiasedAccelerationTracker(est.velocity_bandwidth_hz, block=vel)
             self.bias_tracker = self.velocity
         else:
-            self.velocity = VelocityEstimator(estimators.velocity_bandwidth_hz, estimators.velocity_damping)
-            if estimators.acceleration_bias_estimation:
-                self.bias_tracker = BiasedAccelerationTracker(estimators.acceleration_bias_bandwidth_hz)
-        self.acceleration = AccelerationEstimator(hydraulics, estimators.acceleration_bandwidth_hz)
-        self.force_rate = FilteredDerivative(estimators.force_rate_bandwidth_hz, "force_rate_bandwidth_hz")
-        self.theta_hat = self._initial_theta()
-        self._switched_on = False
-        self.last_u = np.zeros(6)
-        self._last_raw_acceleration = np.zeros(6)
+            self.velocity = VelocityEstimator(est.velocity_bandwidth_hz, est.velocity_damping, block=vel)
+            if est.acceleration_bias_estimation:
+                self.bias_tracker = BiasedAccelerationTracker(est.acceleration_bias_bandwidth_hz,
+                                                              block=st[_k.S_BIAS:_k.S_BIAS + 6])
+        self.acceleration = AccelerationEstimator(hydraulics, est.acceleration_bandwidth_hz,
+                                                  block=st[_k.S_ACC:_k.S_ACC + 2])
+        self.force_rate = FilteredDerivative(est.force_rate_bandwidth_hz, "force_rate_bandwidth_hz",
+                                             block=st[_k.S_FR:_k.S_FR + 3])
         self.command_delay_s = 0.0
+        self.params = params
+        ad = params.adaptation
+        self._theta[:] = ad.theta_hat0 if ad.theta_before_start is None else ad.theta_before_start
+        self._warm_up()
+
+    # --- parameters and state ------------------------------------------------
+    @property
+    def params(self) -> SlidingModeParams:
+        """The law's gains; assigning new ones repacks them (estimators and
+        ``theta_hat`` kept)."""
+        return self._params
+
+    @params.setter
+    def params(self, params: SlidingModeParams) -> None:
+        if not isinstance(params, SlidingModeParams):
+            raise ValueError("params must be a SlidingModeParams")
+        ad, est, p = params.adaptation, self.estimator_params, self._p
+        p[_k.P_HYD:_k.P_HYD + 8] = self.hydraulics.vector()
+        p[_k.P_GAINS:_k.P_GAINS + 9] = gain_vector(params)
+        p[_k.P_AD_ENABLED] = float(ad.enabled)
+        p[_k.P_AD_START] = ad.start_time_s
+        p[_k.P_AD_HAS_BEFORE] = float(ad.theta_before_start is not None)
+        p[_k.P_RATE_GAIN:_k.P_RATE_GAIN + 4] = ad.rate_gain
+        p[_k.P_THETA_MIN:_k.P_THETA_MIN + 4] = ad.theta_min
+        p[_k.P_THETA_MAX:_k.P_THETA_MAX + 4] = ad.theta_max
+        p[_k.P_THETA_HAT0:_k.P_THETA_HAT0 + 4] = ad.theta_hat0
+        p[_k.P_THETA_BEFORE:_k.P_THETA_BEFORE + 4] = (ad.theta_hat0 if ad.theta_before_start is None
+                                                       else ad.theta_before_start)
+        p[_k.P_VEL_USES_ACC] = float(est.velocity_uses_acceleration)
+        p[_k.P_SEPARATE_BIAS] = float(self.bias_tracker is not None and self.bias_tracker is not self.velocity)
+        p[_k.P_IS_NCFO] = float(self._is_ncfo)
+        p[_k.P_COMMAND_DELAY] = self.command_delay_s
+        self._params = params
+
+    def set_params(self, params: SlidingModeParams) -> None:
+        """New gains between steps (the supervisor's gain update); see :attr:`params`."""
+        self.params = params
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """Current estimates, shape (6, 4) (a copy); assignable (broadcast to (6, 4))."""
+        return self._theta.copy()
+
+    @theta_hat.setter
+    def theta_hat(self, value) -> None:
+        self._theta[...] = np.broadcast_to(np.asarray(value, dtype=float), (6, 4))
+
+    @property
+    def last_u(self) -> np.ndarray:
+        """The last applied input (V), shape (6,) (a copy)."""
+        return self._state[_k.S_LAST_U].copy()
 
     def set_command_delay(self, delay_s: float) -> None:
         """Sample-to-command delay ``d`` (s) of the loop this controller runs in.
@@ -305,43 +348,33 @@ class _SlidingModeController:
         if not (math.isfinite(d) and 0.0 <= d <= 1.0):
             raise ValueError(f"command_delay_s must be finite and in [0, 1] s, got {delay_s!r}")
         self.command_delay_s = d
+        self._p[_k.P_COMMAND_DELAY] = d
 
-    def _initial_theta(self) -> np.ndarray:
-        ad = self.params.adaptation
-        th0 = ad.theta_hat0 if ad.theta_before_start is None else ad.theta_before_start
-        return np.tile(th0, (6, 1))
-
-    # --- hooks -----------------------------------------------------------
-    def _velocity_acceleration(self, sensors: LegSensors):
-        """Acceleration fed to the velocity estimator when ``velocity_uses_acceleration``:
-        NCFS the raw force balance with the load cells at this sample."""
-        return _v.bounded(raw_leg_acceleration(
-            self.hydraulics, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
-            _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP), _v.bounded(sensors.load_force_n, _v.INPUT_CLIP)))
-
-    def _acceleration_bias(self):
-        """Bias of the force-balance acceleration (0 without a bias tracker)."""
-        return 0.0 if self.bias_tracker is None else self.bias_tracker.bias
-
-    def _load_force(self, sensors: LegSensors, x_L, x_L_d, dt):
-        """Return (F_d, F_d_rate, x_L_dd) for the law."""
-        raise NotImplementedError
+    # --- hooks (NCFO) ---------------------------------------------------------
+    def _observer_args(self, sensors: LegSensors):
+        """(observer parameters, pose) for the step kernel."""
+        return _NO_OBSERVER, _NO_POSE
 
     def _reset_extra(self, x_L0) -> None:
         pass
 
+    def _warm_up(self) -> None:
+        """Compile (or load from the cache) the kernels for the argument types of the
+        control loop, on scratch copies of the state: never inside the loop."""
+        saved = (self._state.copy(), self._theta.copy())
+        x = np.full(6, 0.25)
+        sens = LegSensors(x, np.full(6, 1e6), np.full(6, 0.9e6), np.full(6, 1e3), 2e6)
+        self.reset(x)
+        self.step_checked(0.0, 0.002, sens, LegReference.hold(x))
+        self.initialize_from(np.zeros(6), sens, LegReference.hold(x))
+        self._state[...], self._theta[...] = saved
+        self._reset_extra(None)
+
     # --- interface -------------------------------------------------------
     def reset(self, x_L0) -> None:
-        """Legs at rest at ``x_L0`` (m, (6,)); ``theta_hat`` back to ``theta_hat0``."""
+        """Legs at rest at ``x_L0`` (m, (6,)); ``theta_hat`` back to its initial value."""
         x0 = _v.legs(x_L0)
-        self.velocity.reset(x0)
-        if self.bias_tracker is not None:
-            self.bias_tracker.reset(x0)
-        self.acceleration._initialised = False
-        self.force_rate._initialised = False
-        self.theta_hat = self._initial_theta()
-        self._switched_on = False
-        self.last_u = np.zeros(6)
+        _k.sliding_mode_reset(self._p, self._state, self._theta, x0, NO_VALUE, False, NO_VALUE, False)
         self._reset_extra(x0)
 
     def initialize_from(self, u_prev, sensors: LegSensors, ref: LegReference) -> None:
@@ -349,68 +382,50 @@ class _SlidingModeController:
         :func:`~hexapod_control.interface.bumpless_switch`); ``theta_hat`` is kept."""
         if not sensors.is_finite():
             raise ValueError("sensors must be finite for a hand-over")
-        self.velocity.reset(sensors.stroke_m, sensors.stroke_velocity_m_s)
-        if self.bias_tracker is not None and self.bias_tracker is not self.velocity:
-            self.bias_tracker.reset(sensors.stroke_m, sensors.stroke_velocity_m_s)
-        self.acceleration._initialised = False
-        self.force_rate._initialised = False
-        self.last_u = np.clip(np.nan_to_num(_v.legs(u_prev)), -self.params.u_max_v, self.params.u_max_v)
+        v = sensors.stroke_velocity_m_s
+        _k.sliding_mode_reset(self._p, self._state, self._theta, sensors.stroke_m, NO_VALUE if v is None else v,
+                              v is not None, _v.legs(u_prev), True)
         self._reset_extra(sensors.stroke_m)
 
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """One control period; see :class:`~hexapod_control.interface.LegController`."""
         why = check_inputs(t_s, dt_s, sensors, ref)
         if why:
-            return safe_output(self.mode, why, self.theta_hat)
+            return safe_output(self.mode, why, self._theta)
         return self.step_checked(t_s, dt_s, sensors, ref)
 
     def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
-        dt = float(dt_s)
-        if self.use_scalar_path and _scalar.applicable(self, sensors):
-            return _scalar.step(self, t_s, dt, sensors, ref)
-        clip = lambda a: _v.bounded(a, _v.INPUT_CLIP)  # noqa: E731
-        x_L, P1, P2 = clip(sensors.stroke_m), clip(sensors.cap_pressure_pa), clip(sensors.rod_pressure_pa)
-        ps = float(np.clip(sensors.supply_pressure_pa, 0.0, _v.INPUT_CLIP))
-        if not ps > self.hydraulics.return_pressure_pa:      # failed supply sensor: use the nominal
-            ps = self.hydraulics.supply_pressure_pa
-        if sensors.stroke_velocity_m_s is not None:
-            self.velocity.reset(x_L, clip(sensors.stroke_velocity_m_s))
-            x_L_d = self.velocity.velocity.copy()
+        flags = 0
+        v, a, fr = sensors.stroke_velocity_m_s, sensors.stroke_acceleration_m_s2, sensors.load_force_rate_n_s
+        if v is None:
+            v = NO_VALUE
         else:
-            acc = self._velocity_acceleration(sensors) if self.estimator_params.velocity_uses_acceleration else None
-            x_L_d = self.velocity.update(x_L, dt, acc)
-            if self.bias_tracker is not None and self.bias_tracker is not self.velocity:
-                self.bias_tracker.update(x_L, dt, self._velocity_acceleration(sensors))
-        F_d, F_d_rate, x_L_dd = self._load_force(sensors, x_L, x_L_d, dt)
-        ad = self.params.adaptation
-        active = bool(ad.enabled and float(t_s) >= ad.start_time_s)
-        if active and not self._switched_on:
-            self._switched_on = True
-            if ad.theta_before_start is not None:   # the adaptation test starts from theta_hat0
-                self.theta_hat = np.tile(ad.theta_hat0, (6, 1))
-        if sensors.stroke_acceleration_m_s2 is not None:
-            x_L_dd = clip(sensors.stroke_acceleration_m_s2)
-        lead = self.params.velocity_lead_s + self.command_delay_s
-        kappa = self.params.measured_velocity_weight
-        x2c = None
-        if lead > 0.0 or kappa < 1.0:
-            x2c = x_L_d if kappa == 1.0 else kappa * x_L_d + (1.0 - kappa) * ref.velocity_m_s
-            if lead > 0.0:
-                a_lead = x_L_dd if self.params.velocity_lead_source == "measured" else ref.acceleration_m_s2
-                x2c = x2c + lead * a_lead
-        law = sliding_mode_law(self.hydraulics, self.params, self.theta_hat, x_L, x_L_d, x_L_dd,
-                               P1, P2, F_d_rate, ref, ps, x2_cancel=x2c)
-        if active:
-            Y = adaptation_regressor(law, x_L_d, P1, P2, F_d_rate, law.u)
-            self.theta_hat = adaptation_step(self.theta_hat, Y, ad, dt)
-        self.last_u = law.u
-        at_bound = (self.theta_hat <= ad.theta_min) | (self.theta_hat >= ad.theta_max)
-        return ControlOutput(u=law.u, e=law.e, s=law.s, theta_hat=self.theta_hat,
-                             load_force_used_n=_v.bounded(F_d), saturated=law.saturated,
-                             theta_at_bound=at_bound, adaptation_active=active, mode=self.mode,
-                             message="u saturated" if law.saturated.any() else "")
+            flags |= _k.HAS_VELOCITY
+        if a is None:
+            a = NO_VALUE
+        else:
+            flags |= _k.HAS_ACCELERATION
+        if fr is None:
+            fr = NO_VALUE
+        else:
+            flags |= _k.HAS_FORCE_RATE
+        obs, X = self._observer_args(sensors)
+        out = np.empty((4, 6))
+        theta = np.empty((6, 4))
+        saturated = np.empty(6, dtype=bool)
+        at_bound = np.empty((6, 4), dtype=bool)
+        bits = _k.sliding_mode_step(self._p, self._state, self._theta, obs, X, sensors.stroke_m,
+                                    sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n,
+                                    sensors.supply_pressure_pa, ref.stroke_m, ref.velocity_m_s,
+                                    ref.acceleration_m_s2, ref.jerk_m_s3, float(t_s), float(dt_s), v, a, fr, flags,
+                                    out, theta, saturated, at_bound)
+        sat_any = bool(bits & _k.SATURATED)
+        return ControlOutput.from_owned(u=out[0], e=out[1], s=out[2], theta_hat=theta, load_force_used_n=out[3],
+                                        saturated=saturated, theta_at_bound=at_bound,
+                                        adaptation_active=bool(bits & _k.ACTIVE), mode=self.mode,
+                                        message="u saturated" if sat_any else "")
 
 
 class NCFSController(_SlidingModeController):
@@ -429,18 +444,6 @@ class NCFSController(_SlidingModeController):
 
     mode = "ncfs"
 
-    def _load_force(self, sensors, x_L, x_L_d, dt):
-        F_d = _v.bounded(sensors.load_force_n, _v.INPUT_CLIP)
-        if sensors.load_force_rate_n_s is not None:
-            self.force_rate.reset(F_d, _v.bounded(sensors.load_force_rate_n_s, _v.INPUT_CLIP))
-            F_rate = self.force_rate.derivative.copy()
-        else:
-            F_rate = self.force_rate.update(F_d, dt)
-        raw = raw_leg_acceleration(self.hydraulics, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
-                                   _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP), F_d)
-        acc = self.acceleration.update(raw - self._acceleration_bias(), dt)
-        return F_d, F_rate, acc
-
 
 class NCFOController(_SlidingModeController):
     """Nonlinear control with the force observer (3): ``F_d`` not measured.
@@ -452,47 +455,31 @@ class NCFOController(_SlidingModeController):
     estimators : EstimatorParams
     observer : hexapod_control.force_observer.ForceObserver
 
-    ``F_d_hat`` comes from :meth:`ForceObserver.from_pressures` (forward kinematics of
-    the measured legs, estimated leg velocity, pressures; ``tau_r`` omitted on
-    purpose), its rate from a filtered derivative; ``x_L''`` is the observer's
-    consistent leg acceleration ``(A1 P1 - A2 P2 - F_d_hat)/m``, low-passed.  The load
-    cells (``sensors.load_force_n``) are ignored, and so is
-    ``sensors.load_force_rate_n_s``.
+    ``F_d_hat`` is the observer's :meth:`~ForceObserver.from_pressures` (forward
+    kinematics of the measured legs, estimated leg velocity, pressures; ``tau_r``
+    omitted on purpose), its rate a filtered derivative; ``x_L''`` is the observer's
+    consistent leg acceleration ``(A1 P1 - A2 P2 - F_d_hat)/m``, low-passed, and the
+    velocity estimate is aided by that acceleration of the previous step.  At a
+    singular Jacobian the last estimate is kept.  The load cells
+    (``sensors.load_force_n``) are ignored, and so is ``sensors.load_force_rate_n_s``.
     """
 
     mode = "ncfo"
+    _is_ncfo = True
 
     def __init__(self, params, hydraulics, estimators, observer) -> None:
-        super().__init__(params, hydraulics, estimators)
         self.observer = observer
-        self.last_force_n = np.zeros(6)
+        super().__init__(params, hydraulics, estimators)
+
+    @property
+    def last_force_n(self) -> np.ndarray:
+        """The last observed leg force (N), shape (6,) (a copy)."""
+        return self._state[_k.S_LAST_F].copy()
+
+    def _observer_args(self, sensors):
+        # FK of the clipped strokes before the kernel (it does not depend on the estimates)
+        X = self.observer.pose_from_strokes(np.clip(sensors.stroke_m, -_v.INPUT_CLIP, _v.INPUT_CLIP))
+        return self.observer.kernel_params, X
 
     def _reset_extra(self, x_L0) -> None:
         self.observer.reset(x_L0)
-        self._last_raw_acceleration = np.zeros(6)
-
-    def _velocity_acceleration(self, sensors):
-        # the observer needs the velocity first: use its acceleration of the previous step
-        return self._last_raw_acceleration
-
-    def _observe(self, x_L, x_L_d, P1, P2):
-        """(F_d_hat, raw leg acceleration) of the observer at clipped inputs; the state
-        that the next step's velocity estimate uses is updated here."""
-        try:
-            with np.errstate(all="ignore"):
-                F_hat, acc_raw = self.observer.from_pressures(x_L, x_L_d, P1, P2)
-        except np.linalg.LinAlgError:  # singular Jacobian: keep the last estimate
-            F_hat = self.last_force_n
-            acc_raw = self.acceleration.value
-        F_hat = _v.bounded(F_hat, _v.INPUT_CLIP)
-        acc_raw = _v.bounded(acc_raw)
-        self.last_force_n = F_hat
-        self._last_raw_acceleration = acc_raw
-        return F_hat, acc_raw
-
-    def _load_force(self, sensors, x_L, x_L_d, dt):
-        F_hat, acc_raw = self._observe(x_L, x_L_d, _v.bounded(sensors.cap_pressure_pa, _v.INPUT_CLIP),
-                                       _v.bounded(sensors.rod_pressure_pa, _v.INPUT_CLIP))
-        F_rate = self.force_rate.update(F_hat, dt)
-        acc = self.acceleration.update(acc_raw - self._acceleration_bias(), dt)
-        return F_hat, F_rate, acc

@@ -41,16 +41,13 @@ def _drive(ctl, n=40):
     return np.array(us)
 
 
-@pytest.mark.parametrize("scalar", [True, False], ids=["scalar", "numpy"])
 @pytest.mark.parametrize("law", ["ncfs", "ncfo"])
-def test_a_known_delay_adds_to_the_lead(law, scalar):
-    """set_command_delay(d) with velocity_lead_s = T is the law with velocity_lead_s = T + d,
-    on both the scalar hot path and the numpy formulation; and it changes the output."""
+def test_a_known_delay_adds_to_the_lead(law):
+    """set_command_delay(d) with velocity_lead_s = T is the law with velocity_lead_s = T + d;
+    and it changes the output."""
     _, cfg = _variant(law, velocity_lead_s=1e-3)
     _, cfg_sum = _variant(law, velocity_lead_s=1.65e-3)
     a, b, plain = build_controller(law, cfg), build_controller(law, cfg_sum), build_controller(law, cfg)
-    for c in (a, b, plain):
-        c.use_scalar_path = scalar
     a.set_command_delay(0.65e-3)
     a.reset(np.full(6, 0.25))                    # the delay describes the loop: kept by reset
     ua, ub, up = _drive(a), _drive(b), _drive(plain)

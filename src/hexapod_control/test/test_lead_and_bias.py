@@ -20,7 +20,7 @@ def test_bias_tracker_recovers_velocity_and_a_constant_acceleration_bias():
 def test_bias_tracker_error_poles_are_where_placed():
     t = BiasedAccelerationTracker(30.0)
     dt = 0.002
-    L = t._gains(dt)
+    L = t.gains(dt)
     Phi = np.array([[1, dt, -dt * dt / 2], [0, 1, -dt], [0, 0, 1.0]])
     A = (np.eye(3) - np.outer(L, [1, 0, 0])) @ Phi
     np.testing.assert_allclose(np.abs(np.linalg.eigvals(A)), np.exp(-2 * np.pi * 30 * dt), rtol=1e-3)
@@ -43,8 +43,7 @@ def test_velocity_lead_shifts_only_the_cancelled_term():
 def test_measured_velocity_weight_blends_the_cancelled_velocity(kappa):
     """kappa: the controller cancels theta_hat1 phi1 (kappa x2 + (1 - kappa) x_Ld' + T a_d);
     the sliding variable (which uses the measured velocity) does not change.  Checked
-    against the law with that x2_cancel (ideal-sensing overrides: the numpy path; the
-    scalar path is held to it in test_scalar_path)."""
+    against the law with that x2_cancel (ideal-sensing overrides)."""
     from hexapod_control import LegSensors, NCFSController
     hc = HydraulicConstants()
     ones = np.ones(6)
