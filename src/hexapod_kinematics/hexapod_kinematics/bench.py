@@ -20,14 +20,18 @@ Solvers:
   tolerance, keeps its LU factorization between solves), on ``paper_sim`` only: the
   ``random`` problems are unrelated to each other, so there is nothing to carry over.
 * reference: ``scipy.optimize.root(method='hybr')`` (MINPACK hybrj) with the same
-  residual ``IK(X) - q`` and the same analytic Jacobian. Its only stopping test is
+  residual ``IK(X) - q`` and the same analytic Jacobian (the public compiled
+  :func:`inverse_kinematics` and :func:`leg_jacobian`). Its only stopping test is
   the relative step ``xtol``; ``tol=1e-12`` is used (``|dX| <= 1e-12 |X|``, about
   1.6e-12 m on ``z``), and the achieved leg-length residual is reported so the
   comparison can be checked.
 
-Timing: ``time.perf_counter_ns`` around each solve, after a warm-up; garbage
-collection left on (its pauses belong in a p99). Target: median <= 50 us and
-median speedup >= 10x.
+Timing: ``time.perf_counter_ns`` around each solve (Python call included), after a
+warm-up; garbage collection left on (its pauses belong in a p99).
+
+Target (``headline``, ``target``, ``target_met``): the stateful solver on ``paper_sim``
+(the 500 Hz estimation use), median <= 5 us and median speedup over scipy >= 30x, with
+no failure. The random workload and the stateless solver are reported beside it.
 """
 
 from __future__ import annotations
@@ -52,12 +56,12 @@ from .kinematics import (
 )
 from .trajectories import make_trajectory
 
-TARGET_MEDIAN_US = 50.0
-TARGET_SPEEDUP = 10.0
+TARGET_MEDIAN_US = 5.0
+TARGET_SPEEDUP = 30.0
 DT_S = 0.002
 SCIPY_SETTINGS = {
     "call": "scipy.optimize.root(fun, x0, jac=jac, method='hybr', tol=1e-12)",
-    "fun": "inverse_kinematics(geom, X) - q (vectorized numpy IK, the module's reference)",
+    "fun": "inverse_kinematics(geom, X) - q (the compiled IK kernel through the public function)",
     "jac": "leg_jacobian(geom, X) (analytic, the same J as ours)",
     "x0": "the same warm start as ours",
     "stopping": "MINPACK hybrj xtol=1e-12 (relative step |dX| <= 1e-12 |X|, ~1.6e-12 m on z); "
@@ -220,10 +224,21 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
                 "target_met": met(smed_st, stmed, st_fail),
             },
         },
+        "headline": {
+            "measure": "paper_sim_500hz, stateful ForwardKinematicsSolver.solve (previous solution as guess)",
+            "fk_median_us": round(smed_st, 2),
+            "fk_median_us_target_max": TARGET_MEDIAN_US,
+            "speedup_median": round(stmed / smed_st, 2),
+            "speedup_median_target_min": TARGET_SPEEDUP,
+            "baseline": "scipy.optimize.root on the same problems, same run (scipy_settings)",
+            "target_met": met(smed_st, stmed, st_fail),
+        },
+        "random_target_met": met(med, smed, fails),
         "target": {"fk_median_us_max": TARGET_MEDIAN_US, "speedup_min": TARGET_SPEEDUP},
-        "target_met_note": "target_met: stateless forward_kinematics on the random workload; "
+        "target_met_note": "target_met: the headline (stateful solver on paper_sim_500hz); "
+                           "random_target_met: stateless forward_kinematics on the random workload; "
                            "paper_sim_500hz has its own for the stateless and stateful solvers",
-        "target_met": met(med, smed, fails),
+        "target_met": met(smed_st, stmed, st_fail),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "cpus": os.cpu_count(),

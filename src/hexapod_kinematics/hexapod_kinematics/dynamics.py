@@ -30,15 +30,24 @@ of ``V`` is zero (constant mass matrix).
 Gravity ``-g e_z`` acts at the centre of mass: ``G = [0, 0, m g, 0, 0, 0]``
 (no moment). Generalized rotational forces are ``Q^T tau_world = Q_b^T tau_body``
 (N m, conjugate to the Euler angles).
+
+Implementation: ``M``, ``V X' + G`` (Newton-Euler form) and the inverse dynamics are
+the compiled kernels ``mass_matrix``, ``bias_force`` and ``inverse_dynamics`` of
+:mod:`hexapod_kinematics.kernels`, which the plant and the controllers call too.
+:meth:`PlatformInertia.coriolis_matrix` (the Christoffel matrix ``V`` itself, with
+:meth:`PlatformInertia.mass_matrix_partials`) stays in numpy: it is the other
+derivation, used for the passivity property and to test the kernels' ``V X'``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
+
+from . import kernels as _k
 
 __all__ = ["PlatformInertia", "body_rate_matrix"]
 
@@ -95,6 +104,8 @@ class PlatformInertia:
     mass_kg: float = 550.3
     inertia_diag_kg_m2: tuple = (78.5, 108.25, 185.26)
     gravity_m_s2: float = 9.80665
+    # The principal moments as a float64 array, the form the kernels take (packed once).
+    _inertia: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         m = self.mass_kg
@@ -118,6 +129,7 @@ class PlatformInertia:
         object.__setattr__(self, "mass_kg", float(m))
         object.__setattr__(self, "gravity_m_s2", float(g))
         object.__setattr__(self, "inertia_diag_kg_m2", inertia)
+        object.__setattr__(self, "_inertia", np.array(inertia, dtype=np.float64))
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None) -> "PlatformInertia":
@@ -148,10 +160,8 @@ class PlatformInertia:
             away from gimbal lock (``cos psi_y != 0``).
         """
         X = _state(X)
-        Qb, _ = _qb_and_derivs(float(X[3]), float(X[4]))
-        M = np.zeros((6, 6))
-        M[0, 0] = M[1, 1] = M[2, 2] = self.mass_kg
-        M[3:, 3:] = Qb.T @ (np.asarray(self.inertia_diag_kg_m2)[:, None] * Qb)
+        M = np.empty((6, 6))
+        _k.mass_matrix(self.mass_kg, self._inertia, X, M)
         return M
 
     def mass_matrix_partials(self, X) -> np.ndarray:
@@ -192,14 +202,25 @@ class PlatformInertia:
         V[3:, 3:] = 0.5 * (Mdot + A - B)
         return V
 
+    def bias_force(self, X, Xd) -> np.ndarray:
+        """Velocity-product and gravity force ``V(X, X') X' + G`` (N, N m), shape (6,).
+
+        The Newton-Euler form ``[0, 0, m g, Q_b^T (I_b omega_b' + omega_b x I_b
+        omega_b)]`` with ``omega_b'`` at ``X'' = 0`` (kernel ``bias_force``).
+        """
+        X = _state(X)
+        Xd = _state(Xd, "Xd")
+        out = np.empty(6)
+        _k.bias_force(self.mass_kg, self.gravity_m_s2, self._inertia, X, Xd, out)
+        return out
+
     def gravity_vector(self, X) -> np.ndarray:
         """Gravity generalized force ``G = [0, 0, m g, 0, 0, 0]`` (N), shape (6,).
 
         Independent of the pose because gravity acts at the origin of ``{P}``
-        (the centre of mass), so it exerts no moment.
+        (the centre of mass), so it exerts no moment: :meth:`bias_force` at rest.
         """
-        _state(X)
-        return np.array([0.0, 0.0, self.mass_kg * self.gravity_m_s2, 0.0, 0.0, 0.0])
+        return self.bias_force(X, np.zeros(6))
 
     def inverse_dynamics(self, X, Xd, Xdd) -> np.ndarray:
         """Generalized force ``M X'' + V X' + G`` (N, N m), shape (6,).
@@ -207,9 +228,12 @@ class PlatformInertia:
         This is ``J_f^T F`` when ``tau_r = 0``; the leg forces follow as
         ``F = solve(J_f.T, inverse_dynamics(...))``.
         """
-        Xdd = _state(Xdd, "Xdd")
+        X = _state(X)
         Xd = _state(Xd, "Xd")
-        return self.mass_matrix(X) @ Xdd + self.coriolis_matrix(X, Xd) @ Xd + self.gravity_vector(X)
+        Xdd = _state(Xdd, "Xdd")
+        out = np.empty(6)
+        _k.inverse_dynamics(self.mass_kg, self.gravity_m_s2, self._inertia, X, Xd, Xdd, out)
+        return out
 
     def kinetic_energy(self, X, Xd) -> float:
         """``T = 1/2 X'^T M(X) X'`` (J)."""

@@ -118,10 +118,11 @@ class Geometry:
     q0_m: float = field(init=False, compare=False)
     neutral_pose: np.ndarray = field(init=False, repr=False, compare=False)
     neutral_leg_length_m: float = field(init=False, repr=False, compare=False)
-    # Planar joint coordinates as one float tuple per leg, (ax, ay, bx, by), for the
-    # scalar inner loop of forward_kinematics (both rings lie in z = 0 of their
-    # frames by construction, which that loop exploits).
-    _fk_legs: tuple = field(init=False, repr=False, compare=False)
+    # What the compiled kernels take, packed once: (A, B, q_min, q_max) with A, B
+    # writable C-ordered float64 copies of the joints (one kernel specialization for
+    # every caller; the public arrays are read-only) and the plausible leg-length range
+    # (m) forward_kinematics accepts, (max(0, q0 - L), q0 + 2 L].
+    _kernel: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in DEFAULT_PARAMS:
@@ -172,9 +173,10 @@ class Geometry:
         object.__setattr__(self, "q0_m", q0)
         object.__setattr__(self, "neutral_pose", neutral)
         object.__setattr__(self, "neutral_leg_length_m", ln)
-        object.__setattr__(
-            self, "_fk_legs", tuple((ai[0], ai[1], bi[0], bi[1]) for ai, bi in zip(a.tolist(), b.tolist()))
-        )
+        object.__setattr__(self, "_kernel", (
+            np.array(a, dtype=np.float64, order="C"), np.array(b, dtype=np.float64, order="C"),
+            max(0.0, q0 - self.stroke_m), q0 + 2.0 * self.stroke_m,
+        ))
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None) -> "Geometry":

@@ -183,9 +183,9 @@ def platform_terms(A, B, mass_kg, gravity_m_s2, inertia_diag, X, Xd, q, qd, J, q
 
 @njit
 def cholesky_solve(M, b, x):
-    """Solve ``M x = b`` for symmetric positive definite ``M`` (n, n); ``M`` is overwritten
-    by its lower Cholesky factor. Returns False (``x`` untouched) if ``M`` is not positive
-    definite."""
+    """Solve ``M x = b`` for symmetric positive definite ``M`` (n, n), reading its lower triangle;
+    ``M`` is overwritten by the lower Cholesky factor, its diagonal by the factor's reciprocals
+    (one division per column). Returns False (``x`` untouched) if ``M`` is not positive definite."""
     n = M.shape[0]
     for j in range(n):
         s = M[j, j]
@@ -193,23 +193,23 @@ def cholesky_solve(M, b, x):
             s -= M[j, k] * M[j, k]
         if not s > 0.0:
             return False
-        d = math.sqrt(s)
-        M[j, j] = d
+        r = 1.0 / math.sqrt(s)
+        M[j, j] = r
         for i in range(j + 1, n):
             s = M[i, j]
             for k in range(j):
                 s -= M[i, k] * M[j, k]
-            M[i, j] = s / d
+            M[i, j] = s * r
     for i in range(n):
         s = b[i]
         for k in range(i):
             s -= M[i, k] * x[k]
-        x[i] = s / M[i, i]
+        x[i] = s * M[i, i]
     for i in range(n - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, n):
             s -= M[k, i] * x[k]
-        x[i] = s / M[i, i]
+        x[i] = s * M[i, i]
     return True
 
 
@@ -383,14 +383,14 @@ def leg_derivatives(A, B, X, Xd, Xdd, Xddd, q, qd, qdd, qddd):
 
 # ---------------------------------------------------------------- forward kinematics
 
-#: Status codes of :func:`forward_kinematics` (messages: ``kinematics._fk_message``).
+#: Status codes of :func:`fk_solve` (messages: ``kinematics._fk_message``).
 FK_CONVERGED = 0
 FK_LEFT_REGION = 1       # iterate outside the plausible pose region
 FK_MAX_ITER = 3          # no convergence within max_iter
 FK_SINGULAR = 4          # exact zero pivot
 FK_NEAR_SINGULAR = 5     # pivot ratio below FK_PIVOT_RATIO_MIN
 FK_Q_NONFINITE = 6
-FK_Q_RANGE = 7           # some q_i outside (qmin, qmax]
+FK_Q_RANGE = 7           # some q_i outside (q_min, q_max]
 FK_GUESS_NONFINITE = 8
 
 # Reciprocal LU pivot ratio (min |u_kk| / max |u_kk|, roughly 1/cond(J)) below which J is
@@ -400,6 +400,24 @@ FK_PIVOT_RATIO_MIN = 1e-7
 # Plausible pose region; bounding the iterate keeps every residual finite.
 FK_PSI_Y_MAX = math.radians(89.0)   # ~1 deg short of gimbal lock
 FK_XY_MAX_M = 100.0
+# A stored factorization is reused only for warm starts within this distance (max over
+# the pose coordinates, m or rad) of the pose it belongs to.
+FK_CHORD_REUSE_MAX = 0.02
+
+# Rows of the (FK_WORK_ROWS, 6) workspace of fk_solve. Rows 0-7 persist between solves
+# (the stored factorization); the rest is scratch. Row W_ZERO must stay zero.
+W_LU = 0            # rows 0-5: LU factors of J (lu_factor)
+W_PIV = 6           # pivot indices (exact small integers as floats)
+W_XLU = 7           # pose the stored factorization belongs to
+W_STATE = 8         # [has factorization, its pivot ratio, factorizations in the last solve]
+W_L = 9
+W_E = 10
+W_DX = 11
+W_BACK = 12
+W_ZERO = 13
+W_QD = 14
+W_QDD = 15
+FK_WORK_ROWS = 16
 
 
 @njit
@@ -410,8 +428,8 @@ def lu_factor(M, piv):
     ----------
     M : ndarray, shape (n, n)
         Overwritten by ``U`` (upper triangle) and the unit lower ``L`` (below).
-    piv : ndarray of int64, shape (n,)
-        Filled: row ``k`` was swapped with row ``piv[k]`` at step ``k``.
+    piv : ndarray, shape (n,)
+        Filled: row ``k`` was swapped with row ``piv[k]`` at step ``k`` (int or float).
 
     Returns
     -------
@@ -458,7 +476,7 @@ def lu_solve(LU, piv, b, x):
     for i in range(n):
         x[i] = b[i]
     for k in range(n):
-        p = piv[k]
+        p = int(piv[k])
         if p != k:
             t = x[k]
             x[k] = x[p]
@@ -483,13 +501,19 @@ def _in_pose_region(X):
 
 
 @njit
-def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
-    """Pose from leg lengths by Newton-Raphson from a warm start.
+def fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W):
+    """Pose from leg lengths: Newton-Raphson with chord steps, from a warm start.
 
-    Each step solves ``J(X) dX = IK(X) - q`` (:func:`leg_kinematics`' ``J``, LU with
-    partial pivoting) and sets ``X <- X - dX``. Converged when ``max_i |IK_i(X) - q_i|
-    <= tol`` at the current iterate and the pivot ratio of ``J`` factored there (or at
-    the last step) is at least :data:`FK_PIVOT_RATIO_MIN`.
+    A Newton step factors ``J(X)`` (:func:`leg_kinematics`, :func:`lu_factor`) and sets
+    ``X <- X - J^-1 (IK(X) - q)``; a chord step reuses the last factorization. A chord
+    step is taken when predicted to finish, i.e. when ``r^2 / r_prev <= tol`` (2-norms
+    of the residual, the last contraction ratio applied once more), and as the first
+    step when ``W`` holds a factorization from within :data:`FK_CHORD_REUSE_MAX` of
+    ``X_guess``; a chord step that increases the residual, or leaves the plausible pose
+    region, is undone and replaced by a Newton step. Converged when ``max_i |IK_i(X) -
+    q_i| <= tol`` at the current iterate and the last factorization's pivot ratio is at
+    least :data:`FK_PIVOT_RATIO_MIN` (``J`` is factored at the solution if no step was
+    needed).
 
     Parameters
     ----------
@@ -504,10 +528,14 @@ def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
     tol : float
         Residual tolerance on the leg lengths (m), > 0.
     max_iter : int
-        Maximum Newton steps.
+        Maximum steps (Newton plus chord).
     X : ndarray, shape (6,)
         Filled with the last iterate (the solution on success); NaN for non-finite
         input, ``X_guess`` for leg lengths out of range.
+    W : ndarray, shape (FK_WORK_ROWS, 6)
+        Workspace (rows ``W_*``), zero-initialized before the first solve. After a
+        success it holds the factorization used (kept for the next solve); after a
+        failure none. ``W[W_STATE, 2]`` counts the factorizations of this solve.
 
     Returns
     -------
@@ -515,10 +543,21 @@ def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
         ``FK_CONVERGED`` or a failure code (``FK_*``). A failure right after a
         near-singular factorization reports ``FK_NEAR_SINGULAR``, its root cause.
     iterations : int
-        Newton steps taken.
+        Steps taken (Newton and chord).
     residual_m : float
         ``max |IK(X) - q|`` at the returned ``X`` (m); inf if not evaluated there.
     """
+    LU = W[W_LU:W_LU + 6]
+    piv = W[W_PIV]
+    X_lu = W[W_XLU]
+    st = W[W_STATE]
+    L = W[W_L]
+    e = W[W_E]
+    dX = W[W_DX]
+    back = W[W_BACK]
+    st[2] = 0.0
+    has_lu = st[0] != 0.0
+    st[0] = 0.0  # set again on success
     for i in range(6):
         if not math.isfinite(q[i]):
             X[:] = np.nan
@@ -531,49 +570,91 @@ def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
         if not math.isfinite(X_guess[j]):
             X[:] = np.nan
             return FK_GUESS_NONFINITE, 0, np.inf
+    if has_lu:
+        for j in range(6):
+            if not abs(X_guess[j] - X_lu[j]) <= FK_CHORD_REUSE_MAX:
+                has_lu = False
+    ratio = st[1] if has_lu else 1.0  # pivot ratio of the factorization in LU
     X[:] = X_guess
-    L = np.empty(6)
-    e = np.empty(6)
-    dX = np.empty(6)
-    J = np.empty((6, 6))
-    piv = np.empty(6, dtype=np.int64)
-    Xd0 = np.zeros(6)           # leg_kinematics at rest: only q and J are used
-    qd = np.empty(6)
-    qdd = np.empty(6)
-    factored = False
-    ratio = 1.0                 # pivot ratio of the last factorization
+    tol2 = tol * tol
+    ss_prev = np.inf            # the first step is a chord step iff a factorization is held
+    have_back = False           # the last step was a chord step from `back`
     it = 0
+    res = np.inf
+    status = FK_MAX_ITER
     while True:
         if not _in_pose_region(X):
-            if factored and not ratio >= FK_PIVOT_RATIO_MIN:
-                return FK_NEAR_SINGULAR, it, np.inf
-            return FK_LEFT_REGION, it, np.inf
+            if not have_back:
+                status = FK_LEFT_REGION
+                res = np.inf
+                break
+            X[:] = back
+            have_back = False
+            continue
         leg_lengths(A, B, X, L)
         res = 0.0
+        ss = 0.0
         for i in range(6):
             e[i] = L[i] - q[i]
             res = max(res, abs(e[i]))
+            ss += e[i] * e[i]
         if res <= tol:
-            if not factored:
-                # An exact guess: the conditioning is still checked at the solution.
-                leg_kinematics(A, B, X, Xd0, L, qd, J, qdd)
-                ratio = lu_factor(J, piv)
-            if not ratio >= FK_PIVOT_RATIO_MIN:
-                return FK_NEAR_SINGULAR, it, res
-            return FK_CONVERGED, it, res
+            if not has_lu:
+                leg_kinematics(A, B, X, W[W_ZERO], L, W[W_QD], LU, W[W_QDD])
+                ratio = lu_factor(LU, piv)
+                st[2] += 1.0
+                has_lu = ratio > 0.0
+            if ratio >= FK_PIVOT_RATIO_MIN:
+                status = FK_CONVERGED
+            elif ratio == 0.0:
+                status = FK_SINGULAR
+            else:
+                status = FK_NEAR_SINGULAR
+            break
+        if have_back and ss > ss_prev:
+            # The chord step made things worse: undo it, take a Newton step there.
+            X[:] = back
+            have_back = False
+            continue
+        # Chord iff predicted to finish: (r^2 / r_prev)^2 <= tol^2 (ss = r^2).
+        newton = (not has_lu) or ss * ss > ss_prev * tol2
         if it >= max_iter:
-            if factored and not ratio >= FK_PIVOT_RATIO_MIN:
-                return FK_NEAR_SINGULAR, it, res
-            return FK_MAX_ITER, it, res
-        leg_kinematics(A, B, X, Xd0, L, qd, J, qdd)
-        ratio = lu_factor(J, piv)
-        factored = True
-        if ratio == 0.0:
-            return FK_SINGULAR, it, res
-        lu_solve(J, piv, e, dX)
+            status = FK_MAX_ITER
+            break
+        if newton:
+            leg_kinematics(A, B, X, W[W_ZERO], L, W[W_QD], LU, W[W_QDD])
+            ratio = lu_factor(LU, piv)
+            st[2] += 1.0
+            if ratio == 0.0:
+                has_lu = False
+                status = FK_SINGULAR
+                break
+            has_lu = True
+            have_back = False
+        else:
+            back[:] = X
+            have_back = True
+        lu_solve(LU, piv, e, dX)
+        ss_prev = ss
         for j in range(6):
             X[j] -= dX[j]
         it += 1
+    if status == FK_CONVERGED:
+        st[0] = 1.0
+        if st[2] > 0.0:
+            X_lu[:] = X
+            st[1] = ratio
+    elif (status == FK_LEFT_REGION or status == FK_MAX_ITER) and has_lu and not ratio >= FK_PIVOT_RATIO_MIN:
+        status = FK_NEAR_SINGULAR
+    return status, it, res
+
+
+@njit
+def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
+    """:func:`fk_solve` with a fresh workspace (no stored factorization): the same
+    arguments without ``W``, the same ``(status, iterations, residual_m)``."""
+    W = np.zeros((FK_WORK_ROWS, 6))
+    return fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W)
 
 
 # ---------------------------------------------------------------- rigid body

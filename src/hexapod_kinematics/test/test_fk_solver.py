@@ -1,5 +1,6 @@
-"""Forward kinematics internals: chord/Newton step logic, the stateful solver and the
-fast result constructor (the public contract is tested in test_kinematics.py)."""
+"""Forward kinematics internals: the LU kernels, chord/Newton step logic, the stateful
+solver and the fast result constructor (the public contract is tested in
+test_kinematics.py)."""
 
 import dataclasses
 import math
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from hexapod_kinematics import FKResult, Geometry, inverse_kinematics, sample_reachable_poses
+from hexapod_kinematics import kernels as _k
 from hexapod_kinematics import kinematics as kin
 from hexapod_kinematics.kinematics import ForwardKinematicsSolver, forward_kinematics
 from hexapod_kinematics.trajectories import make_trajectory
@@ -30,21 +32,34 @@ def test_fast_result_constructor_matches_dataclass():
     assert repr(fast) == repr(slow)
 
 
-def test_generated_core_is_inspectable():
-    assert "def _fk_solve(" in kin._FK_CORE_SOURCE
-    assert kin._fk_solve.__code__.co_filename == "<hexapod_kinematics._fk_solve>"
+@pytest.mark.parametrize("seed", range(5))
+def test_lu_kernels_solve_linear_systems(seed):
+    # Against the definition: P M = L U reassembled, and M x = b.
+    rng = np.random.default_rng(seed)
+    M = rng.normal(size=(6, 6))
+    b = rng.normal(size=6)
+    LU, piv, x = M.copy(), np.empty(6), np.empty(6)
+    ratio = _k.lu_factor(LU, piv)
+    _k.lu_solve(LU, piv, b, x)
+    np.testing.assert_allclose(M @ x, b, rtol=0, atol=1e-12 * np.abs(M).sum())
+    L, U = np.tril(LU, -1) + np.eye(6), np.triu(LU)
+    PM = M.copy()
+    for k, p in enumerate(piv.astype(int)):
+        PM[[k, p]] = PM[[p, k]]
+    np.testing.assert_allclose(L @ U, PM, rtol=0, atol=1e-13 * np.abs(M).max())
+    d = np.abs(np.diag(U))
+    assert ratio == d.min() / d.max()
+    assert np.abs(L).max() <= 1.0  # partial pivoting bounds the multipliers
 
 
-def test_near_singular_reads_the_lu_diagonal():
-    from scipy.linalg.lapack import dgesv
-
+def test_lu_pivot_ratio_flags_singular_matrices():
     rng = np.random.default_rng(4)
     A = rng.normal(size=(6, 6))
-    lu = dgesv(A, np.ones(6))[0]
-    np.testing.assert_array_equal(kin._unpack_diagonal(lu.T), lu.diagonal())
-    assert not kin._near_singular(lu)
+    assert _k.lu_factor(A.copy(), np.empty(6)) > 1e-3
     A[:, 5] = A[:, 4] * (1 + 1e-12)
-    assert kin._near_singular(dgesv(A, np.ones(6))[0])
+    assert _k.lu_factor(A.copy(), np.empty(6)) < _k.FK_PIVOT_RATIO_MIN
+    A[:, 5] = 0.0
+    assert _k.lu_factor(A.copy(), np.empty(6)) == 0.0
 
 
 def _traj(seconds=4.0):
@@ -60,7 +75,7 @@ def test_stateful_solver_tracks_trajectory_like_stateless():
     chord_only = 0
     for X in T[1:]:
         q = inverse_kinematics(G, X)
-        lu_before = s._lu
+        had = s.has_factorization
         r = s.solve(q, prev)
         r0 = forward_kinematics(G, q, prev)
         assert r.success and r0.success, (r.message, r0.message)
@@ -70,7 +85,7 @@ def test_stateful_solver_tracks_trajectory_like_stateless():
         # The reported residual is the one at the returned pose.
         assert np.abs(inverse_kinematics(G, r.pose) - q).max() == pytest.approx(r.residual_m, abs=1e-15)
         assert r.iterations <= 3
-        if lu_before is not None and s._lu is lu_before:
+        if had and s.last_factorizations == 0:
             chord_only += 1
         prev = r.pose
     # The stored factorization is actually reused (solves with no refactorization).
@@ -81,14 +96,14 @@ def test_stateful_solver_far_jump_and_bad_input_recover():
     s = ForwardKinematicsSolver(G)
     X = G.neutral_pose + [0.01, 0, 0, 0, 0, 0.01]
     assert s.solve(inverse_kinematics(G, X), G.neutral_pose).success
-    assert s._lu is not None
+    assert s.has_factorization
     # A jump far outside the reuse radius: the stale factorization is not used.
     Y = np.array([0.1, -0.1, 1.7, 0.1, -0.1, 0.1])
     r = s.solve(inverse_kinematics(G, Y), X)
     assert r.success and np.abs(r.pose - Y).max() <= 1e-9
     # Failures are explicit and drop the state; the next good solve works.
     bad = s.solve([math.nan] * 6, Y)
-    assert not bad.success and "non-finite" in bad.message and s._lu is None
+    assert not bad.success and "non-finite" in bad.message and not s.has_factorization
     bad = s.solve(inverse_kinematics(G, Y), [0, 0, math.inf, 0, 0, 0])
     assert not bad.success and "non-finite initial guess" in bad.message
     r = s.solve(inverse_kinematics(G, Y), Y + 1e-4)
@@ -100,19 +115,26 @@ def test_stateful_solver_far_jump_and_bad_input_recover():
 
 
 def test_stale_factorization_chord_steps_are_guarded():
-    # Force chord steps with a factorization from a distant pose (bypassing the reuse
-    # radius): undone when they do not contract, so the result stays correct.
+    # Force chord steps with a factorization from a distant pose (its pose row moved to
+    # the guess, bypassing the reuse radius): undone when they do not contract, so the
+    # result stays correct.
     poses = sample_reachable_poses(G, 60, np.random.default_rng(11))
     far = G.neutral_pose + [0.12, -0.12, 0.1, 0.15, -0.15, 0.15]
-    _, lu, piv, Ls = kin._fk_solve(G, inverse_kinematics(G, far), far + 1e-3, 1e-12, 20,
-                                   None, None, None)
-    assert lu is not None
-    for X in poses:
-        q = inverse_kinematics(G, X)
-        r = kin._fk_solve(G, q, G.neutral_pose, 1e-12, 30, lu, piv, Ls)[0]
-        assert r.success, r.message
-        assert np.abs(r.pose - X).max() <= 1e-9
-        assert np.abs(inverse_kinematics(G, r.pose) - q).max() <= 1e-12
+    A, B, q_min, q_max = G._kernel
+    W = np.zeros((_k.FK_WORK_ROWS, 6))
+    X = np.empty(6)
+    status, _, _ = _k.fk_solve(A, B, inverse_kinematics(G, far), far + 1e-3, q_min, q_max, 1e-12, 20, X, W)
+    assert status == _k.FK_CONVERGED and W[_k.W_STATE, 0] == 1.0
+    stale = W.copy()
+    stale[_k.W_XLU] = G.neutral_pose
+    for Y in poses:
+        q = inverse_kinematics(G, Y)
+        W[:] = stale
+        status, it, res = _k.fk_solve(A, B, q, G.neutral_pose, q_min, q_max, 1e-12, 30, X, W)
+        assert status == _k.FK_CONVERGED, status
+        assert W[_k.W_STATE, 2] >= 1  # the stale chord steps were replaced by Newton steps
+        assert np.abs(X - Y).max() <= 1e-9
+        assert np.abs(inverse_kinematics(G, X) - q).max() <= 1e-12 and res <= 1e-12
 
 
 def test_warm_start_uses_at_most_one_refactorization_on_smooth_motion():
