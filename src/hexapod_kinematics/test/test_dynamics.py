@@ -196,6 +196,31 @@ def test_energy_check_detects_wrong_coriolis():
     assert abs(p.kinetic_energy(s[:6], s[6:]) - T0) / T0 > 1e-5
 
 
+@pytest.mark.parametrize("seed", range(20))
+def test_bias_force_equals_christoffel_form(seed):
+    # The Newton-Euler V X' + G of the kernel against the Christoffel matrix (a
+    # different derivation, numpy), and the inverse dynamics assembled from both.
+    X, Xd, Xdd = _random_state(seed)
+    G = np.array([0, 0, P.mass_kg * P.gravity_m_s2, 0, 0, 0])
+    VX = P.coriolis_matrix(X, Xd) @ Xd
+    np.testing.assert_allclose(P.bias_force(X, Xd), VX + G, rtol=0, atol=1e-10 * (1 + np.abs(VX).max()))
+    np.testing.assert_allclose(P.inverse_dynamics(X, Xd, Xdd), P.mass_matrix(X) @ Xdd + VX + G,
+                               rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(P.gravity_vector(X), G)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_kinetic_energy_from_body_velocity(seed):
+    # T = 1/2 m |p'|^2 + 1/2 w_b^T I_b w_b with w_b read off R^T R' (central differences).
+    X, Xd, _ = _random_state(seed)
+    h = 1e-6
+    Rd = (rotation_matrix(X[3:] + h * Xd[3:]) - rotation_matrix(X[3:] - h * Xd[3:])) / (2 * h)
+    W = rotation_matrix(X[3:]).T @ Rd
+    wb = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    T = 0.5 * P.mass_kg * Xd[:3] @ Xd[:3] + 0.5 * wb @ I_B @ wb
+    assert P.kinetic_energy(X, Xd) == pytest.approx(T, rel=1e-8)
+
+
 def test_shape_validation():
     with pytest.raises(ValueError, match="shape"):
         P.mass_matrix(np.zeros(5))

@@ -228,3 +228,38 @@ def test_fk_result_is_frozen():
     r = forward_kinematics(G, inverse_kinematics(G, G.neutral_pose), G.neutral_pose)
     with pytest.raises(Exception):
         r.success = False
+
+
+def test_fk_matches_scipy_root_on_the_same_residual(poses):
+    # scipy's MINPACK hybrj on IK(X) - q with the same J: the same root, from the same
+    # warm starts, to well inside the 1e-9 pose accuracy promised.
+    from scipy.optimize import root
+
+    rng = np.random.default_rng(3)
+    for X in poses[:50]:
+        q = inverse_kinematics(G, X)
+        guess = X + rng.uniform(-2e-3, 2e-3, 6)
+        ours = forward_kinematics(G, q, guess)
+        ref = root(lambda Y: inverse_kinematics(G, Y) - q, guess, jac=lambda Y: leg_jacobian(G, Y),
+                   method="hybr", tol=1e-13)
+        assert ours.success and ref.success
+        np.testing.assert_allclose(ours.pose, ref.x, rtol=0, atol=1e-10)
+        assert ours.residual_m <= 1e-12
+
+
+def test_rotation_is_orthonormal_on_random_angles():
+    for ang in np.random.default_rng(9).uniform(-3.0, 3.0, (50, 3)):
+        R = rotation_matrix(ang)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), rtol=0, atol=2e-15)
+        assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)
+
+
+def test_neutral_leg_lengths_closed_form():
+    # At the neutral pose every leg is |(b_i + [0, 0, h]) - a_i| with the ring geometry:
+    # sqrt(r_b^2 + r_p^2 - 2 r_b r_p cos(angle between a_i and b_i) + h^2).
+    q = inverse_kinematics(G, G.neutral_pose)
+    ang = math.radians(60.0 - (G.base_pair_spacing_deg + G.platform_pair_spacing_deg) / 2.0)
+    expect = math.sqrt(G.base_radius_m ** 2 + G.platform_radius_m ** 2
+                       - 2 * G.base_radius_m * G.platform_radius_m * math.cos(ang) + G.neutral_height_m ** 2)
+    np.testing.assert_allclose(q, expect, rtol=0, atol=1e-15)
+    assert G.neutral_leg_length_m == pytest.approx(expect, abs=1e-15)
