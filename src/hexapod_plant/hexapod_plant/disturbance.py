@@ -65,25 +65,28 @@ class Disturbance:
         self._zero = np.zeros(6)
         self.needs_jacobian = s.kind == "payload_step"
         self._g = g
-        self._w = np.zeros((6, 1))
-        self._ph = np.zeros((6, 1))
+        dist = np.zeros((2, 6, 1))
         rand_amp = 0.0
         if s.kind == "random":
             rng = np.random.default_rng(s.seed)
             n = s.n_components
-            self._w = 2 * math.pi * rng.uniform(0.0, s.bandwidth_hz, size=(6, n))
-            self._ph = rng.uniform(0.0, 2 * math.pi, size=(6, n))
+            dist = np.empty((2, 6, n))
+            dist[0] = 2 * math.pi * rng.uniform(0.0, s.bandwidth_hz, size=(6, n))
+            dist[1] = rng.uniform(0.0, 2 * math.pi, size=(6, n))
             rand_amp = s.std_n * math.sqrt(2.0 / n)
         self._kind_code = {"none": _k.D_NONE, "paper": _k.D_PAPER, "payload_step": _k.D_PAYLOAD,
                            "random": _k.D_RANDOM}[s.kind]
         dprm = np.zeros(_k.N_DPRM)
-        dprm[[_k.DP_ONSET, _k.DP_AMP, _k.DP_OMEGA, _k.DP_MASS, _k.DP_T0, _k.DP_RAMP, _k.DP_G, _k.DP_RAND_AMP]] = (
-            s.onset_s, s.amplitude_n, s.omega_rad_s, s.mass_kg, s.t0_s, s.ramp_s, g, rand_amp)
-        self._dprm = dprm
+        dprm[[_k.DP_KIND, _k.DP_ONSET, _k.DP_AMP, _k.DP_OMEGA, _k.DP_MASS, _k.DP_T0, _k.DP_RAMP, _k.DP_G,
+              _k.DP_RAND_AMP]] = (self._kind_code, s.onset_s, s.amplitude_n, s.omega_rad_s, s.mass_kg, s.t0_s,
+                                  s.ramp_s, g, rand_amp)
+        dprm.setflags(write=False)
+        dist.setflags(write=False)
+        self._dprm, self._dist = dprm, dist
 
     def packed(self):
-        """(kind code, parameters, frequencies, phases) for :func:`hexapod_plant.kernels.disturbance_force`."""
-        return self._kind_code, self._dprm, self._w, self._ph
+        """(dprm (N_DPRM,), dist (2, 6, n)) for :func:`hexapod_plant.kernels.disturbance_force`."""
+        return self._dprm, self._dist
 
     def __call__(self, t: float, J: np.ndarray | None = None) -> np.ndarray:
         """Per-leg load d (6,) N at time t (s); J (6, 6) the leg Jacobian (needed by payload_step)."""
@@ -93,7 +96,7 @@ class Disturbance:
         if self.needs_jacobian and J is None:
             raise ValueError("Disturbance: payload_step needs the leg Jacobian J")
         d = np.empty(6)
-        _k.disturbance_force(float(t), Jm, self._kind_code, self._dprm, self._w, self._ph, d)
+        _k.disturbance_force(float(t), Jm, self._dprm, self._dist, d)
         return d
 
 

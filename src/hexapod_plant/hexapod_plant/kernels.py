@@ -9,11 +9,11 @@ second-order valve the spool positions ``x_v`` (24:30) and rates (30:36), and wi
 tracking the integrals of ``Q1``, ``Q2`` and ``C_t (P1 - P2)`` after the state (18 more).
 
 Valve input ``uin`` (6,): ``k_q k_a u`` (ideal valve: flow gain times spool opening) or
-``k_a u`` (second-order valve: the spool reference, m).
+``k_a u`` (second-order valve: the spool reference, m); ``prm[I_VGAIN]`` is that gain.
 
-Parameters ``prm`` (float64, indices ``I_*`` below), geometry ``A``, ``B`` (6, 3) m and
-``q0`` (6,) m, disturbance ``dkind`` (``D_*``), ``dprm`` (``DP_*``) and the random
-kind's angular frequencies ``dw`` and phases ``dph`` (6, n).
+Parameters ``prm`` (float64, indices ``I_*`` below; the disturbance's ``dprm`` from
+``I_DIST``), geometry ``geo`` (6, 7): ``a_i``, ``b_i`` (m, frames {B}, {P}) and ``q0_i``,
+and the random disturbance's angular frequencies and phases ``dist`` (2, 6, n).
 
 Mechanics (valve independent) per evaluation: leg kinematics, the leg force
 ``F_h = A1 P1 - A2 P2 - b x_L' - F_c tanh(x_L'/v_c) + F_stop``, the external load ``d``,
@@ -30,15 +30,21 @@ import numpy as np
 from hexapod_kinematics import kernels as kk
 from hexapod_kinematics.jit import njit
 
-# prm indices
+# prm indices: the plant's parameters, then (from I_DIST) the disturbance's dprm
 I_A1, I_A2, I_L, I_MP, I_KQ, I_PS, I_PR, I_DPREG, I_BETA, I_V10, I_V2L, I_CT = range(12)
 I_PMIN, I_PREL, I_VISC, I_COUL, I_IVC, I_KS, I_CS, I_WV, I_2ZETA = range(12, 21)
 I_MASS, I_G, I_I1, I_I2, I_I3, I_VALVE2, I_FLOWS, I_NSTATE = range(21, 29)
-N_PRM = 29
+I_UMAX, I_DAC_LSB, I_SUBSTEPS, I_VGAIN = range(29, 33)
+I_DIST = 33
 # disturbance kinds and dprm indices
 D_NONE, D_PAPER, D_PAYLOAD, D_RANDOM = 0, 1, 2, 3
-DP_ONSET, DP_AMP, DP_OMEGA, DP_MASS, DP_T0, DP_RAMP, DP_G, DP_RAND_AMP = range(8)
-N_DPRM = 8
+DP_KIND, DP_ONSET, DP_AMP, DP_OMEGA, DP_MASS, DP_T0, DP_RAMP, DP_G, DP_RAND_AMP = range(9)
+N_DPRM = 9
+N_PRM = I_DIST + N_DPRM
+# geometry columns of ``geo`` (6, 7): base joint a_i, platform joint b_i, q0_i (m)
+G_A, G_B, G_Q0 = 0, 3, 6
+# step status
+OK, BAD_INPUT, NOT_FINITE = 0, 1, 2
 # rows of the per-leg output ``ext`` (rows, 6) of :func:`rhs`
 E_Q, E_QD, E_FD, E_D, E_FH, E_Q1, E_Q2, E_V1, E_V2, E_QDD, E_QDDB, E_LEAK = range(12)
 N_EXT = 12
@@ -109,11 +115,14 @@ def _solve_transposed(J, b, x):
 
 
 @njit
-def disturbance_force(t, J, dkind, dprm, dw, dph, d):
+def disturbance_force(t, J, dprm, dist, d):
     """Fill ``d`` (6,) with the per-leg external load (N) at time ``t`` (s); ``J`` (6, 6) the leg
-    Jacobian (the payload's weight ``tau = [0, 0, m g frac, 0, 0, 0]`` maps to ``d = J^-T tau``)."""
+    Jacobian (the payload's weight ``tau = [0, 0, m g frac, 0, 0, 0]`` maps to ``d = J^-T tau``);
+    ``dprm`` (N_DPRM,) the kind and its parameters, ``dist`` (2, 6, n) the random kind's
+    angular frequencies (rad/s) and phases (rad)."""
     for i in range(6):
         d[i] = 0.0
+    dkind = int(dprm[DP_KIND])
     if dkind == D_PAPER:
         if t >= dprm[DP_ONSET]:
             v = dprm[DP_AMP] * math.sin(dprm[DP_OMEGA] * t)
@@ -130,13 +139,13 @@ def disturbance_force(t, J, dkind, dprm, dw, dph, d):
         a = dprm[DP_RAND_AMP]
         for i in range(6):
             s = 0.0
-            for k in range(dw.shape[1]):
-                s += math.sin(dw[i, k] * t + dph[i, k])
+            for k in range(dist.shape[2]):
+                s += math.sin(dist[0, i, k] * t + dist[1, i, k])
             d[i] = a * s
 
 
 @njit
-def _mechanics(t, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb):
+def _mechanics(t, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb):
     """Valve-independent part at (t, s): fills ``dy[0:12]`` (X', X''), ``mech`` (N_MECH, 6),
     ``J``, ``qb`` (J'X'), ``Fh`` (the leg forces F_h); uses ``M``, ``hb`` as work. Returns False if the mass matrix is
     not positive definite."""
@@ -144,17 +153,13 @@ def _mechanics(t, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M
     Xd = s[6:12]
     q = mech[M_Q]
     qd = mech[M_QD]
-    kk.platform_terms(A, B, prm[I_MASS], prm[I_G], prm[I_I1:I_I3 + 1], X, Xd, q, qd, J, qb, M, hb)
+    kk.platform_terms(geo[:, G_A:G_A + 3], geo[:, G_B:G_B + 3], prm[I_MASS], prm[I_G], prm[I_I1:I_I3 + 1], X, Xd, q, qd, J, qb, M, hb)
     A1, A2, L, mp = prm[I_A1], prm[I_A2], prm[I_L], prm[I_MP]
     visc, coul, ivc, ks, cs = prm[I_VISC], prm[I_COUL], prm[I_IVC], prm[I_KS], prm[I_CS]
     d = mech[M_D]
-    if dkind != D_NONE:
-        disturbance_force(t, J, dkind, dprm, dw, dph, d)
-    else:
-        for i in range(6):
-            d[i] = 0.0
+    disturbance_force(t, J, prm[I_DIST:], dist, d)
     for i in range(6):
-        xl = q[i] - q0[i]
+        xl = q[i] - geo[i, G_Q0]
         mech[M_XL, i] = xl
         F = A1 * s[12 + i] - A2 * s[18 + i]
         if visc > 0.0:
@@ -171,16 +176,16 @@ def _mechanics(t, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M
                 F -= fs
         Fh[i] = F
     for k in range(6):
-        v = -hb[k]
-        for i in range(6):
-            v += J[i, k] * (Fh[i] - mp * qb[i] - d[i])
-        hb[k] = v
-        for l in range(k + 1):
-            m = 0.0
-            for i in range(6):
-                m += J[i, k] * J[i, l]
-            M[k, l] += mp * m
-            M[l, k] = M[k, l]
+        hb[k] = -hb[k]
+    # (M + m J^T J) X'' = J^T f - V X' - G, lower triangle, leg by leg (independent sums)
+    for i in range(6):
+        fi = Fh[i] - mp * qb[i] - d[i]
+        for k in range(6):
+            Jik = J[i, k]
+            hb[k] += Jik * fi
+            mJ = mp * Jik
+            for l in range(k + 1):
+                M[k, l] += mJ * J[i, l]
     Xdd = mech[M_XDD]
     ok = kk.cholesky_solve(M, hb, Xdd)
     for k in range(6):
@@ -247,7 +252,7 @@ def _hydraulics(s, uin, prm, mech, dy, Lout, want_L, ext):
 
 
 @njit
-def rhs(t, y, uin, A, B, q0, prm, dkind, dprm, dw, dph, dy, Lout, ext, J):
+def rhs(t, y, uin, geo, prm, dist, dy, Lout, ext, J):
     """State derivative ``dy`` at (t, y) with valve input ``uin``; ``Lout`` (12,) the pressure
     diagonals of dP'/dP; ``ext`` (N_EXT, 6) per-leg quantities (rows ``E_*``); ``J`` (6, 6).
     Returns False if the mass matrix was not positive definite."""
@@ -256,7 +261,7 @@ def rhs(t, y, uin, A, B, q0, prm, dkind, dprm, dw, dph, dy, Lout, ext, J):
     M = np.empty((6, 6))
     hb = np.empty(6)
     Fh = np.empty(6)
-    ok = _mechanics(t, y, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb)
+    ok = _mechanics(t, y, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
     _hydraulics(y, uin, prm, mech, dy, Lout, True, ext)
     for i in range(6):
         ext[E_Q, i] = mech[M_Q, i]
@@ -273,7 +278,7 @@ def rhs(t, y, uin, A, B, q0, prm, dkind, dprm, dw, dph, dy, Lout, ext, J):
 
 
 @njit
-def period(t, y, uin, h, n, te, A, B, q0, prm, dkind, dprm, dw, dph, mech, cached):
+def period(y, mech, uin, t, h, n, te, cached, geo, prm, dist):
     """Advance ``y`` in place by ``n`` integrating-factor (Lawson) RK4 sub-steps of ``h`` (s).
 
     The chamber pressures' diagonal ``L`` of dP'/dP (orifice slope + leakage) is frozen at the
@@ -312,7 +317,7 @@ def period(t, y, uin, h, n, te, A, B, q0, prm, dkind, dprm, dw, dph, mech, cache
                 dy[k] = y[6 + k]
                 dy[6 + k] = mech[M_XDD, k]
         else:
-            ok &= _mechanics(ti, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb)
+            ok &= _mechanics(ti, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
         _hydraulics(s, uin, prm, mech, dy, L, True, noext)
         for j in range(N):
             k1[j] = dy[j]
@@ -325,7 +330,7 @@ def period(t, y, uin, h, n, te, A, B, q0, prm, dkind, dprm, dw, dph, mech, cache
             else:
                 s[j] = y[j] + h2 * dy[j]
         # stage 2
-        ok &= _mechanics(ti + h2, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb)
+        ok &= _mechanics(ti + h2, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
         _hydraulics(s, uin, prm, mech, dy, L, False, noext)
         for j in range(N):
             if 12 <= j < 24:
@@ -339,7 +344,7 @@ def period(t, y, uin, h, n, te, A, B, q0, prm, dkind, dprm, dw, dph, mech, cache
                 k2[j] = dy[j]
                 s[j] = y[j] + h2 * dy[j]
         # stage 3
-        ok &= _mechanics(ti + h2, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb)
+        ok &= _mechanics(ti + h2, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
         _hydraulics(s, uin, prm, mech, dy, L, False, noext)
         for j in range(N):
             if 12 <= j < 24:
@@ -353,7 +358,7 @@ def period(t, y, uin, h, n, te, A, B, q0, prm, dkind, dprm, dw, dph, mech, cache
                 k3[j] = dy[j]
                 s[j] = y[j] + h * dy[j]
         # stage 4 and update
-        ok &= _mechanics(ti + h, s, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb)
+        ok &= _mechanics(ti + h, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
         _hydraulics(s, uin, prm, mech, dy, L, False, noext)
         for j in range(N):
             if 12 <= j < 24:
@@ -363,8 +368,41 @@ def period(t, y, uin, h, n, te, A, B, q0, prm, dkind, dprm, dw, dph, mech, cache
                 y[j] = pmin if v < pmin else (prel if v > prel else v)
             else:
                 y[j] += h6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + dy[j])
-    ok &= _mechanics(te, y, A, B, q0, prm, dkind, dprm, dw, dph, dy, mech, J, qb, Fh, M, hb)
+    ok &= _mechanics(te, y, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
     for j in range(N):
         if not math.isfinite(y[j]):
             return False
     return ok
+
+
+@njit
+def applied_input(u, prm, ua):
+    """The D/A stage: fill ``ua`` (6,) with ``u`` (V) saturated at +-u_max and, with a D/A
+    converter (LSB > 0), rounded to its LSB. Returns False (``ua`` untouched) if ``u`` is not finite."""
+    for i in range(6):
+        if not math.isfinite(u[i]):
+            return False
+    um, lsb = prm[I_UMAX], prm[I_DAC_LSB]
+    for i in range(6):
+        v = min(um, max(-um, u[i]))
+        if lsb > 0.0:
+            v = min(um, max(-um, np.round(v / lsb) * lsb))
+        ua[i] = v
+    return True
+
+
+@njit
+def step(y, mech, u, ua, t, dt, cached, geo, prm, dist):
+    """One control period of ``dt`` (s) from time ``t`` with the command ``u`` (6,) V held: the D/A
+    stage (``ua`` receives the applied input), then ``prm[I_SUBSTEPS]`` sub-steps of :func:`period`.
+    Returns OK, BAD_INPUT (u not finite: nothing integrated) or NOT_FINITE."""
+    if not applied_input(u, prm, ua):
+        return BAD_INPUT
+    uin = np.empty(6)
+    g = prm[I_VGAIN]
+    for i in range(6):
+        uin[i] = g * ua[i]
+    n = int(prm[I_SUBSTEPS])
+    if period(y, mech, uin, t, dt / n, n, t + dt, cached, geo, prm, dist):
+        return OK
+    return NOT_FINITE

@@ -48,7 +48,7 @@ stage and by ``measure``/``truth``), and models the sensors.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -61,9 +61,9 @@ from .params import PlantParams
 G0 = 9.80665
 
 
-@dataclass(frozen=True)
-class Measurement:
-    """What the DAQ delivers (after noise, low-pass and quantization in ``realistic``)."""
+class Measurement(NamedTuple):
+    """What the DAQ delivers (after noise, low-pass and quantization in ``realistic``): time (s),
+    leg lengths (6,) m, cap and rod pressures (6,) Pa, load-cell forces (6,) N, supply pressure Pa."""
 
     t_s: float
     leg_length_m: np.ndarray
@@ -73,8 +73,9 @@ class Measurement:
     supply_pressure_pa: float
 
 
-@dataclass(frozen=True)
-class TrueState:
+class TrueState(NamedTuple):
+    """The simulated rig's true state at ``t_s`` (SI; arrays (6,))."""
+
     t_s: float
     pose: np.ndarray
     twist: np.ndarray
@@ -119,9 +120,15 @@ class HexapodPlant:
         self.seed = seed
         self.track_flows = bool(track_flows)
 
-        self._A = np.ascontiguousarray(geometry.base_joints_m, dtype=float).reshape(6, 3)
-        self._B = np.ascontiguousarray(geometry.platform_joints_m, dtype=float).reshape(6, 3)
         self._q0 = np.broadcast_to(np.asarray(geometry.q0_m, dtype=float), (6,)).copy()
+        geo = np.empty((6, 7))
+        geo[:, _k.G_A:_k.G_A + 3] = np.asarray(geometry.base_joints_m, dtype=float).reshape(6, 3)
+        geo[:, _k.G_B:_k.G_B + 3] = np.asarray(geometry.platform_joints_m, dtype=float).reshape(6, 3)
+        geo[:, _k.G_Q0] = self._q0
+        geo.setflags(write=False)
+        self._geo = geo
+        self._A = np.ascontiguousarray(geo[:, _k.G_A:_k.G_A + 3])
+        self._B = np.ascontiguousarray(geo[:, _k.G_B:_k.G_B + 3])
         self._Xn = np.array(geometry.neutral_pose, dtype=float)
         # rigid body
         if inertia is None:
@@ -160,8 +167,11 @@ class HexapodPlant:
         prm[_k.I_MASS], prm[_k.I_G] = mass, g
         prm[_k.I_I1:_k.I_I3 + 1] = Ib
         prm[_k.I_VALVE2], prm[_k.I_FLOWS], prm[_k.I_NSTATE] = float(self._valve2), float(self.track_flows), self.n_state
-        prm.setflags(write=False)
+        prm[_k.I_UMAX], prm[_k.I_SUBSTEPS] = p.u_max, p.substeps
+        prm[_k.I_DAC_LSB] = 2.0 * p.u_max / 2 ** p.dac_bits if p.dac_bits else 0.0
+        prm[_k.I_VGAIN] = self._ka if self._valve2 else self._kqka
         self._prm = prm
+        self._ua = np.zeros(6)
         self._mech = np.zeros((_k.N_MECH, 6))
         self._cached = False
         self._uin = np.zeros(6)
@@ -181,9 +191,9 @@ class HexapodPlant:
     @disturbance.setter
     def disturbance(self, spec):
         self._disturbance = make_disturbance(spec)
-        self._dist = self._disturbance.packed()
+        dprm, self._dist = self._disturbance.packed()
+        self._prm[_k.I_DIST:] = dprm
         self._cached = False
-        self._diag = None
 
     # ------------------------------------------------------------------ model
     def _valve_input(self, u) -> np.ndarray:
@@ -194,9 +204,7 @@ class HexapodPlant:
         """Kernel right-hand side at (t, y) for an applied input u: (dy, L, ext, J, ok)."""
         y = np.ascontiguousarray(y, dtype=float)
         dy, L, ext, J = np.empty(y.shape[0]), np.empty(12), np.empty((_k.N_EXT, 6)), np.empty((6, 6))
-        dk, dp, dw, dph = self._dist
-        ok = _k.rhs(float(t), y, self._valve_input(u), self._A, self._B, self._q0, self._prm, dk, dp, dw, dph,
-                    dy, L, ext, J)
+        ok = _k.rhs(float(t), y, self._valve_input(u), self._geo, self._prm, self._dist, dy, L, ext, J)
         return dy, L, ext, J, ok
 
     def plant_rhs(self, t, y, u):
@@ -254,7 +262,6 @@ class HexapodPlant:
         self._t = float(t0)
         self._u = np.zeros(6)
         self._rng = np.random.default_rng(self.seed)
-        self._diag = None
         self._cached = False
         self._filt = None
         self._meas_raw = None
@@ -262,28 +269,34 @@ class HexapodPlant:
             self._update_sensors(0.0)
         return self.truth()
 
-    def _clipped(self, u) -> list:
-        """The valve inputs the plant applies for a command u: clipped to +-u_max and, with
-        ``dac_bits``, rounded to the D/A converter's LSB ``2 u_max / 2**dac_bits``."""
-        ul = np.asarray(u, dtype=float).reshape(6).tolist()
-        if not math.isfinite(sum(ul)):
-            raise ValueError("step: u must be finite")
-        um = self.params.u_max
-        ul = [um if v > um else (-um if v < -um else v) for v in ul]
-        if self.params.dac_bits:
-            lsb = 2.0 * um / 2 ** self.params.dac_bits
-            ul = [min(um, max(-um, round(v / lsb) * lsb)) for v in ul]
-        return ul
-
     def applied_input(self, u) -> np.ndarray:
         """The valve input (V, (6,)) the plant applies for the command ``u``: saturated at
-        ``u_max`` and quantized by the ``dac_bits`` D/A converter; ``ValueError`` if not
-        finite."""
-        return np.array(self._clipped(u))
+        ``u_max`` and quantized by the ``dac_bits`` D/A converter (LSB ``2 u_max / 2**dac_bits``);
+        ``ValueError`` if not finite."""
+        ua = np.empty(6)
+        if not _k.applied_input(np.asarray(u, dtype=float).reshape(6), self._prm, ua):
+            raise ValueError("step: u must be finite")
+        return ua
 
     def step(self, u, dt_s: float = 0.002):
         """Integrate one control period with u (6,) held; returns nothing (see measure/truth)."""
-        self.step_schedule([(0.0, u)], dt_s)
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        u = np.asarray(u, dtype=float)
+        if u.shape != (6,):
+            u = u.reshape(6)
+        st = _k.step(self._y, self._mech, u, self._ua, self._t, dt_s, self._cached, self._geo, self._prm,
+                     self._dist)
+        if st == _k.BAD_INPUT:
+            raise ValueError("step: u must be finite")
+        self._u = self._ua.copy()
+        self._t += dt_s
+        if st != _k.OK:
+            self._cached = False
+            raise FloatingPointError(f"plant state became non-finite at t={self._t}")
+        self._cached = True
+        if self._sensors_on:
+            self._update_sensors(dt_s)
 
     def step_schedule(self, schedule, dt_s: float = 0.002):
         """Integrate one sample period with piecewise-constant valve inputs.
@@ -312,27 +325,25 @@ class HexapodPlant:
         """
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
-        pieces = [(float(off), self._clipped(u)) for off, u in schedule]
+        pieces = [(float(off), self.applied_input(u)) for off, u in schedule]
         offs = [off for off, _ in pieces]
         if not pieces or offs[0] != 0.0 or any(b <= a for a, b in zip(offs, offs[1:])) or not offs[-1] < dt_s:
             raise ValueError(f"step_schedule: offsets must start at 0, ascend and stay below dt_s, got {offs}")
         p = self.params
         t0 = self._t
         y = self._y.copy()
-        dk, dp, dw, dph = self._dist
         ends = offs[1:] + [dt_s]
         ok = True
         for (off, ul), end in zip(pieces, ends):
             n = p.substeps if len(pieces) == 1 else max(1, round(p.substeps * (end - off) / dt_s))
             te = t0 + dt_s if end == dt_s else t0 + end
-            ok = _k.period(t0 + off, y, self._valve_input(ul), (end - off) / n, n, te, self._A, self._B, self._q0,
-                           self._prm, dk, dp, dw, dph, self._mech, self._cached)
+            ok = _k.period(y, self._mech, self._valve_input(ul), t0 + off, (end - off) / n, n, te, self._cached,
+                           self._geo, self._prm, self._dist)
             self._cached = ok
             if not ok:
                 break
         self._u = np.array(pieces[-1][1])
         self._t = t0 + dt_s
-        self._diag = None
         self._y = y
         if not ok:
             self._cached = False
@@ -340,24 +351,21 @@ class HexapodPlant:
         if self._sensors_on:
             self._update_sensors(dt_s)
 
-    def _d(self):
-        """q, qd, Fd, d at the current state (the kernels' end-of-period part, or evaluated)."""
-        if self._diag is None:
-            if not self._cached:
-                dy, L, ext, J, ok = self._eval(self._t, self._y, self._u)
-                self._mech[_k.M_Q], self._mech[_k.M_QD] = ext[_k.E_Q], ext[_k.E_QD]
-                self._mech[_k.M_FD], self._mech[_k.M_D] = ext[_k.E_FD], ext[_k.E_D]
-                self._mech[_k.M_XL] = ext[_k.E_Q] - self._q0
-                self._mech[_k.M_XDD] = dy[6:12]
-                self._cached = bool(ok)
+    def _legs(self) -> np.ndarray:
+        """The valve-independent part at the current state, (N_MECH, 6) rows ``kernels.M_*``: the
+        integrator's end-of-period evaluation, or evaluated here after reset/set_state."""
+        if not self._cached:
+            dy, L, ext, J, ok = self._eval(self._t, self._y, self._u)
             m = self._mech
-            self._diag = dict(q=m[_k.M_Q].copy(), qd=m[_k.M_QD].copy(), Fd=m[_k.M_FD].copy(),
-                              d=m[_k.M_D].copy())
-        return self._diag
+            m[_k.M_Q], m[_k.M_QD], m[_k.M_FD], m[_k.M_D] = ext[_k.E_Q], ext[_k.E_QD], ext[_k.E_FD], ext[_k.E_D]
+            m[_k.M_XL] = ext[_k.E_Q] - self._q0
+            m[_k.M_XDD] = dy[6:12]
+            self._cached = bool(ok)
+        return self._mech
 
     def _update_sensors(self, dt):
         s = self.params.sensors
-        d = self._d()
+        m = self._legs()
         rng = self._rng
         y = self._y
         if self._sens_std is None:
@@ -367,7 +375,7 @@ class HexapodPlant:
             hi = np.r_[np.full(6, s.position_range_m), np.full(12, s.pressure_range_pa),
                        np.full(6, 0.5 * s.force_range_n), s.pressure_range_pa]
             self._qlo, self._qhi, self._qlsb = lo, hi, (hi - lo) / (2 ** s.adc_bits)
-        raw = np.concatenate([d["q"] - self._q0, y[12:24], d["Fd"], [self.params.supply_pressure_pa]])
+        raw = np.concatenate([m[_k.M_XL], y[12:24], m[_k.M_FD], [self.params.supply_pressure_pa]])
         raw = raw + self._sens_std * rng.standard_normal(raw.shape[0])
         if self._filt is None or s.lpf_cutoff_hz <= 0 or dt <= 0:
             self._filt = raw
@@ -385,10 +393,10 @@ class HexapodPlant:
     def measure(self) -> Measurement:
         p = self.params
         if not self._sensors_on:
-            d = self._d()
+            m = self._legs()
             y = self._y
-            return Measurement(self._t, d["q"].copy(), y[12:18].copy(), y[18:24].copy(), d["Fd"].copy(),
-                               float(p.supply_pressure_pa))
+            return Measurement(self._t, m[_k.M_Q].copy(), y[12:18].copy(), y[18:24].copy(), m[_k.M_FD].copy(),
+                               p.supply_pressure_pa)
         f = self._filt
         if p.sensors.adc_bits > 0:   # = _quant per channel group, all 25 channels in one pass
             lo = self._qlo
@@ -398,12 +406,12 @@ class HexapodPlant:
         return Measurement(self._t, f[0:6] + self._q0, f[6:12], f[12:18], f[18:24], float(f[24]))
 
     def truth(self) -> TrueState:
-        d = self._d()
+        m = self._legs()
         y = self._y
         return TrueState(
-            t_s=self._t, pose=y[0:6].copy(), twist=y[6:12].copy(), stroke_m=d["q"] - self._q0,
-            stroke_velocity_m_s=d["qd"].copy(), cap_pressure_pa=y[12:18].copy(), rod_pressure_pa=y[18:24].copy(),
-            load_force_n=d["Fd"].copy(), disturbance_n=d["d"].copy(), leg_length_m=d["q"].copy(),
+            t_s=self._t, pose=y[0:6].copy(), twist=y[6:12].copy(), stroke_m=m[_k.M_XL].copy(),
+            stroke_velocity_m_s=m[_k.M_QD].copy(), cap_pressure_pa=y[12:18].copy(), rod_pressure_pa=y[18:24].copy(),
+            load_force_n=m[_k.M_FD].copy(), disturbance_n=m[_k.M_D].copy(), leg_length_m=m[_k.M_Q].copy(),
             spool_position_m=(y[24:30].copy() if self._valve2 else self._ka * self._u))
 
     @property
@@ -422,7 +430,6 @@ class HexapodPlant:
         self._y = y.copy()
         if t is not None:
             self._t = float(t)
-        self._diag = None
         self._cached = False
 
     @property
