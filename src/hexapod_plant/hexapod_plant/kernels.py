@@ -88,33 +88,6 @@ def valve_flows(kx, P1, P2, Ps, Pr, dp_reg):
 
 
 @njit
-def _solve_transposed(J, b, x):
-    """Solve ``J^T x = b`` (6, 6) by Gaussian elimination with partial pivoting."""
-    n = J.shape[0]
-    a = J.T.copy()
-    r = b.copy()
-    for c in range(n):
-        p = c
-        for i in range(c + 1, n):
-            if abs(a[i, c]) > abs(a[p, c]):
-                p = i
-        if p != c:
-            for k in range(n):
-                a[c, k], a[p, k] = a[p, k], a[c, k]
-            r[c], r[p] = r[p], r[c]
-        for i in range(c + 1, n):
-            f = a[i, c] / a[c, c]
-            for k in range(c, n):
-                a[i, k] -= f * a[c, k]
-            r[i] -= f * r[c]
-    for i in range(n - 1, -1, -1):
-        v = r[i]
-        for k in range(i + 1, n):
-            v -= a[i, k] * x[k]
-        x[i] = v / a[i, i]
-
-
-@njit
 def disturbance_force(t, J, dprm, dist, d):
     """Fill ``d`` (6,) with the per-leg external load (N) at time ``t`` (s); ``J`` (6, 6) the leg
     Jacobian (the payload's weight ``tau = [0, 0, m g frac, 0, 0, 0]`` maps to ``d = J^-T tau``);
@@ -134,7 +107,10 @@ def disturbance_force(t, J, dprm, dist, d):
             frac = 1.0 if ramp <= 0.0 else min(1.0, (t - dprm[DP_T0]) / ramp)
             tau = np.zeros(6)
             tau[2] = frac * dprm[DP_MASS] * dprm[DP_G]
-            _solve_transposed(J, tau, d)
+            JT = J.T.copy()
+            piv = np.empty(6)
+            kk.lu_factor(JT, piv)
+            kk.lu_solve(JT, piv, tau, d)
     elif dkind == D_RANDOM:
         a = dprm[DP_RAND_AMP]
         for i in range(6):
