@@ -18,8 +18,9 @@
   state) whose stroke and pressure errors are <= the plant's; its RTF is measured on
   the same span in the same run (wall and CPU time; not scaled).  Speedup =
   RTF_plant / RTF_solve_ivp on that span.  solve_ivp calls ``plant_rhs``, i.e. the same
-  generated scalar right-hand side as ``step`` (same model, same cost per evaluation),
-  so the speedup measures the integrators: evaluations per period and per-call overhead.
+  compiled right-hand side as ``step`` (:func:`hexapod_plant.kernels.rhs`), so the speedup
+  measures the integrators: evaluations per period and per-call overhead.  Targets:
+  RTF >= 200, speedup >= 10.
 """
 from __future__ import annotations
 
@@ -30,6 +31,8 @@ import time
 import numpy as np
 
 DT = 0.002
+TARGET_RTF = 200.0
+TARGET_SPEEDUP = 10.0
 CHUNK_S = 1.0  # best-of-chunks RTF: the fastest 1 s of simulated time (the machine may be shared)
 
 
@@ -190,10 +193,10 @@ def main(argv=None):
         "rtf_ivp_cpu": round(chosen["rtf_cpu"], 4),
         "speedup_vs_ivp": round((a.ivp_span / wall_plant_span) / chosen["rtf"], 2),
         "speedup_vs_ivp_cpu": round((a.ivp_span / max(cpu_plant_span, 1e-9)) / chosen["rtf_cpu"], 2),
-        "target_rtf": 50,
-        "target_speedup": 10,
-        "meets_rtf": bool(rtf >= 50),
-        "meets_speedup": bool((a.ivp_span / wall_plant_span) / chosen["rtf"] >= 10),
+        "target_rtf": TARGET_RTF,
+        "target_speedup": TARGET_SPEEDUP,
+        "meets_rtf": bool(rtf >= TARGET_RTF),
+        "meets_speedup": bool((a.ivp_span / wall_plant_span) / chosen["rtf"] >= TARGET_SPEEDUP),
         "reference": "fixed-step RK4, 64 sub-steps per 2 ms",
     }
     print(json.dumps(out))

@@ -50,8 +50,9 @@ E_Q, E_QD, E_FD, E_D, E_FH, E_Q1, E_Q2, E_V1, E_V2, E_QDD, E_QDDB, E_LEAK = rang
 N_EXT = 12
 # columns of the mechanics cache ``mech`` (N_MECH, 6): what the end of a period leaves for
 # the next period's first stage and for measure/truth
-M_XDD, M_XL, M_QD, M_Q, M_FD, M_D = range(6)
-N_MECH = 6
+# (rows M_Q..M_FD are the ideal DAQ's reading, in Measurement's order)
+M_XDD, M_XL, M_QD, M_D, M_Q, M_P1, M_P2, M_FD = range(8)
+N_MECH = 8
 
 
 @njit
@@ -137,6 +138,8 @@ def _mechanics(t, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb):
     for i in range(6):
         xl = q[i] - geo[i, G_Q0]
         mech[M_XL, i] = xl
+        mech[M_P1, i] = s[12 + i]
+        mech[M_P2, i] = s[18 + i]
         F = A1 * s[12 + i] - A2 * s[18 + i]
         if visc > 0.0:
             F -= visc * qd[i]

@@ -171,7 +171,6 @@ class HexapodPlant:
         prm[_k.I_DAC_LSB] = 2.0 * p.u_max / 2 ** p.dac_bits if p.dac_bits else 0.0
         prm[_k.I_VGAIN] = self._ka if self._valve2 else self._kqka
         self._prm = prm
-        self._ua = np.zeros(6)
         self._mech = np.zeros((_k.N_MECH, 6))
         self._cached = False
         self._uin = np.zeros(6)
@@ -285,11 +284,10 @@ class HexapodPlant:
         u = np.asarray(u, dtype=float)
         if u.shape != (6,):
             u = u.reshape(6)
-        st = _k.step(self._y, self._mech, u, self._ua, self._t, dt_s, self._cached, self._geo, self._prm,
+        st = _k.step(self._y, self._mech, u, self._u, self._t, dt_s, self._cached, self._geo, self._prm,
                      self._dist)
         if st == _k.BAD_INPUT:
             raise ValueError("step: u must be finite")
-        self._u = self._ua.copy()
         self._t += dt_s
         if st != _k.OK:
             self._cached = False
@@ -342,7 +340,7 @@ class HexapodPlant:
             self._cached = ok
             if not ok:
                 break
-        self._u = np.array(pieces[-1][1])
+        self._u = pieces[-1][1]
         self._t = t0 + dt_s
         self._y = y
         if not ok:
@@ -359,6 +357,7 @@ class HexapodPlant:
             m = self._mech
             m[_k.M_Q], m[_k.M_QD], m[_k.M_FD], m[_k.M_D] = ext[_k.E_Q], ext[_k.E_QD], ext[_k.E_FD], ext[_k.E_D]
             m[_k.M_XL] = ext[_k.E_Q] - self._q0
+            m[_k.M_P1], m[_k.M_P2] = self._y[12:18], self._y[18:24]
             m[_k.M_XDD] = dy[6:12]
             self._cached = bool(ok)
         return self._mech
@@ -393,10 +392,8 @@ class HexapodPlant:
     def measure(self) -> Measurement:
         p = self.params
         if not self._sensors_on:
-            m = self._legs()
-            y = self._y
-            return Measurement(self._t, m[_k.M_Q].copy(), y[12:18].copy(), y[18:24].copy(), m[_k.M_FD].copy(),
-                               p.supply_pressure_pa)
+            b = self._legs()[_k.M_Q:_k.M_FD + 1].copy()
+            return Measurement(self._t, b[0], b[1], b[2], b[3], p.supply_pressure_pa)
         f = self._filt
         if p.sensors.adc_bits > 0:   # = _quant per channel group, all 25 channels in one pass
             lo = self._qlo
