@@ -74,3 +74,20 @@ def njit(*args, **kwargs):
     kwargs.setdefault("error_model", "numpy")
     kwargs.setdefault("nogil", True)
     return numba.njit(*args, **kwargs)
+
+
+def compiled_signatures() -> dict[str, int]:
+    """How many type signatures each kernel of the imported :data:`KERNEL_MODULES` has compiled
+    or loaded (``{"package.module.function": n}``); a count that grows during a run means a
+    kernel was compiled inside it."""
+    import sys
+
+    out = {}
+    for package, module in KERNEL_MODULES:
+        mod = sys.modules.get(f"{package}.{module}")
+        if mod is None:
+            continue
+        for name, obj in vars(mod).items():
+            if isinstance(obj, numba.core.registry.CPUDispatcher):
+                out[f"{package}.{module}.{name}"] = len(obj.signatures)
+    return out
