@@ -33,6 +33,7 @@ from hexapod_ros.spin import run
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import rotation_matrix
 from .reference import LegReferenceGenerator, PoseEstimator
+from .warmup import warm_up
 
 
 def _quaternion_from_rotation(R: np.ndarray) -> tuple[float, float, float, float]:
@@ -145,7 +146,7 @@ class KinematicsNode(Node):
 
 
 def main(args=None):
-    return run(KinematicsNode, args)
+    return run(KinematicsNode, args, warm_up=warm_up)
 
 
 if __name__ == '__main__':

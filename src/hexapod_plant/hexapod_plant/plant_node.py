@@ -70,6 +70,7 @@ from hexapod_ros.stamps import set_stamp
 
 from .command_hold import HOLDS, CommandHold
 from .scenario import plant_from_scenario
+from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
 
@@ -393,7 +394,7 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    return run(PlantNode, args)
+    return run(PlantNode, args, warm_up=warm_up)
 
 
 if __name__ == '__main__':

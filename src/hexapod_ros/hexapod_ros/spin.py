@@ -23,7 +23,9 @@ allocated since (0.3 ms measured with 5000 new containers).
 from __future__ import annotations
 
 import gc
+import os
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -70,11 +72,26 @@ def freeze_startup_objects() -> int:
     return gc.get_freeze_count()
 
 
-def run(node_factory, args=None, executor: str = 'events') -> int:
-    """Init rclpy, build the node with ``node_factory()``, spin until shut down.
+def process_age_s() -> float:
+    """Seconds since this process started (Linux /proc; 10 ms resolution), NaN elsewhere."""
+    try:
+        with open('/proc/self/stat') as f:
+            start_ticks = float(f.read().rsplit(')', 1)[1].split()[19])
+        with open('/proc/uptime') as f:
+            uptime_s = float(f.read().split()[0])
+        return uptime_s - start_ticks / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return float('nan')
 
-    Returns the process exit code: 0 on a clean stop, 1 if the node could not be built
-    (its error is printed, not a traceback: bad parameters are a user error).
+
+def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
+    """Init rclpy, run ``warm_up()``, build the node with ``node_factory()``, spin until shut down.
+
+    ``warm_up`` (the node's packages' ``warmup.warm_up``) compiles or loads and runs the
+    compiled kernels once, so none is compiled inside the node's loop; the node logs
+    ``ready`` with its start-up time before it spins. Returns the process exit code: 0 on
+    a clean stop, 1 if the node could not be built (its error is printed, not a
+    traceback: bad parameters are a user error).
     """
     try:
         rclpy.init(args=args if args is not None else sys.argv)
@@ -85,6 +102,10 @@ def run(node_factory, args=None, executor: str = 'events') -> int:
     node = None
     code = 0
     try:
+        t0 = time.perf_counter()
+        if warm_up is not None:
+            warm_up()
+        kernels_s = time.perf_counter() - t0
         try:
             node = node_factory()
         except ValueError as exc:
@@ -93,6 +114,8 @@ def run(node_factory, args=None, executor: str = 'events') -> int:
         ex = make_executor(executor)
         ex.add_node(node)
         freeze_startup_objects()
+        node.get_logger().info(f'ready: {process_age_s():.2f} s after process start '
+                               f'(compiled kernels {kernels_s:.2f} s)')
         spin_until_shutdown(ex)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
