@@ -9,9 +9,8 @@ from hypothesis import given, settings, strategies as st
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from control_testutils import PROPERTY, reference, sensors  # noqa: E402
 
-import hexapod_control.sliding_mode as sm  # noqa: E402
 from hexapod_control import (AdaptationParams, EstimatorParams, HydraulicConstants, NCFSController,  # noqa: E402
-                             SlidingModeParams, adaptation_step, lyapunov_v1, project)
+                             SlidingModeParams, adaptation_step, lyapunov_v1, project, regressors)
 
 PAPER = AdaptationParams()
 finite = dict(allow_nan=False, allow_infinity=False)
@@ -69,93 +68,100 @@ def test_gamma_reading(inverse, expected):
 
 
 # ---------------------------------------------------------------------------
-# Closed loop with the exact model: per-leg simulation of eq. (13)/(16) in the test.
-BETA, M, KQKA = 690e6, 20.0, 2.45 * 20.0 / 690e6          # theta = [3.45e7, 0, 0.05, 2.45]
-THETA_TRUE = np.array([BETA / M, 0.0, 1.0 / M, BETA * KQKA / M])
-HC = HydraulicConstants()                                  # Table 1 areas, V10 = V20 = 2e-4
+# The Lyapunov function (32) along six decoupled ideal legs.
+#
+# Each leg is the model the law is designed for, x_L''' = f + g u with
+# f = -theta1 phi1 x2 - theta2 phi2 (P1 - P2) - theta3 F_d' and g = theta4 phi4, for a known
+# true theta; the pressures, the load force and its rate are given signals (supplied from
+# outside), and the controller sees exact x, x', x'', F_d' (the ideal-sensor overrides).
+# Leg and reference are both advanced by explicit Euler with the input held over the step,
+# so that s_{k+1} - s_k = dt s'(t_k) exactly and the estimate moves by
+# theta_hat_{k+1} - theta_hat_k = dt Gamma^-1 Y_k (away from the bounds).  For the quadratic V1
+#
+#   V1_{k+1} - V1_k = [s_k ds_k - sum Gamma theta_tilde_k dtheta_hat_k]
+#                     + ds_k^2/2 + sum Gamma dtheta_hat_k^2/2,
+#
+# and the bracket is dt (s s' - theta_tilde . Y) = dt v s = -k dt s sat(s/phi) <= 0 when the
+# adaptation cancels the theta_tilde terms of s' (34)-(37).  So V1 may rise by at most the
+# second-order terms, O(dt^2), plus the round-off of V1 itself (a few ulp of its terms); with
+# the adaptation's sign flipped the bracket is dt (v s + 2 theta_tilde . Y), first order in
+# dt, and V1 rises by far more.
+HC = HydraulicConstants()
+THETA_TRUE = np.array([3.45e7, 0.09, 0.05, 2.45])
+THETA_HAT0 = np.array([3.3e7, 0.0905, 0.04, 2.5])
+EPS = np.finfo(float).eps
+W = 2.0 * np.pi * np.array([1.0, 1.5, 2.0, 0.5, 3.0, 1.2])
 
 
-def _load(t):
-    """Measured load force F_d (N) and its known rate (N/s), per leg."""
-    w = 2 * np.pi * np.array([1.0, 1.5, 2.0, 0.5, 3.0, 1.2])
-    return 2000.0 + 300.0 * np.sin(w * t), 300.0 * w * np.cos(w * t)
+def _signals(t):
+    """Pressures (Pa), load force (N) and its rate (N/s), reference jerk (m/s^3), per leg."""
+    P1 = 1.2e6 + 1e5 * np.sin(W * t)
+    P2 = 0.8e6 + 5e4 * np.cos(W * t)
+    F = 2000.0 + 300.0 * np.sin(W * t)
+    Fdot = 300.0 * W * np.cos(W * t)
+    jerk = -0.002 * W ** 3 * np.cos(W * t)
+    return P1, P2, F, Fdot, jerk
 
 
-def _ref(t):
-    w = np.pi / 2
-    a = np.array([0.01, -0.01, 0.02, 0.005, -0.015, 0.0])
-    return reference(0.25 + a * np.sin(w * t), a * w * np.cos(w * t), -a * w ** 2 * np.sin(w * t),
-                     -a * w ** 3 * np.cos(w * t))
-
-
-def _plant_rhs(x, u, t):
-    x1, x2, p1, p2 = x
-    F, _ = _load(t)
-    V1 = HC.cap_dead_volume_m3 + HC.cap_area_m2 * x1
-    V2 = HC.rod_dead_volume_m3 + HC.rod_area_m2 * (HC.stroke_m - x1)
-    ps = HC.supply_pressure_pa
-    dp1 = np.where(u >= 0, ps - p1, p1)
-    dp2 = np.where(u >= 0, p2, ps - p2)
-    q1 = KQKA * u * np.sqrt(np.maximum(dp1, 0.0))
-    q2 = KQKA * u * np.sqrt(np.maximum(dp2, 0.0))
-    return np.array([x2, (HC.cap_area_m2 * p1 - HC.rod_area_m2 * p2 - F) / M,
-                     BETA / V1 * (-HC.cap_area_m2 * x2 + q1), BETA / V2 * (HC.rod_area_m2 * x2 - q2)])
-
-
-def _closed_loop(rate_gain, duration_s=0.2, dt=2e-5):
-    ad = AdaptationParams(start_time_s=0.0, adaptation_gain=rate_gain, adaptation_gain_is_inverse=True)
-    gains = SlidingModeParams(lambda_1_s=20.0, boundary_layer_m_s2=0.1, switching_gain_m_s3=1.2,
-                              u_max_v=1e3, adaptation=ad)
+def _lyapunov_run(rate_gain, flip=False, dt=1e-5, n=1500):
+    """V1_k (the s of step k, the estimate it used), the second-order allowance of each
+    V1_{k+1} - V1_k, and whether an estimate reached a bound."""
+    ad = AdaptationParams(start_time_s=0.0, theta_hat0=THETA_HAT0, adaptation_gain=rate_gain,
+                          adaptation_gain_is_inverse=True)
+    gains = SlidingModeParams(lambda_1_s=20.0, boundary_layer_m_s2=0.1, switching_gain_m_s3=20.0, u_max_v=1e3,
+                              adaptation=ad)
     ctl = NCFSController(gains, HC, EstimatorParams())
-    e0 = np.array([1e-3, -1e-3, 5e-4, 2e-3, -2e-3, 0.0])
-    x1 = _ref(0.0).stroke_m + e0
-    p2 = np.full(6, 0.8e6)
-    p1 = (_load(0.0)[0] + HC.rod_area_m2 * p2) / HC.cap_area_m2      # at rest, x2' = 0
-    x = np.array([x1, np.zeros(6), p1, p2])
-    ctl.reset(x1)
-    V, sat_any = [], False
-    for k in range(int(round(duration_s / dt))):
+    ref = np.array([np.full(6, 0.25), 0.002 * W, np.zeros(6)])           # x_d, x_d', x_d''
+    leg = ref + np.array([[1e-4, -1e-4, 5e-5, 2e-4, -2e-4, 0.0], np.zeros(6), np.zeros(6)])
+    ctl.reset(leg[0])
+    V, allowance, s_prev, th_prev, on_bound, saturated = [], [], None, None, False, False
+    for k in range(n):
         t = k * dt
-        F, Fdot = _load(t)
-        acc = _plant_rhs(x, np.zeros(6), t)[1]
-        theta_before = ctl.theta_hat.copy()        # the estimate at t_k (Euler: held over the step)
-        out = ctl.step(t, dt, sensors(x[0], x[2], x[3], F, HC.supply_pressure_pa, stroke_velocity_m_s=x[1],
-                                      stroke_acceleration_m_s2=acc, load_force_rate_n_s=Fdot), _ref(t))
-        V.append(lyapunov_v1(out.s, np.tile(THETA_TRUE, (6, 1)), theta_before, ad))
-        sat_any |= bool(out.saturated.any())
+        P1, P2, F, Fdot, jerk = _signals(t)
+        th = ctl.theta_hat
+        out = ctl.step(t, dt, sensors(leg[0], P1, P2, F, HC.supply_pressure_pa, stroke_velocity_m_s=leg[1],
+                                      stroke_acceleration_m_s2=leg[2], load_force_rate_n_s=Fdot),
+                       reference(ref[0], ref[1], ref[2], jerk))
+        V.append(lyapunov_v1(out.s, np.tile(THETA_TRUE, (6, 1)), th, ad))
+        if s_prev is not None:
+            allowance.append(0.5 * np.sum((out.s - s_prev) ** 2) + 0.5 * np.sum(ad.gamma * (th - th_prev) ** 2))
+        s_prev, th_prev = out.s, th
+        on_bound |= bool(out.theta_at_bound.any())
+        saturated |= bool(out.saturated.any())
+        if flip:   # the same Euler step of the estimate with the opposite sign
+            ctl.theta_hat = 2.0 * th - out.theta_hat
         u = out.u
-        k1 = _plant_rhs(x, u, t)
-        k2 = _plant_rhs(x + dt / 2 * k1, u, t + dt / 2)
-        k3 = _plant_rhs(x + dt / 2 * k2, u, t + dt / 2)
-        k4 = _plant_rhs(x + dt * k3, u, t + dt)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return np.array(V), sat_any, ctl.theta_hat
+        r = regressors(HC, leg[0], P1, P2, u, gains.dp_floor_pa, HC.supply_pressure_pa)
+        f = -THETA_TRUE[0] * r.phi1 * leg[1] - THETA_TRUE[1] * r.phi2 * (P1 - P2) - THETA_TRUE[2] * Fdot
+        leg = leg + dt * np.array([leg[1], leg[2], f + THETA_TRUE[3] * r.phi4 * u])
+        ref = ref + dt * np.array([ref[1], ref[2], jerk])
+    assert not saturated                 # g u = u_hat + v needs the unsaturated input
+    V = np.array(V)
+    return V, np.array(allowance) + 16 * EPS * (V[1:] + V[:-1]), on_bound
 
 
-# Gamma^-1 for this test: large enough that every term of V1 matters (Gamma theta_tilde^2 ~ 1).
-TEST_RATES = [1e13, 1e-10, 1e3, 1.0]
+# Gamma^-1 (the rate gains): Gamma_i^-1 = (theta_tilde_i(0) / c)^2, so every term
+# Gamma_i theta_tilde_i^2 / 2 of V1 starts at c^2 / 2 (all four matter).  Estimate i and s
+# exchange energy at omega_i = sqrt(Gamma_i^-1) |psi_i| = |theta_tilde_i psi_i| / c
+# (psi = phi1 x2, phi2 dP, F_d', phi4 u ~ 4e-4, 2.5e6, 4e3, 8e4 here: the largest
+# mismatch, theta_tilde4 phi4 u, is ~4000 m/s^3), and explicit Euler lets V1 grow by
+# ~(omega dt)^2 per step; omega dt <= 4000 / c * 1e-5 <= 5e-3 keeps that growth below the
+# decrease k s sat(s/phi) dt over the run.
+RATE_GAINS = [tuple(((THETA_TRUE - THETA_HAT0) / c) ** 2) for c in (8.0, 16.0, 32.0)]
 
 
-def test_lyapunov_v1_does_not_increase_with_exact_model():
-    """V1 (32) along a closed-loop run, exact model, measured F_d, known F_d' (Assumption 1).
-
-    The controller runs at 1e-5 s with a fine RK4 plant; V1 is sampled with the s of each
-    step and the estimate used in it.  Its increase over the running minimum must stay
-    at integration-error level, and it must decrease overall.  (At 2e-5 s the sampled-data
-    effect of the very fast test adaptation gains already produces visible rises, so the
-    step is 1e-5 s.)
-    """
-    V, saturated, theta = _closed_loop(TEST_RATES, duration_s=0.05, dt=1e-5)
-    assert not saturated                     # the Lyapunov argument needs g u = u_hat + v
-    rise = np.max(V - np.minimum.accumulate(V))
-    assert rise <= 1e-6 * V[0], rise
-    assert V[-1] < 0.9 * V[0]
-    assert np.all(theta >= PAPER.theta_min) and np.all(theta <= PAPER.theta_max)
+@pytest.mark.parametrize("rate_gain", RATE_GAINS)
+def test_lyapunov_v1_never_increases_on_ideal_legs(rate_gain):
+    V, allowance, on_bound = _lyapunov_run(rate_gain)
+    assert not on_bound                  # the identity above holds away from the bounds
+    rise = np.diff(V) - allowance
+    assert np.all(rise <= 0.0), (np.max(rise), int(np.argmax(rise)))
+    assert V[-1] < V[0]
 
 
-def test_lyapunov_v1_increases_with_wrong_sign_adaptation(monkeypatch):
-    """Negative control: with the adaptation sign flipped, V1 does rise (the test above can fail)."""
-    real = sm.adaptation_regressor
-    monkeypatch.setattr(sm, "adaptation_regressor", lambda *a, **k: -real(*a, **k))
-    V, _, _ = _closed_loop(TEST_RATES, duration_s=0.05, dt=1e-5)
-    assert np.max(V - np.minimum.accumulate(V)) > 1e-2 * V[0]
+@pytest.mark.parametrize("rate_gain", RATE_GAINS)
+def test_lyapunov_v1_rises_with_the_adaptation_sign_flipped(rate_gain):
+    """Negative control: the same check fails when the estimate moves the other way."""
+    V, allowance, _ = _lyapunov_run(rate_gain, flip=True, n=300)
+    rise = np.diff(V) - allowance
+    assert np.max(rise) > 0.0 and np.mean(rise > 0.0) > 0.5
