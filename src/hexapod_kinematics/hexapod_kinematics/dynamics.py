@@ -48,6 +48,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import kernels as _k
+from .kinematics import _vec6
 
 __all__ = ["PlatformInertia", "body_rate_matrix"]
 
@@ -79,10 +80,7 @@ def body_rate_matrix(angles) -> np.ndarray:
 
 
 def _state(X, name="X") -> np.ndarray:
-    X = np.asarray(X, dtype=float)
-    if X.shape != (6,):
-        raise ValueError(f"{name} must have shape (6,), got {X.shape}")
-    return X
+    return _vec6(X, name)
 
 
 @dataclass(frozen=True)

@@ -404,20 +404,24 @@ FK_XY_MAX_M = 100.0
 # the pose coordinates, m or rad) of the pose it belongs to.
 FK_CHORD_REUSE_MAX = 0.02
 
-# Rows of the (FK_WORK_ROWS, 6) workspace of fk_solve. Rows 0-7 persist between solves
-# (the stored factorization); the rest is scratch. Row W_ZERO must stay zero.
+# Rows of the (FK_WORK_ROWS, 6) workspace of fk_solve (see fk_workspace). Rows 0-15
+# persist between solves (settings, joints, the stored factorization); the rest is
+# scratch. Row W_ZERO must stay zero.
 W_LU = 0            # rows 0-5: LU factors of J (lu_factor)
 W_PIV = 6           # pivot indices (exact small integers as floats)
 W_XLU = 7           # pose the stored factorization belongs to
 W_STATE = 8         # [has factorization, its pivot ratio, factorizations in the last solve]
-W_L = 9
-W_E = 10
-W_DX = 11
-W_BACK = 12
-W_ZERO = 13
-W_QD = 14
-W_QDD = 15
-FK_WORK_ROWS = 16
+W_PRM = 9           # [q_min, q_max, tol, max_iter]
+W_A = 10            # rows 10-12: A (6, 3), C order
+W_B = 13            # rows 13-15: B (6, 3), C order
+W_L = 16
+W_E = 17
+W_DX = 18
+W_BACK = 19
+W_ZERO = 20
+W_QD = 21
+W_QDD = 22
+FK_WORK_ROWS = 23
 
 
 @njit
@@ -501,7 +505,36 @@ def _in_pose_region(X):
 
 
 @njit
-def fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W):
+def fk_workspace(A, B, q_min, q_max, tol, max_iter, W):
+    """Initialize the workspace ``W`` (FK_WORK_ROWS, 6) of :func:`fk_solve`: settings
+    and joints stored, no factorization.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (6, 3)
+        Base and platform joints (m).
+    q_min, q_max : float
+        Plausible leg-length range (m): every ``q_i`` must lie in ``(q_min, q_max]``.
+    tol : float
+        Residual tolerance on the leg lengths (m), > 0.
+    max_iter : int
+        Maximum steps per solve (Newton plus chord).
+    W : ndarray, shape (FK_WORK_ROWS, 6)
+        Filled.
+    """
+    W[:] = 0.0
+    W[W_PRM, 0] = q_min
+    W[W_PRM, 1] = q_max
+    W[W_PRM, 2] = tol
+    W[W_PRM, 3] = max_iter
+    Aw = W[W_A:W_A + 3].reshape(6, 3)
+    Bw = W[W_B:W_B + 3].reshape(6, 3)
+    Aw[:] = A
+    Bw[:] = B
+
+
+@njit
+def fk_solve(q, X_guess, X, W):
     """Pose from leg lengths: Newton-Raphson with chord steps, from a warm start.
 
     A Newton step factors ``J(X)`` (:func:`leg_kinematics`, :func:`lu_factor`) and sets
@@ -517,25 +550,18 @@ def fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W):
 
     Parameters
     ----------
-    A, B : ndarray, shape (6, 3)
-        Base and platform joints (m).
     q : ndarray, shape (6,)
         Leg lengths (m); each must lie in ``(q_min, q_max]``.
     X_guess : ndarray, shape (6,)
         Warm start (m, rad).
-    q_min, q_max : float
-        Plausible leg-length range (m).
-    tol : float
-        Residual tolerance on the leg lengths (m), > 0.
-    max_iter : int
-        Maximum steps (Newton plus chord).
     X : ndarray, shape (6,)
         Filled with the last iterate (the solution on success); NaN for non-finite
         input, ``X_guess`` for leg lengths out of range.
     W : ndarray, shape (FK_WORK_ROWS, 6)
-        Workspace (rows ``W_*``), zero-initialized before the first solve. After a
-        success it holds the factorization used (kept for the next solve); after a
-        failure none. ``W[W_STATE, 2]`` counts the factorizations of this solve.
+        Workspace (rows ``W_*``) set up by :func:`fk_workspace`, which holds the joints
+        and settings (``q_min``, ``q_max``, ``tol``, ``max_iter``). After a success it
+        holds the factorization used (kept for the next solve); after a failure none.
+        ``W[W_STATE, 2]`` counts the factorizations of this solve.
 
     Returns
     -------
@@ -547,6 +573,9 @@ def fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W):
     residual_m : float
         ``max |IK(X) - q|`` at the returned ``X`` (m); inf if not evaluated there.
     """
+    A = W[W_A:W_A + 3].reshape(6, 3)
+    B = W[W_B:W_B + 3].reshape(6, 3)
+    q_min, q_max, tol, max_iter = W[W_PRM, 0], W[W_PRM, 1], W[W_PRM, 2], int(W[W_PRM, 3])
     LU = W[W_LU:W_LU + 6]
     piv = W[W_PIV]
     X_lu = W[W_XLU]
@@ -653,8 +682,9 @@ def fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W):
 def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
     """:func:`fk_solve` with a fresh workspace (no stored factorization): the same
     arguments without ``W``, the same ``(status, iterations, residual_m)``."""
-    W = np.zeros((FK_WORK_ROWS, 6))
-    return fk_solve(A, B, q, X_guess, q_min, q_max, tol, max_iter, X, W)
+    W = np.empty((FK_WORK_ROWS, 6))
+    fk_workspace(A, B, q_min, q_max, tol, max_iter, W)
+    return fk_solve(q, X_guess, X, W)
 
 
 # ---------------------------------------------------------------- rigid body

@@ -94,9 +94,22 @@ def angular_velocity_matrix(angles) -> np.ndarray:
     return np.array([[cy * cz, -sz, 0.0], [cy * sz, cz, 0.0], [-sy, 0.0, 1.0]])
 
 
+_ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
+
+
+def _f64(v) -> np.ndarray:
+    """``v`` as the one array type the kernels are compiled for: float64, C-contiguous,
+    writable (passed through if it already is, else copied), so no call compiles or
+    loads another specialization."""
+    if type(v) is _ndarray and v.dtype is _F64 and v.flags.carray:
+        return v
+    return np.array(v, dtype=np.float64)
+
+
 def _vec6(v, name: str = "pose X") -> np.ndarray:
     # The kernels index six entries unchecked: the shape is checked here.
-    a = np.asarray(v, dtype=np.float64)
+    a = _f64(v)
     if a.shape != (6,):
         raise ValueError(f"{name} must have shape (6,), got {a.shape}")
     return a
@@ -333,8 +346,8 @@ def forward_kinematics(geom: Geometry, q, X_guess, tol_m: float = 1e-12, max_ite
     ForwardKinematicsSolver : the same solver keeping its factorization between
         calls (chord steps from the first one), for a sequence of nearby solves.
     """
-    q = np.asarray(q, dtype=np.float64)
-    X_guess = np.asarray(X_guess, dtype=np.float64)
+    q = _f64(q)
+    X_guess = _f64(X_guess)
     if q.shape != (6,) or X_guess.shape != (6,):
         _bad_shape(q, X_guess)
     if not 0.0 < tol_m < math.inf:
@@ -377,12 +390,15 @@ class ForwardKinematicsSolver:
             raise ValueError(f"max_iter must be >= 0, got {max_iter!r}")
         self.geom = geom
         self.max_iter = int(max_iter)
-        self._args = geom._kernel
-        self._work = np.zeros((_k.FK_WORK_ROWS, 6))
+        A, B, q_min, q_max = geom._kernel
+        self._q_range = (q_min, q_max)
+        # The kernel's workspace: joints and settings, then the stored factorization.
+        self._work = np.empty((_k.FK_WORK_ROWS, 6))
+        _k.fk_workspace(A, B, q_min, q_max, self.tol_m, self.max_iter, self._work)
 
     def reset(self) -> None:
         """Forget the stored factorization (the next solve starts with a Newton step)."""
-        self._work[:] = 0.0
+        self._work[_k.W_STATE] = 0.0
 
     @property
     def has_factorization(self) -> bool:
@@ -396,16 +412,15 @@ class ForwardKinematicsSolver:
 
     def solve(self, q, X_guess) -> FKResult:
         """Pose from leg lengths ``q`` (m, (6,)), warm-started at ``X_guess`` (m, rad, (6,))."""
-        q = np.asarray(q, dtype=np.float64)
-        X_guess = np.asarray(X_guess, dtype=np.float64)
+        q = _f64(q)
+        X_guess = _f64(X_guess)
         if q.shape != (6,) or X_guess.shape != (6,):
             _bad_shape(q, X_guess)
-        A, B, q_min, q_max = self._args
         X = np.empty(6)
-        status, it, res = _k.fk_solve(A, B, q, X_guess, q_min, q_max, self.tol_m, self.max_iter, X, self._work)
+        status, it, res = _k.fk_solve(q, X_guess, X, self._work)
         if status == 0:
             return _result(X, True, it, res, "converged")
-        return _result(X, False, it, res, _fk_message(status, q, res, self.tol_m, self.max_iter, q_min, q_max))
+        return _result(X, False, it, res, _fk_message(status, q, res, self.tol_m, self.max_iter, *self._q_range))
 
 
 def sample_reachable_poses(

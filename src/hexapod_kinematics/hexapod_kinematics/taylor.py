@@ -74,7 +74,7 @@ def leg_series(geom: Geometry, X_coeffs) -> np.ndarray:
         ``q_coeffs[k] = q^(k)(t0) / k!`` (m per s^k), one column per leg. Truncation
         is exact: coefficient ``k`` depends only on ``X_coeffs[:k + 1]``.
     """
-    Xc = np.asarray(X_coeffs, dtype=np.float64)
+    Xc = np.asarray(X_coeffs, dtype=np.float64)  # copied into X4 below
     if Xc.ndim != 2 or Xc.shape[1] != 6 or not 1 <= Xc.shape[0] <= MAX_ORDER + 1:
         raise ValueError(f"X_coeffs must have shape (K+1, 6) with K+1 in 1..4, got {Xc.shape}")
     n = Xc.shape[0]

@@ -121,16 +121,17 @@ def test_stale_factorization_chord_steps_are_guarded():
     poses = sample_reachable_poses(G, 60, np.random.default_rng(11))
     far = G.neutral_pose + [0.12, -0.12, 0.1, 0.15, -0.15, 0.15]
     A, B, q_min, q_max = G._kernel
-    W = np.zeros((_k.FK_WORK_ROWS, 6))
+    W = np.empty((_k.FK_WORK_ROWS, 6))
+    _k.fk_workspace(A, B, q_min, q_max, 1e-12, 30, W)
     X = np.empty(6)
-    status, _, _ = _k.fk_solve(A, B, inverse_kinematics(G, far), far + 1e-3, q_min, q_max, 1e-12, 20, X, W)
+    status, _, _ = _k.fk_solve(inverse_kinematics(G, far), far + 1e-3, X, W)
     assert status == _k.FK_CONVERGED and W[_k.W_STATE, 0] == 1.0
     stale = W.copy()
     stale[_k.W_XLU] = G.neutral_pose
     for Y in poses:
         q = inverse_kinematics(G, Y)
         W[:] = stale
-        status, it, res = _k.fk_solve(A, B, q, G.neutral_pose, q_min, q_max, 1e-12, 30, X, W)
+        status, it, res = _k.fk_solve(q, G.neutral_pose, X, W)
         assert status == _k.FK_CONVERGED, status
         assert W[_k.W_STATE, 2] >= 1  # the stale chord steps were replaced by Newton steps
         assert np.abs(X - Y).max() <= 1e-9
