@@ -1,4 +1,4 @@
-"""NCFS, NCFO and PID leg controllers of Pi & Wang (2011), pure numpy (no rclpy).
+"""NCFS, NCFO and PID leg controllers of Pi & Wang (2011) on numba kernels (no rclpy).
 
 Every array is per leg, shape (6,), SI units (m, m/s, Pa, N, V).  All controllers
 implement :class:`~hexapod_control.interface.LegController`
@@ -9,7 +9,7 @@ implement :class:`~hexapod_control.interface.LegController`
 Modules: :mod:`.hydraulics` (controller model, regressors 14-18),
 :mod:`.sliding_mode` (law 23-31, adaptation 34-38, NCFS/NCFO),
 :mod:`.force_observer` (eq. 3), :mod:`.pid`, :mod:`.estimators`, :mod:`.params`,
-:mod:`.interface`.
+:mod:`.interface`; all their arithmetic is in :mod:`.kernels`.
 """
 from .estimators import (AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, LowPassFilter,
                          VelocityEstimator)

@@ -236,6 +236,23 @@ class ControlOutput:
         return out
 
 
+    @classmethod
+    def from_kernel(cls, out, theta_hat, saturated, theta_at_bound, adaptation_active: bool, mode: str,
+                    message: str) -> "ControlOutput":
+        """Build from the new arrays a step kernel filled: ``out`` (>= 4, 6) rows u, e, s,
+        ``load_force_used_n``; ``theta_hat`` (6, 4); ``saturated`` bool (6,);
+        ``theta_at_bound`` bool (6, 4).  Made read-only in place, neither copied nor
+        re-checked: the kernels keep every output finite (inputs clipped, NaN -> 0)."""
+        for a in (out, theta_hat, saturated, theta_at_bound):
+            a.setflags(write=False)
+        obj = object.__new__(cls)
+        obj.__dict__.update(u=out[0], e=out[1], s=out[2], theta_hat=theta_hat, load_force_used_n=out[3],
+                            saturated=saturated, theta_at_bound=theta_at_bound,
+                            adaptation_active=adaptation_active, safe_state=False, input_rejected=False,
+                            mode=mode, message=message)
+        return obj
+
+
 @functools.lru_cache(maxsize=None)
 def _fields_of(cls) -> tuple:
     """``((name, default), ...)`` of a dataclass, once per class."""
@@ -251,20 +268,36 @@ def safe_output(mode: str, message: str, theta_hat=None) -> ControlOutput:
                          safe_state=True, input_rejected=True, mode=mode, message=message)
 
 
-def check_inputs(t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> str:
-    """Return '' if the step inputs are usable, else the reason for rejecting them."""
+#: The reasons :func:`check_inputs` gives for non-finite samples.
+SENSORS_REJECTED = "non-finite sensor value"
+REFERENCE_REJECTED = "non-finite reference value"
+
+
+def check_time(t_s: float, dt_s: float) -> str:
+    """Return '' if ``t_s`` is finite and ``dt_s`` finite and > 0, else the reason."""
     try:
         t, dt = float(t_s), float(dt_s)
     except (TypeError, ValueError):
         return "t_s/dt_s not real numbers"
-    if not np.isfinite(t):
+    if not math.isfinite(t):
         return "non-finite t_s"
-    if not (np.isfinite(dt) and dt > 0.0):
+    if not (math.isfinite(dt) and dt > 0.0):
         return f"dt_s must be finite and > 0, got {dt_s!r}"
+    return ""
+
+
+def check_inputs(t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> str:
+    """Return '' if the step inputs are usable, else the reason for rejecting them.
+
+    (The controllers' own ``step`` does the same checks, the arrays' inside their kernel.)
+    """
+    why = check_time(t_s, dt_s)
+    if why:
+        return why
     if not sensors.is_finite():
-        return "non-finite sensor value"
+        return SENSORS_REJECTED
     if not ref.is_finite():
-        return "non-finite reference value"
+        return REFERENCE_REJECTED
     return ""
 
 

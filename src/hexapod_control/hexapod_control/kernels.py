@@ -82,9 +82,11 @@ LAW_ROWS = 17
 HAS_VELOCITY = 1
 HAS_ACCELERATION = 2
 HAS_FORCE_RATE = 4
-# return bits of sliding_mode_step
+# return bits of sliding_mode_step / inputs_finite
 ACTIVE = 1
 SATURATED = 2
+REJECTED_SENSORS = 4      # a non-finite sensor value (nothing was updated)
+REJECTED_REFERENCE = 8    # a non-finite reference value (nothing was updated)
 
 # --- PID -------------------------------------------------------------------------------
 Q_KP, Q_KI, Q_KD, Q_ON_MEASUREMENT, Q_BACK_CALCULATION, Q_KB, Q_UMAX, Q_FF, Q_KV = range(9)
@@ -566,8 +568,32 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
 # one control step
 # ======================================================================================
 @njit
+def _all_finite(a):
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit
+def inputs_finite(x, P1, P2, F, ps, ov_v, ov_a, ov_fr, overrides, rx, rv, ra, rj):
+    """0 if every sensor value (the overrides flagged in ``overrides`` included) and
+    every reference value is finite, else ``REJECTED_SENSORS`` or (sensors finite)
+    ``REJECTED_REFERENCE``: the order of ``interface.check_inputs``."""
+    ok = (math.isfinite(ps) and _all_finite(x) and _all_finite(P1) and _all_finite(P2) and _all_finite(F)
+          and (not (overrides & HAS_VELOCITY) or _all_finite(ov_v))
+          and (not (overrides & HAS_ACCELERATION) or _all_finite(ov_a))
+          and (not (overrides & HAS_FORCE_RATE) or _all_finite(ov_fr)))
+    if not ok:
+        return REJECTED_SENSORS
+    if not (_all_finite(rx) and _all_finite(rv) and _all_finite(ra) and _all_finite(rj)):
+        return REJECTED_REFERENCE
+    return 0
+
+
+@njit
 def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx, rv, ra, rj, t, dt,
-                      ov_v, ov_a, ov_fr, overrides, out, theta_out, saturated, at_bound):
+                      ov_v, ov_a, ov_fr, overrides, check, out, theta_out, saturated, at_bound):
     """One step of NCFS (``p[P_IS_NCFO] == 0``) or NCFO.
 
     Parameters
@@ -578,6 +604,8 @@ def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx,
     rx, rv, ra, rj : (6,) leg reference (m, m/s, m/s^2, m/s^3).  t, dt : s.
     ov_v, ov_a, ov_fr : (6,) ideal overrides of x_L', x_L'', F_d', used where the bits
         HAS_VELOCITY, HAS_ACCELERATION, HAS_FORCE_RATE of ``overrides`` are set.
+    check : bool
+        Refuse non-finite inputs first (:func:`inputs_finite`; state untouched).
     out : (4, 6) filled with u (V), e (m), s (m/s^2), F_d used (N).
     theta_out : (6, 4) the estimates after the step.  saturated : bool (6,).
     at_bound : bool (6, 4) estimates on a projection bound.
@@ -585,7 +613,8 @@ def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx,
     Returns
     -------
     int
-        Bits ``ACTIVE`` (adaptation ran) and ``SATURATED`` (any leg).
+        Bits ``ACTIVE`` (adaptation ran) and ``SATURATED`` (any leg), or
+        ``REJECTED_SENSORS`` / ``REJECTED_REFERENCE`` alone (nothing done).
 
     Notes
     -----
@@ -593,6 +622,10 @@ def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx,
     adaptation test -> law with the previous ``theta_hat`` -> adaptation with the
     applied ``u`` (so the output of step k uses the estimate of step k-1).
     """
+    if check:
+        why = inputs_finite(x_in, P1_in, P2_in, F_in, ps_in, ov_v, ov_a, ov_fr, overrides, rx, rv, ra, rj)
+        if why:
+            return why
     hp = p[P_HYD:P_HYD + 8]
     g = p[P_GAINS:P_GAINS + 9]
     ncfo = p[P_IS_NCFO] != 0.0
@@ -731,7 +764,7 @@ def sliding_mode_reset(p, st, theta, x0, v0, has_v0, u_prev, handover):
 def pid_step(p, st, x_in, F_in, rx_in, rv_in, dt, out, saturated):
     """One PID step on ``e = x_Ld - x_L`` (see :mod:`hexapod_control.pid`).
 
-    Fills ``out`` (3, 6) with u (V), ``x_L - x_Ld`` (m), the load cells (N) and
+    Fills ``out`` (4, 6) with u (V), ``x_L - x_Ld`` (m), 0 (no s), the load cells (N) and
     ``saturated`` (bool (6,)); returns True if any leg saturated.  The integrator is
     advanced after the output.
     """
@@ -759,7 +792,8 @@ def pid_step(p, st, x_in, F_in, rx_in, rv_in, dt, out, saturated):
         st[R_LAST_U, i] = u
         out[0, i] = u
         out[1, i] = -e[i]
-        out[2, i] = clip(F_in[i], INPUT_CLIP)
+        out[2, i] = 0.0
+        out[3, i] = clip(F_in[i], INPUT_CLIP)
         saturated[i] = abs(uu) > umax
         any_sat = any_sat or saturated[i]
     return any_sat

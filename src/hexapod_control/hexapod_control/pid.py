@@ -26,8 +26,22 @@ import numpy as np
 from . import _validation as _v
 from . import kernels as _k
 from .estimators import FilteredDerivative
-from .interface import ControlOutput, LegReference, LegSensors, check_inputs, safe_output
+from .estimators import NO_VALUE
+from .interface import (REFERENCE_REJECTED, SENSORS_REJECTED, ControlOutput, LegReference, LegSensors,
+                        check_time, safe_output)
 from .params import PIDParams
+
+
+def _finite_args(sensors: LegSensors, ref: LegReference) -> tuple:
+    """The arguments of :func:`hexapod_control.kernels.inputs_finite` for a sample."""
+    flags, ov = 0, []
+    for bit, a in ((_k.HAS_VELOCITY, sensors.stroke_velocity_m_s), (_k.HAS_ACCELERATION, sensors.stroke_acceleration_m_s2),
+                   (_k.HAS_FORCE_RATE, sensors.load_force_rate_n_s)):
+        flags |= 0 if a is None else bit
+        ov.append(NO_VALUE if a is None else a)
+    return (sensors.stroke_m, sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n,
+            sensors.supply_pressure_pa, *ov, flags, ref.stroke_m, ref.velocity_m_s, ref.acceleration_m_s2,
+            ref.jerk_m_s3)
 
 
 class PIDController:
@@ -78,7 +92,7 @@ class PIDController:
         x = np.full(6, 0.25)
         sens, ref = LegSensors(x, x, x, x, 2e6), LegReference.hold(x)
         self.reset(x)
-        self.step_checked(0.0, 0.002, sens, ref)
+        self.step(0.0, 0.002, sens, ref)
         self.initialize_from(np.zeros(6), sens, ref)
         self._state[...] = saved
 
@@ -99,7 +113,11 @@ class PIDController:
 
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """One control period; see :class:`~hexapod_control.interface.LegController`."""
-        why = check_inputs(t_s, dt_s, sensors, ref)
+        why = check_time(t_s, dt_s)
+        if not why:
+            rejected = _k.inputs_finite(*_finite_args(sensors, ref))
+            why = (SENSORS_REJECTED if rejected == _k.REJECTED_SENSORS
+                   else REFERENCE_REJECTED if rejected else "")
         if why:
             return safe_output(self.mode, why)
         return self.step_checked(t_s, dt_s, sensors, ref)
@@ -107,11 +125,9 @@ class PIDController:
     def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
-        out = np.empty((3, 6))
+        out = np.empty((4, 6))
         saturated = np.empty(6, dtype=bool)
         sat_any = _k.pid_step(self._p, self._state, sensors.stroke_m, sensors.load_force_n, ref.stroke_m,
                               ref.velocity_m_s, float(dt_s), out, saturated)
-        return ControlOutput.from_owned(u=out[0], e=out[1], s=np.zeros(6), theta_hat=np.zeros((6, 4)),
-                                        load_force_used_n=out[2], saturated=saturated,
-                                        theta_at_bound=np.zeros((6, 4), bool), mode=self.mode,
-                                        message="u saturated" if sat_any else "")
+        return ControlOutput.from_kernel(out, np.zeros((6, 4)), saturated, np.zeros((6, 4), bool), False,
+                                         self.mode, "u saturated" if sat_any else "")

@@ -88,7 +88,8 @@ from . import _validation as _v
 from . import kernels as _k
 from .estimators import NO_VALUE, AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
 from .hydraulics import HydraulicConstants, Regressors
-from .interface import ControlOutput, LegReference, LegSensors, check_inputs, safe_output
+from .interface import (REFERENCE_REJECTED, SENSORS_REJECTED, ControlOutput, LegReference, LegSensors,
+                        check_time, safe_output)
 from .params import AdaptationParams, EstimatorParams, SlidingModeParams
 
 #: :func:`hexapod_control.kernels.sat` elementwise: ``x`` clipped to ``[-1, 1]`` (31).
@@ -365,7 +366,7 @@ class _SlidingModeController:
         x = np.full(6, 0.25)
         sens = LegSensors(x, np.full(6, 1e6), np.full(6, 0.9e6), np.full(6, 1e3), 2e6)
         self.reset(x)
-        self.step_checked(0.0, 0.002, sens, LegReference.hold(x))
+        self.step(0.0, 0.002, sens, LegReference.hold(x))
         self.initialize_from(np.zeros(6), sens, LegReference.hold(x))
         self._state[...], self._theta[...] = saved
         self._reset_extra(None)
@@ -388,15 +389,21 @@ class _SlidingModeController:
         self._reset_extra(sensors.stroke_m)
 
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
-        """One control period; see :class:`~hexapod_control.interface.LegController`."""
-        why = check_inputs(t_s, dt_s, sensors, ref)
+        """One control period; see :class:`~hexapod_control.interface.LegController`.
+
+        The checks of :func:`~hexapod_control.interface.check_inputs` (the arrays' inside
+        the kernel, before anything is updated)."""
+        why = check_time(t_s, dt_s)
         if why:
             return safe_output(self.mode, why, self._theta)
-        return self.step_checked(t_s, dt_s, sensors, ref)
+        return self._step(t_s, dt_s, sensors, ref, True)
 
     def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
+        return self._step(t_s, dt_s, sensors, ref, False)
+
+    def _step(self, t_s, dt_s, sensors, ref, check):
         flags = 0
         v, a, fr = sensors.stroke_velocity_m_s, sensors.stroke_acceleration_m_s2, sensors.load_force_rate_n_s
         if v is None:
@@ -420,12 +427,14 @@ class _SlidingModeController:
                                     sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n,
                                     sensors.supply_pressure_pa, ref.stroke_m, ref.velocity_m_s,
                                     ref.acceleration_m_s2, ref.jerk_m_s3, float(t_s), float(dt_s), v, a, fr, flags,
-                                    out, theta, saturated, at_bound)
+                                    check, out, theta, saturated, at_bound)
+        if bits & _k.REJECTED_SENSORS:
+            return safe_output(self.mode, SENSORS_REJECTED, self._theta)
+        if bits & _k.REJECTED_REFERENCE:
+            return safe_output(self.mode, REFERENCE_REJECTED, self._theta)
         sat_any = bool(bits & _k.SATURATED)
-        return ControlOutput.from_owned(u=out[0], e=out[1], s=out[2], theta_hat=theta, load_force_used_n=out[3],
-                                        saturated=saturated, theta_at_bound=at_bound,
-                                        adaptation_active=bool(bits & _k.ACTIVE), mode=self.mode,
-                                        message="u saturated" if sat_any else "")
+        return ControlOutput.from_kernel(out, theta, saturated, at_bound, bool(bits & _k.ACTIVE), self.mode,
+                                         "u saturated" if sat_any else "")
 
 
 class NCFSController(_SlidingModeController):
@@ -477,9 +486,13 @@ class NCFOController(_SlidingModeController):
         return self._state[_k.S_LAST_F].copy()
 
     def _observer_args(self, sensors):
-        # FK of the clipped strokes before the kernel (it does not depend on the estimates)
-        X = self.observer.pose_from_strokes(np.clip(sensors.stroke_m, -_v.INPUT_CLIP, _v.INPUT_CLIP))
-        return self.observer.kernel_params, X
+        # FK of the clipped strokes before the kernel (it does not depend on the estimates);
+        # none for a non-finite sample, which the kernel refuses
+        x = sensors.stroke_m
+        if np.isfinite(x).all():
+            return self.observer.kernel_params, self.observer.pose_from_strokes(
+                np.clip(x, -_v.INPUT_CLIP, _v.INPUT_CLIP))
+        return self.observer.kernel_params, self.observer.pose
 
     def _reset_extra(self, x_L0) -> None:
         self.observer.reset(x_L0)

@@ -156,8 +156,6 @@ def test_each_sample_is_checked_once_and_a_bad_one_still_refused(cfg, mode, monk
     controller's own step would check it again); a NaN sample is still refused."""
     import hexapod_control.interface as interface
     import hexapod_control.mode_switch as ms
-    import hexapod_control.pid as pid_mod
-    import hexapod_control.sliding_mode as sm
 
     calls = []
     real = interface.check_inputs
@@ -165,11 +163,13 @@ def test_each_sample_is_checked_once_and_a_bad_one_still_refused(cfg, mode, monk
     def counting(*a):
         calls.append(1)
         return real(*a)
-    for mod in (ms, sm, pid_mod):
-        monkeypatch.setattr(mod, 'check_inputs', counting)
+    monkeypatch.setattr(ms, 'check_inputs', counting)
     import hexapod_kinematics as hk
     geom = hk.Geometry()
-    sup = Supervisor(build_controllers(cfg), mode, DT, 0.05)
+    controllers = build_controllers(cfg)
+    for c in controllers.values():     # the checking step is never the one called
+        c.step = None
+    sup = Supervisor(controllers, mode, DT, 0.05)
     sens = LegSensors(np.full(6, 0.25), np.full(6, 1.2e6), np.full(6, 1e6), np.full(6, 500.0), 2e6)
     for k in range(3):
         out = sup.step(k * DT, DT, sens, _reference(geom, k * DT))

@@ -11,7 +11,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from control_testutils import PROPERTY, reference, sensors  # noqa: E402
 
 from hexapod_control import (AdaptationParams, EstimatorParams, HydraulicConstants, LegReference,  # noqa: E402
-                             LegSensors, NCFSController, PIDController, PIDParams, SlidingModeParams)
+                             LegSensors, NCFSController, PIDController, PIDParams, SlidingModeParams, check_inputs)
 
 HUGE = st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)
 VEC = st.lists(HUGE, min_size=6, max_size=6)
@@ -91,8 +91,9 @@ def test_non_finite_input_refused_with_safe_output(where, bad):
             dt = bad
         else:
             t = bad
-        out = ctl.step(t, dt, sensors(**good_s, **kw), ref)
-        assert out.safe_state and out.input_rejected and out.message
+        bad_s = sensors(**good_s, **kw)
+        out = ctl.step(t, dt, bad_s, ref)
+        assert out.safe_state and out.input_rejected and out.message == check_inputs(t, dt, bad_s, ref)
         np.testing.assert_array_equal(out.u, 0.0)
         after = (ctl.theta_hat if hasattr(ctl, "theta_hat") else ctl.integral)
         np.testing.assert_array_equal(after, state)         # state untouched by the bad sample
@@ -110,3 +111,8 @@ def test_wrong_shape_refused_at_construction():
         LegSensors(np.zeros(5), np.zeros(6), np.zeros(6), np.zeros(6), 2e6)
     with pytest.raises(ValueError, match="jerk_m_s3"):
         LegReference(np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(7))
+
+
+def test_kernel_clips_are_the_validation_clips():
+    from hexapod_control import _validation, kernels
+    assert (kernels.INPUT_CLIP, kernels.STATE_CLIP) == (_validation.INPUT_CLIP, _validation.STATE_CLIP)

@@ -1,0 +1,106 @@
+"""Controller benchmark: ``python -m hexapod_control.bench_controller [--scenario paper_sim]
+[--duration S]``.
+
+Prints ONE JSON line: per law (NCFS, NCFO, PID) the median wall time of one control
+step through the public ``LegController.step`` (input checks, estimators, law,
+adaptation, NCFO's forward kinematics and observer, the ControlOutput) over a closed
+loop of the scenario (:func:`hexapod_control.simulate.run_scenario`), beside, measured
+on the same steps, the bare compiled kernel call inside it and (NCFO) the forward
+kinematics, which still runs in Python (``hexapod_kinematics.forward_kinematics``).
+Target: each ``*_step_us`` <= 20.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+
+import numpy as np
+
+TARGET_US = 20.0
+LAWS = ("ncfs", "ncfo", "pid")
+
+
+def _timed(fn, sink):
+    """``fn`` wrapped to append its wall time (ns) to ``sink``."""
+    clock = time.perf_counter_ns
+
+    def wrapper(*args):
+        a = clock()
+        r = fn(*args)
+        sink.append(clock() - a)
+        return r
+    return wrapper
+
+
+def _median_us(ns) -> float:
+    return round(float(np.median(np.asarray(ns, dtype=float))) / 1e3, 2)
+
+
+def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
+    """Median step / kernel / FK times (us) of ``law`` over one closed loop of ``scenario``."""
+    from . import kernels, simulate
+    from .force_observer import ForceObserver
+
+    sc = simulate.load_scenario(scenario)
+    _, cfg = sc["_controller_configs"][law]
+    ctl = simulate.build_controller(law, cfg)          # compiled/loaded (warm-up) here, not in the loop
+    steps, kern, fk = [], [], []
+    name = "pid_step" if law == "pid" else "sliding_mode_step"
+    real_kernel = getattr(kernels, name)
+    real_fk = ForceObserver.pose_from_strokes
+    ctl.step = _timed(ctl.step, steps)                 # the instance's public step, as run_scenario calls it
+    setattr(kernels, name, _timed(real_kernel, kern))
+    ForceObserver.pose_from_strokes = _timed(real_fk, fk)
+    try:
+        rec, wall = simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl)
+    finally:
+        setattr(kernels, name, real_kernel)
+        ForceObserver.pose_from_strokes = real_fk
+    n = len(rec.t_s)
+    out = {"step_us": _median_us(steps), "kernel_us": _median_us(kern[-n:]),
+           "step_p99_us": round(float(np.percentile(steps, 99)) / 1e3, 2), "steps": n}
+    if law == "ncfo":
+        out["fk_us"] = _median_us(fk[-n:])
+    return out
+
+
+def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
+    res = {law: measure(law, scenario, duration_s) for law in LAWS}
+    return {
+        "benchmark": "controller",
+        "scenario": scenario,
+        "steps": res["ncfs"]["steps"],
+        "ncfs_step_us": res["ncfs"]["step_us"],
+        "ncfo_step_us": res["ncfo"]["step_us"],
+        "pid_step_us": res["pid"]["step_us"],
+        "target_step_us": TARGET_US,
+        "baseline_kernel_us": {law: res[law]["kernel_us"] for law in LAWS},
+        "ncfo_forward_kinematics_us": res["ncfo"]["fk_us"],
+        "step_p99_us": {law: res[law]["step_p99_us"] for law in LAWS},
+        "measures": {
+            "*_step_us": "median wall time of LegController.step (checks, estimators, law, adaptation, "
+                         "NCFO's FK and observer, ControlOutput) over the closed loop",
+            "baseline_kernel_us": "median of the bare compiled step kernel call inside it (same steps)",
+            "ncfo_forward_kinematics_us": "median of NCFO's forward kinematics inside its step "
+                                          "(Python hexapod_kinematics.forward_kinematics)",
+            "step_p99_us": "99th percentile of *_step_us",
+        },
+        "python": platform.python_version(),
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hexapod_control.bench_controller",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="paper_sim")
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    args = ap.parse_args(argv)
+    print(json.dumps(run(args.scenario, args.duration)))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
