@@ -392,6 +392,7 @@ FK_NEAR_SINGULAR = 5     # pivot ratio below FK_PIVOT_RATIO_MIN
 FK_Q_NONFINITE = 6
 FK_Q_RANGE = 7           # some q_i outside (q_min, q_max]
 FK_GUESS_NONFINITE = 8
+FK_BAD_SHAPE = 9         # q or X_guess not of length 6 (nothing else done)
 
 # Reciprocal LU pivot ratio (min |u_kk| / max |u_kk|, roughly 1/cond(J)) below which J is
 # treated as singular: beyond cond ~1e7 double-precision leg lengths (~1e-16 relative)
@@ -533,7 +534,13 @@ def fk_workspace(A, B, q_min, q_max, tol, max_iter, W):
     Bw[:] = B
 
 
-@njit
+# Explicit signatures: compiled (or loaded from the cache) at import, and any other
+# argument type is refused with TypeError rather than compiled, so the Python wrappers
+# pass their arguments straight through and convert only on that error.
+_FK_RESULT = "Tuple((int64, int64, float64))"
+
+
+@njit(_FK_RESULT + "(float64[::1], float64[::1], float64[::1], float64[:, ::1])")
 def fk_solve(q, X_guess, X, W):
     """Pose from leg lengths: Newton-Raphson with chord steps, from a warm start.
 
@@ -567,12 +574,15 @@ def fk_solve(q, X_guess, X, W):
     -------
     status : int
         ``FK_CONVERGED`` or a failure code (``FK_*``). A failure right after a
-        near-singular factorization reports ``FK_NEAR_SINGULAR``, its root cause.
+        near-singular factorization reports ``FK_NEAR_SINGULAR``, its root cause;
+        ``FK_BAD_SHAPE`` (``X`` untouched) if ``q`` or ``X_guess`` is not of length 6.
     iterations : int
         Steps taken (Newton and chord).
     residual_m : float
         ``max |IK(X) - q|`` at the returned ``X`` (m); inf if not evaluated there.
     """
+    if q.shape[0] != 6 or X_guess.shape[0] != 6:
+        return FK_BAD_SHAPE, 0, np.inf
     A = W[W_A:W_A + 3].reshape(6, 3)
     B = W[W_B:W_B + 3].reshape(6, 3)
     q_min, q_max, tol, max_iter = W[W_PRM, 0], W[W_PRM, 1], W[W_PRM, 2], int(W[W_PRM, 3])
@@ -678,7 +688,8 @@ def fk_solve(q, X_guess, X, W):
     return status, it, res
 
 
-@njit
+@njit(_FK_RESULT + "(float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64, float64, float64,"
+      " int64, float64[::1])")
 def forward_kinematics(A, B, q, X_guess, q_min, q_max, tol, max_iter, X):
     """:func:`fk_solve` with a fresh workspace (no stored factorization): the same
     arguments without ``W``, the same ``(status, iterations, residual_m)``."""

@@ -40,6 +40,7 @@ import numpy as np
 
 from . import kernels as _k
 from .geometry import Geometry
+from .jit import JIT_DISABLED
 
 __all__ = [
     "rotation_matrix",
@@ -283,7 +284,10 @@ _FK_MESSAGES = {
 }
 
 
-def _fk_message(status: int, q, res: float, tol_m: float, max_iter: int, q_min: float, q_max: float) -> str:
+def _fk_message(status: int, q, X_guess, res: float, tol_m: float, max_iter: int, q_min: float,
+                q_max: float) -> str:
+    if status == _k.FK_BAD_SHAPE:
+        _bad_shape(q, X_guess)
     if status == _k.FK_MAX_ITER:
         return f"no convergence in {max_iter} iterations (residual {res:.3e} m > tol {tol_m:.1e} m)"
     if status == _k.FK_Q_RANGE:
@@ -300,6 +304,13 @@ def _check_tol(tol_m) -> float:
 
 def _bad_shape(q, X_guess):
     raise ValueError(f"q and X_guess must have shape (6,), got {np.shape(q)}, {np.shape(X_guess)}")
+
+
+def _vec6_pair(q, X_guess):
+    q, X_guess = _f64(q), _f64(X_guess)
+    if q.shape != (6,) or X_guess.shape != (6,):
+        _bad_shape(q, X_guess)
+    return q, X_guess
 
 
 def forward_kinematics(geom: Geometry, q, X_guess, tol_m: float = 1e-12, max_iter: int = 20) -> FKResult:
@@ -346,18 +357,22 @@ def forward_kinematics(geom: Geometry, q, X_guess, tol_m: float = 1e-12, max_ite
     ForwardKinematicsSolver : the same solver keeping its factorization between
         calls (chord steps from the first one), for a sequence of nearby solves.
     """
-    q = _f64(q)
-    X_guess = _f64(X_guess)
-    if q.shape != (6,) or X_guess.shape != (6,):
-        _bad_shape(q, X_guess)
     if not 0.0 < tol_m < math.inf:
         _check_tol(tol_m)
     A, B, q_min, q_max = geom._kernel
     X = np.empty(6)
-    status, it, res = _k.forward_kinematics(A, B, q, X_guess, q_min, q_max, float(tol_m), int(max_iter), X)
+    tol_m, max_iter = float(tol_m), int(max_iter)
+    try:
+        if JIT_DISABLED:
+            raise TypeError
+        status, it, res = _k.forward_kinematics(A, B, q, X_guess, q_min, q_max, tol_m, max_iter, X)
+    except TypeError:
+        # not float64 C-contiguous writable 1-D arrays (the kernel's signature): convert
+        q, X_guess = _vec6_pair(q, X_guess)
+        status, it, res = _k.forward_kinematics(A, B, q, X_guess, q_min, q_max, tol_m, max_iter, X)
     if status == 0:
         return _result(X, True, it, res, "converged")
-    return _result(X, False, it, res, _fk_message(status, q, res, tol_m, max_iter, q_min, q_max))
+    return _result(X, False, it, res, _fk_message(status, q, X_guess, res, tol_m, max_iter, q_min, q_max))
 
 
 class ForwardKinematicsSolver:
@@ -412,15 +427,19 @@ class ForwardKinematicsSolver:
 
     def solve(self, q, X_guess) -> FKResult:
         """Pose from leg lengths ``q`` (m, (6,)), warm-started at ``X_guess`` (m, rad, (6,))."""
-        q = _f64(q)
-        X_guess = _f64(X_guess)
-        if q.shape != (6,) or X_guess.shape != (6,):
-            _bad_shape(q, X_guess)
         X = np.empty(6)
-        status, it, res = _k.fk_solve(q, X_guess, X, self._work)
+        try:
+            if JIT_DISABLED:
+                raise TypeError
+            status, it, res = _k.fk_solve(q, X_guess, X, self._work)
+        except TypeError:
+            # not float64 C-contiguous writable 1-D arrays (the kernel's signature): convert
+            q, X_guess = _vec6_pair(q, X_guess)
+            status, it, res = _k.fk_solve(q, X_guess, X, self._work)
         if status == 0:
             return _result(X, True, it, res, "converged")
-        return _result(X, False, it, res, _fk_message(status, q, res, self.tol_m, self.max_iter, *self._q_range))
+        return _result(X, False, it, res,
+                       _fk_message(status, q, X_guess, res, self.tol_m, self.max_iter, *self._q_range))
 
 
 def sample_reachable_poses(

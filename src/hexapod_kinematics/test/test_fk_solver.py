@@ -131,7 +131,7 @@ def test_stale_factorization_chord_steps_are_guarded():
     for Y in poses:
         q = inverse_kinematics(G, Y)
         W[:] = stale
-        status, it, res = _k.fk_solve(q, G.neutral_pose, X, W)
+        status, it, res = _k.fk_solve(q, G.neutral_pose.copy(), X, W)
         assert status == _k.FK_CONVERGED, status
         assert W[_k.W_STATE, 2] >= 1  # the stale chord steps were replaced by Newton steps
         assert np.abs(X - Y).max() <= 1e-9
@@ -150,3 +150,25 @@ def test_overflowing_but_finite_guess_fails_explicitly():
     q = inverse_kinematics(G, G.neutral_pose)
     r = forward_kinematics(G, q, [1e308, 1e308, 1.6, 0, 0, 0])
     assert not r.success and "plausible pose region" in r.message
+
+
+def test_kernel_signature_refuses_other_types_and_wrappers_convert():
+    # The FK kernels have one explicit signature: other array types are refused, not
+    # compiled; the public functions convert them (and check the shapes).
+    q = inverse_kinematics(G, G.neutral_pose)
+    X = np.empty(6)
+    W = np.zeros((_k.FK_WORK_ROWS, 6))
+    if not kin.JIT_DISABLED:
+        with pytest.raises(TypeError):
+            _k.fk_solve(q.tolist(), G.neutral_pose.copy(), X, W)
+    assert _k.fk_solve(q[:5].copy(), G.neutral_pose.copy(), X, W)[0] == _k.FK_BAD_SHAPE
+    s = ForwardKinematicsSolver(G)
+    for args in ((q.tolist(), G.neutral_pose), (q.astype(np.float32), list(G.neutral_pose)),
+                 (np.repeat(q, 2)[::2], G.neutral_pose)):
+        for r in (s.solve(*args), forward_kinematics(G, *args)):
+            assert r.success and np.abs(r.pose - G.neutral_pose).max() <= 1e-9
+    for bad in (np.ones(5), np.ones((6, 1)), [1.7] * 7):
+        with pytest.raises(ValueError, match="shape"):
+            s.solve(bad, G.neutral_pose)
+        with pytest.raises(ValueError, match="shape"):
+            forward_kinematics(G, bad, G.neutral_pose)
