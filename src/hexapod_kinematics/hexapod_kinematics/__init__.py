@@ -1,7 +1,9 @@
-"""Pure-numpy kinematics and rigid-body dynamics of the Pi & Wang (2011) hexapod.
+"""Kinematics and rigid-body dynamics of the Pi & Wang (2011) hexapod.
 
-Frames, units and conventions: see :mod:`hexapod_kinematics.kinematics` (and
-``docs/DESIGN.md``). No ROS dependency: the ROS nodes live in ``*_node.py`` modules.
+The math is the compiled (numba) kernels of :mod:`hexapod_kinematics.kernels`; the
+public functions and classes validate their arguments and call them. Frames, units and
+conventions: see :mod:`hexapod_kinematics.kinematics` (and ``docs/DESIGN.md``). No ROS
+dependency: the ROS nodes live in ``*_node.py`` modules.
 """
 
 from .geometry import DEFAULT_PARAMS, Geometry

@@ -10,7 +10,6 @@ import sys
 import numpy as np
 
 import hexapod_kinematics as hk
-from hexapod_kinematics.jit import JIT_DISABLED
 
 # A short computation through the public API: IK, J, Taylor derivatives, FK (stateless
 # and stateful, cold and warm), M, V X' + G, inverse dynamics. Prints one JSON line.
@@ -56,7 +55,7 @@ def _run(disable_jit: bool) -> dict:
 def test_interpreted_kernels_match_compiled():
     interp = _run(True)
     comp = _run(False)
-    assert interp.pop("jit_disabled") is True and comp.pop("jit_disabled") is JIT_DISABLED is False
+    assert interp.pop("jit_disabled") is True and comp.pop("jit_disabled") is False
     for key in comp:
         a, b = comp[key], interp[key]
         if key in ("fk", "fk_stateful"):
