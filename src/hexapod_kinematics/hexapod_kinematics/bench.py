@@ -27,7 +27,8 @@ Solvers:
   comparison can be checked.
 
 Timing: ``time.perf_counter_ns`` around each solve (Python call included), after a
-warm-up; garbage collection left on (its pauses belong in a p99).
+warm-up; the results are checked after each timed loop, so only the solves run in it;
+garbage collection left on (its pauses belong in a p99).
 
 Target (``headline``, ``target``, ``target_met``): the stateful solver on ``paper_sim``
 (the 500 Hz estimation use), median <= 5 us and median speedup over scipy >= 30x, with
@@ -75,35 +76,33 @@ def _percentiles(ns):
 
 
 def _run_ours(geom, qs, guesses, truths):
-    times, iters, fails, worst = [], [], 0, 0.0
-    for q, g, X in zip(qs, guesses, truths):
+    times, results = [], []
+    for q, g in zip(qs, guesses):
         t0 = time.perf_counter_ns()
         r = forward_kinematics(geom, q, g)
         t1 = time.perf_counter_ns()
         times.append(t1 - t0)
-        iters.append(r.iterations)
-        if not r.success:
-            fails += 1
-        else:
-            worst = max(worst, float(np.abs(r.pose - X).max()))
+        results.append(r)
+    # Checked after the timed loop (for scipy too), so only solves run inside it.
+    iters = [r.iterations for r in results]
+    fails = sum(not r.success for r in results)
+    worst = max((float(np.abs(r.pose - X).max()) for r, X in zip(results, truths) if r.success), default=0.0)
     return times, iters, fails, worst
 
 
 def _run_scipy(geom, qs, guesses, truths, root):
-    times, worst_res, fails, nfev = [], 0.0, 0, []
-    for q, g, X in zip(qs, guesses, truths):
+    times, sols = [], []
+    for q, g in zip(qs, guesses):
         fun = lambda Y, q=q: inverse_kinematics(geom, Y) - q  # noqa: E731
         jac = lambda Y: leg_jacobian(geom, Y)  # noqa: E731
         t0 = time.perf_counter_ns()
         sol = root(fun, g, jac=jac, method="hybr", tol=1e-12)
         t1 = time.perf_counter_ns()
         times.append(t1 - t0)
-        res = float(np.abs(inverse_kinematics(geom, sol.x) - q).max())
-        worst_res = max(worst_res, res)
-        nfev.append(sol.nfev)
-        if not sol.success or np.abs(sol.x - X).max() > 1e-9:
-            fails += 1
-    return times, worst_res, fails, nfev
+        sols.append(sol)
+    worst_res = max(float(np.abs(inverse_kinematics(geom, sol.x) - q).max()) for sol, q in zip(sols, qs))
+    fails = sum(not sol.success or np.abs(sol.x - X).max() > 1e-9 for sol, X in zip(sols, truths))
+    return times, worst_res, fails, [sol.nfev for sol in sols]
 
 
 def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
@@ -149,19 +148,18 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
     traj_q = np.array([inverse_kinematics(geom, X) for X in traj_truth])
     def track(solve):
         """solve(q, guess) along the trajectory, the previous solution as the guess:
-        times (ns), iterations, failures."""
+        times (ns), iterations, failures (checked after the timed loop)."""
         prev = tr.evaluate(0.0)[0]
-        times, its, fails = [], [], 0
+        times, results = [], []
         for q, X in zip(traj_q, traj_truth):
             t0 = time.perf_counter_ns()
             r = solve(q, prev)
             t1 = time.perf_counter_ns()
             times.append(t1 - t0)
-            its.append(r.iterations)
-            if not r.success or np.abs(r.pose - X).max() > 1e-9:
-                fails += 1
+            results.append(r)
             prev = r.pose if r.success else X
-        return times, its, fails
+        fails = sum(not r.success or np.abs(r.pose - X).max() > 1e-9 for r, X in zip(results, traj_truth))
+        return times, [r.iterations for r in results], fails
 
     t_traj, it_traj, traj_fail = track(lambda q, guess: forward_kinematics(geom, q, guess))
     tmed, tp99 = _percentiles(t_traj)
