@@ -42,6 +42,4 @@ if [[ -z "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" ]]; then
   fi
 fi
 export HEXAPOD_ROOT="$_hexapod_root"
-# Compiled kernels (numba) are cached inside the workspace (hexapod_kinematics.jit).
-export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$_hexapod_root/.cache/numba}"
 unset _hexapod_root

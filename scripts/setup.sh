@@ -107,4 +107,14 @@ if [[ $FORCE == 1 || ! -f "$BUILD_STAMP" || "$(cat "$BUILD_STAMP")" != "$SRC_HAS
 else
   say "workspace build up to date ($BUILD_STAMP)"
 fi
+# --- 4. Compiled kernels ------------------------------------------------------------
+# numba compiles each kernel once into install/hexapod_kinematics/.../__pycache__/numba
+# (keyed by the kernels' source); warming it here keeps compilation out of the first
+# demo, test or node start. A no-op when this kernel source is already warm.
+if ! ( set +u; source "$ROOT/install/setup.bash"; python -m hexapod_tools.warm_cache --if-needed ) \
+      >log/warm-cache.txt 2>&1; then
+  tail -30 log/warm-cache.txt >&2
+  die "compiling the kernels failed; full output in log/warm-cache.txt"
+fi
+tail -1 log/warm-cache.txt
 say "done. Use: source scripts/env.sh"

@@ -120,6 +120,7 @@ from .loop_timing import CommandDelayEstimator, LoopTimer, RollingStats
 from .mode_switch import MODES, ReferenceBuffer, Supervisor, build_controllers
 from .node_config import DYNAMIC_SECTIONS, SECTIONS, build_section, choices, flatten, parameter_range
 from .params import ControllerConfig, load_controller_config
+from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
 TRIGGERS = ('sample', 'timer')
@@ -598,7 +599,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run(ControllerNode, args, executor=os.environ.get('HEXAPOD_EXECUTOR', 'events'))
+    return run(ControllerNode, args, executor=os.environ.get('HEXAPOD_EXECUTOR', 'events'), warm_up=warm_up)
 
 
 if __name__ == '__main__':

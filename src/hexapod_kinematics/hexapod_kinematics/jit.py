@@ -6,9 +6,9 @@ here, so they share one policy:
 * ``cache=True``: compiled once, loaded from disk by every later process.
 * ``fastmath=False``, ``error_model="numpy"``: IEEE results, identical between runs and
   with ``NUMBA_DISABLE_JIT=1`` (the interpreted path) up to libm round-off.
-* The cache directory is ``$NUMBA_CACHE_DIR`` (``scripts/env.sh`` sets it to the
-  workspace's ``.cache/numba``) or, without it, ``__pycache__/numba`` beside this file,
-  plus a sub-directory named by a hash of every kernel module's source
+* The cache directory is ``__pycache__/numba`` beside this file (inside the workspace's
+  ``install/``, whichever shell or ``ros2 run`` starts a node; ``$NUMBA_CACHE_DIR`` if a
+  user sets it), plus a sub-directory named by a hash of every kernel module's source
   (:data:`KERNEL_MODULES`). Numba's own check looks only at the file that defines a
   function, so a caller cached in one module would otherwise keep a stale copy of a
   callee changed in another: with the hash a change to any kernel recompiles them all.
