@@ -5,7 +5,7 @@ Prints ONE JSON line: wall time and real-time factor (simulated / wall seconds) 
 scenario with the controller through :func:`hexapod_control.simulate.run_scenario`,
 plus the per-step time split (plant = ``measure`` + ``step``; kinematics = trajectory
 and leg references; controller = ``LegController.step``; record = truth and row copy),
-in microseconds per step and as fractions.  Target: RTF >= 20 for paper_sim + NCFS.
+in microseconds per step and as fractions.  Target: RTF >= 50 for paper_sim + NCFS (100 s).
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def run(scenario: str = "paper_sim", controller: str = "ncfs", duration_s: float
         "steps": n,
         "wall_time_s": round(wall, 3),
         "real_time_factor": round(sim / wall, 3),
-        "target_real_time_factor": 20.0,
+        "target_real_time_factor": 50.0,
         "per_step_us": {k: round(1e6 * v / n, 1) for k, v in parts.items()},
         "fraction": {k: round(v / total, 3) for k, v in parts.items()},
         "python": platform.python_version(),
