@@ -85,7 +85,7 @@ def _run_ours(geom, qs, guesses, truths):
         results.append(r)
     # Checked after the timed loop (for scipy too), so only solves run inside it.
     iters = [r.iterations for r in results]
-    fails = sum(not r.success for r in results)
+    fails = int(sum(not r.success for r in results))
     worst = max((float(np.abs(r.pose - X).max()) for r, X in zip(results, truths) if r.success), default=0.0)
     return times, iters, fails, worst
 
@@ -101,7 +101,7 @@ def _run_scipy(geom, qs, guesses, truths, root):
         times.append(t1 - t0)
         sols.append(sol)
     worst_res = max(float(np.abs(inverse_kinematics(geom, sol.x) - q).max()) for sol, q in zip(sols, qs))
-    fails = sum(not sol.success or np.abs(sol.x - X).max() > 1e-9 for sol, X in zip(sols, truths))
+    fails = int(sum(bool(not sol.success or np.abs(sol.x - X).max() > 1e-9) for sol, X in zip(sols, truths)))
     return times, worst_res, fails, [sol.nfev for sol in sols]
 
 
@@ -158,7 +158,8 @@ def run(n: int = 5000, seed: int = 2011, traj_s: float = 16.0) -> dict:
             times.append(t1 - t0)
             results.append(r)
             prev = r.pose if r.success else X
-        fails = sum(not r.success or np.abs(r.pose - X).max() > 1e-9 for r, X in zip(results, traj_truth))
+        fails = int(sum(bool(not r.success or np.abs(r.pose - X).max() > 1e-9)
+                        for r, X in zip(results, traj_truth)))
         return times, [r.iterations for r in results], fails
 
     t_traj, it_traj, traj_fail = track(lambda q, guess: forward_kinematics(geom, q, guess))

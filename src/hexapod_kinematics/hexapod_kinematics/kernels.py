@@ -42,7 +42,13 @@ def rotation(px, py, pz, R):
 @njit
 def leg_lengths(A, B, X, q):
     """Inverse kinematics: fill ``q`` (6,) with ``|p + R b_i - a_i|`` (m)."""
-    R = np.empty((3, 3))
+    leg_lengths_r(A, B, X, np.empty((3, 3)), q)
+
+
+@njit
+def leg_lengths_r(A, B, X, R, q):
+    """:func:`leg_lengths` with the rotation's scratch ``R`` (3, 3) supplied: in a loop
+    the small allocation costs about as much as the arithmetic."""
     rotation(X[3], X[4], X[5], R)
     for i in range(6):
         s = 0.0
@@ -594,6 +600,7 @@ def fk_solve(q, X_guess, X, W):
     e = W[W_E]
     dX = W[W_DX]
     back = W[W_BACK]
+    R = np.empty((3, 3))  # scratch of leg_lengths_r, one per solve
     st[2] = 0.0
     has_lu = st[0] != 0.0
     st[0] = 0.0  # set again on success
@@ -630,7 +637,7 @@ def fk_solve(q, X_guess, X, W):
             X[:] = back
             have_back = False
             continue
-        leg_lengths(A, B, X, L)
+        leg_lengths_r(A, B, X, R, L)
         res = 0.0
         ss = 0.0
         for i in range(6):
