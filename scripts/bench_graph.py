@@ -1,29 +1,23 @@
 """Benchmark of the whole node graph (scripts/bench.sh graph): one JSON line.
 
-Measured in the same run, side by side:
+Measured in the same run (paper_sim; realtime law ``--realtime-controller``, default ncfs), one key family a line:
 
-* lockstep: real-time factor of the graph (scripts/graph.sh, lockstep, paper_sim with
-  NCFS for ``--lockstep-s`` simulated seconds), the offline simulator's on the same
-  scenario and span, and the floor set by DDS itself: a bare rclpy ping-pong between
-  two processes with LegState/ValveCommand-sized messages (the plant <-> controller
-  round trip every lockstep step needs), as steps per second -> real-time factor.
-* realtime: the controller's period error p50/p99/max and overruns (from
-  ControllerStatus), the sensor-to-command latency p50/p99 (LegState publish at the
-  plant -> ValveCommand arrival at the plant, steady clock, from the plant's
-  diagnostics), beside a bare rclpy 500 Hz timer's period error under the same
-  executor in its own process and the bare transport of the two hops (the paced
-  ping-pong's inbound + return p50: the latency with a controller that takes no
-  time); and the tracking error (max/p99 over legs and steps of
-  ControllerStatus.tracking_error_m, after a 2.5 s warm-up past the start ramp) beside
-  the offline simulator's (= the lockstep graph's) over the same span of the scenario.
-  ``--realtime-controller`` picks the law (default ncfs).  Beside the measured
-  sample-to-command delay (the plant's command arrival offsets, p50) the controller's
-  own estimate of it, which the sliding-mode laws compensate
-  (``realtime.delay_compensation``; ``--no-delay-compensation`` switches it off
-  through the parameter service before the measurement, for comparison).
+* ping_pong_floor: bare rclpy ping-pong, 2 processes: round trip p50/p99, RTF; paced 500 Hz: hops, two-hop p50/p99
+* lockstep_graph: graph.sh --mode lockstep, ncfs, ``--lockstep-s`` simulated s: real-time factor of the stepping
+* offline_simulator: the offline simulator over the same span: wall time, real-time factor
+* offline_realtime_window: offline (= lockstep) leg error max/p99 over the realtime window [2.5 s, 2.5 s + span]
+* bare_timer_events/_single: a bare rclpy 500 Hz steady timer's period error p50/p99/max per executor
+* realtime_graph timing: controller period error p50/p99/max, rate, compute p50, overrun/safe-state fractions
+* realtime_graph latency: sensor-to-command p50/p99, arrival offset, delay estimate; bare two-hop, p99 above bare
+* realtime_graph tracking: leg error max/p99 after a 2.5 s warm-up, leg_error_max_vs_lockstep
+* realtime_graph CPU: cpu_cores of graph.sh's session over the window (/proc), cpu_cores_by_process, SCHED_FIFO
+* realtime_graph_no_rt: the same realtime run with ``--rt-priority off`` (``--skip-no-rt`` leaves it out)
+* realtime_graph_joiners/_shared_memory (``--joiners N``): N participants join mid-run (fastdds xml / ROS LOCALHOST)
+* ``--no-delay-compensation``: the realtime runs with realtime.delay_compensation off (parameter service)
 
-Targets (issue 5): lockstep >= 3x real time; latency p99 <= 0.5 ms on an idle machine;
-realtime at 500 Hz within 1 %, under 1 % overruns, tracking error within 2x lockstep.
+Targets: lockstep RTF >= 3 and >= 0.5x the ping-pong floor's; latency p99 <= 0.5 ms (idle machine) and
+<= 0.1 ms above the bare two-hop p99; realtime 500 Hz within 1 %, overruns < 1 %, leg error max <= 2x
+lockstep (<= 1.5x without RT priority); realtime graph CPU <= 0.8 cores.
 """
 from __future__ import annotations
 
@@ -185,7 +179,10 @@ def _paced_hops(ex, node, pub, n: int) -> dict:
     return {'paced_inbound_p50_ms': float(np.median(h[:, 0])),
             'paced_inbound_p99_ms': float(np.percentile(h[:, 0], 99)),
             'paced_return_p50_ms': float(np.median(h[:, 1])),
-            'paced_return_p99_ms': float(np.percentile(h[:, 1], 99))}
+            'paced_return_p99_ms': float(np.percentile(h[:, 1], 99)),
+            # each sample's inbound + return: the round trip of a controller that takes no time
+            'bare_two_hop_p50_ms': float(np.median(h.sum(axis=1))),
+            'bare_two_hop_p99_ms': float(np.percentile(h.sum(axis=1), 99))}
 
 
 def bare_timer(domain: int, executor: str, n: int = 5000) -> dict:
@@ -194,6 +191,62 @@ def bare_timer(domain: int, executor: str, n: int = 5000) -> dict:
     if out.returncode:
         raise RuntimeError(out.stderr)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# ---------------------------------------------------------------------------------
+# CPU of the graph's processes (/proc)
+# ---------------------------------------------------------------------------------
+def _session_cpu(sid: int) -> dict:
+    """{(pid, start time): (name, utime + stime in clock ticks, SCHED_FIFO)} of every
+    process of session ``sid`` (graph.sh runs in its own session: all its children)."""
+    out = {}
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = pathlib.Path(f'/proc/{entry}/stat').read_text()
+            # fields after "pid (comm)": [0] = field 3 (state), so field n is [n - 3]
+            f = stat[stat.rindex(')') + 2:].split()
+            if int(f[6 - 3]) != sid:
+                continue
+            argv = pathlib.Path(f'/proc/{entry}/cmdline').read_bytes().split(b'\0')
+        except (OSError, ValueError, IndexError):
+            continue      # gone meanwhile
+        name = _exe_name([a.decode(errors='replace') for a in argv if a],
+                         stat[stat.index('(') + 1:stat.rindex(')')])
+        out[(int(entry), int(f[22 - 3]))] = (name, int(f[14 - 3]) + int(f[15 - 3]), int(f[41 - 3]) == 1)
+    return out
+
+
+def _exe_name(argv: list, comm: str) -> str:
+    """The node executable's name from a command line, past interpreters (python, bash)
+    and chrt: plant_node, graph.sh, ...; ``ros2 run PKG EXE`` -> 'ros2 run EXE'."""
+    args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else list(argv)
+    while args:
+        base = os.path.basename(args[0])
+        if base == 'ros2' and 'run' in args[1:]:
+            return 'ros2 run ' + os.path.basename(args[-1])     # ros2 run [--prefix P] PKG EXE
+        if not (base.startswith('python') or base in ('chrt', 'bash', 'sh')):
+            return base
+        args = args[1:]
+        while args and (args[0].startswith('-') or args[0].isdigit()):   # options: -u, -f 50
+            if args[0] in ('-c', '-m'):
+                return f'{base} -c' if args[0] == '-c' else f'{base} -m {" ".join(args[1:2])}'
+            args = args[1:]
+    return comm
+
+
+def _cpu_cores(before: dict, after: dict, wall_s: float) -> dict:
+    """Cores used between two _session_cpu snapshots: per-process deltas for processes
+    present at both, from 0 for those started meanwhile (those that ended are lost)."""
+    tick = os.sysconf('SC_CLK_TCK')
+    by_name = {}
+    for key, (name, ticks, _) in after.items():
+        by_name[name] = by_name.get(name, 0) + ticks - (before[key][1] if key in before else 0)
+    cores = {k: round(v / tick / wall_s, 4) for k, v in sorted(by_name.items())}
+    return {'cpu_cores': round(sum(by_name.values()) / tick / wall_s, 4), 'cpu_cores_by_process': cores,
+            'cpu_window_s': wall_s, 'cpu_processes': len(after),
+            'sched_fifo_processes': sorted({name for name, _, fifo in after.values() if fifo})}
 
 
 # ---------------------------------------------------------------------------------
@@ -270,13 +323,16 @@ rclpy.shutdown()
 
 
 def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs',
-                   delay_compensation: bool = True, joiners: int = 0, shared_memory: bool = False) -> dict:
+                   delay_compensation: bool = True, joiners: int = 0, shared_memory: bool = False,
+                   rt_priority: str | None = None) -> dict:
     """Run the realtime graph and collect ControllerStatus timing, tracking error, plant
     latency and arrival offsets, and the controller's delay estimate.
 
     ``joiners`` participants join the domain one by one during the measurement (each for
     4 s); ``shared_memory`` runs the graph with ROS's LOCALHOST setting instead of
-    ``config/fastdds_localhost.xml`` (the comparison for the joiners)."""
+    ``config/fastdds_localhost.xml`` (the comparison for the joiners); ``rt_priority``
+    (auto|off|N) is passed to graph.sh as ``--rt-priority`` (None: its default). The CPU
+    of graph.sh's session (every graph process) over the measurement window, from /proc."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
@@ -330,7 +386,9 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                                  '--controller', controller, '--scenario', 'paper_sim',
                                  '--log-dir', str(workdir / f'realtime_logs_{controller}_j{joiners}'
                                                   f'{"_shm" if shared_memory else ""}'
-                                                  f'{"" if delay_compensation else "_nocomp"}')],
+                                                  f'{"" if delay_compensation else "_nocomp"}'
+                                                  f'{"" if rt_priority is None else "_rt" + rt_priority}')]
+                                + ([] if rt_priority is None else ['--rt-priority', rt_priority]),
                                 env=env, start_new_session=True)
         deadline = time.monotonic() + 60
         if not delay_compensation:
@@ -351,6 +409,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                 raise RuntimeError('realtime graph never produced controller status')
         for series in (status, lat50, lat99, offset50, estimate):
             series.clear()
+        cpu0, cpu_t0 = _session_cpu(proc.pid), time.monotonic()
         t0 = time.monotonic()
         t_end = t0 + duration_s
         join_at = [t0 + (i + 1) * duration_s / (joiners + 1) for i in range(joiners)]
@@ -360,6 +419,10 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                 join_at.pop(0)
                 joined.append(subprocess.Popen([sys.executable, '-c', _JOINER, str(len(joined)), '4.0'],
                                                env=ros_localhost_env(env)))
+        cpu1, cpu_t1 = _session_cpu(proc.pid), time.monotonic()
+        if proc.poll() is not None:
+            raise RuntimeError(f'graph.sh exited during the measurement (status {proc.returncode})')
+        cpu = _cpu_cores(cpu0, cpu1, cpu_t1 - cpu_t0)
     finally:
         for j in joined:
             try:
@@ -392,7 +455,9 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                         'controller_sample_to_publish_p50_ms'),
                        np.median(estimate, axis=0).tolist() if estimate else (None, None, None))),
             'delay_compensation': delay_compensation,
-            'joiners': joiners, 'dds': 'ros_localhost_shared_memory' if shared_memory else 'fastdds_localhost.xml'}
+            'joiners': joiners, 'dds': 'ros_localhost_shared_memory' if shared_memory else 'fastdds_localhost.xml',
+            'rt_priority': 'auto (graph.sh default)' if rt_priority is None else rt_priority,
+            **cpu}
 
 
 def main(argv=None) -> int:
@@ -406,6 +471,8 @@ def main(argv=None) -> int:
     ap.add_argument('--joiners', type=int, default=0,
                     help='also run the realtime graph with this many participants joining mid-run, '
                          'with config/fastdds_localhost.xml and with ROS LOCALHOST (shared memory)')
+    ap.add_argument('--skip-no-rt', action='store_true',
+                    help='leave out realtime_graph_no_rt (the realtime run with --rt-priority off)')
     args = ap.parse_args(argv)
     os.environ.update(_child_env(args.domain))   # this process's own listeners too
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
@@ -421,24 +488,46 @@ def main(argv=None) -> int:
     result['realtime_graph'] = graph_realtime(args.domain, args.realtime_s, work, rc,
                                               not args.no_delay_compensation)
     rt = result['realtime_graph']
-    rt['leg_error_max_vs_lockstep'] = rt['leg_error_max_mm'] / result['offline_realtime_window']['leg_error_max_mm']
+    ref_err = result['offline_realtime_window']['leg_error_max_mm']
+    rt['leg_error_max_vs_lockstep'] = rt['leg_error_max_mm'] / ref_err
     pp = result['ping_pong_floor']
     rt['bare_transport_p50_ms'] = pp['paced_inbound_p50_ms'] + pp['paced_return_p50_ms']   # the latency's floor
+    rt['bare_two_hop_p50_ms'] = pp['bare_two_hop_p50_ms']
+    rt['bare_two_hop_p99_ms'] = pp['bare_two_hop_p99_ms']
+    lat99 = rt['sensor_to_command_latency_p99_ms']
+    rt['latency_p99_above_bare_ms'] = None if lat99 is None else lat99 - pp['bare_two_hop_p99_ms']
+    no_rt = None
+    if not args.skip_no_rt:
+        no_rt = result['realtime_graph_no_rt'] = graph_realtime(
+            args.domain, args.realtime_s, work, rc, not args.no_delay_compensation, rt_priority='off')
+        no_rt['leg_error_max_vs_lockstep'] = no_rt['leg_error_max_mm'] / ref_err
+        lat99_no_rt = no_rt['sensor_to_command_latency_p99_ms']
+        no_rt['latency_p99_above_bare_ms'] = None if lat99_no_rt is None else lat99_no_rt - pp['bare_two_hop_p99_ms']
+    vs_pp = result['lockstep_graph']['real_time_factor'] / pp['real_time_factor']
     result['targets'] = {
         'lockstep_rtf_min': 3.0,
         'lockstep_rtf_met': result['lockstep_graph']['real_time_factor'] >= 3.0,
+        'lockstep_vs_ping_pong_min': 0.5,
+        'lockstep_vs_ping_pong': vs_pp,
+        'lockstep_vs_ping_pong_met': vs_pp >= 0.5,
         'latency_p99_ms_max': 0.5,
-        'latency_p99_met': (rt['sensor_to_command_latency_p99_ms'] is not None
-                            and rt['sensor_to_command_latency_p99_ms'] <= 0.5),
+        'latency_p99_met': lat99 is not None and lat99 <= 0.5,
+        'latency_p99_above_bare_max_ms': 0.1,
+        'latency_p99_above_bare_met': (rt['latency_p99_above_bare_ms'] is not None
+                                       and rt['latency_p99_above_bare_ms'] <= 0.1),
         'realtime_error_vs_lockstep_max': 2.0,
         'realtime_error_met': rt['leg_error_max_vs_lockstep'] <= 2.0,
         'realtime_rate_within_1pct': abs(rt['mean_rate_hz'] / 500.0 - 1.0) <= 0.01,
-        'realtime_overruns_below_1pct': rt['overrun_fraction'] < 0.01}
+        'realtime_overruns_below_1pct': rt['overrun_fraction'] < 0.01,
+        'realtime_cpu_cores_max': 0.8,
+        'realtime_cpu_cores_met': rt['cpu_cores'] <= 0.8,
+        'no_rt_error_vs_lockstep_max': 1.5,
+        'no_rt_error_vs_lockstep_met': None if no_rt is None else no_rt['leg_error_max_vs_lockstep'] <= 1.5}
     if args.joiners > 0:
         for key, shm in (('realtime_graph_joiners', False), ('realtime_graph_joiners_shared_memory', True)):
             r = graph_realtime(args.domain, args.realtime_s, work, rc, not args.no_delay_compensation,
                                joiners=args.joiners, shared_memory=shm)
-            r['leg_error_max_vs_lockstep'] = r['leg_error_max_mm'] / result['offline_realtime_window']['leg_error_max_mm']
+            r['leg_error_max_vs_lockstep'] = r['leg_error_max_mm'] / ref_err
             result[key] = r
     print(json.dumps(result))
     return 0
