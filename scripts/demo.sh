@@ -32,6 +32,7 @@ fi
 rm -rf "$OUT"
 mkdir -p "$OUT"
 BAGS=()
+demo_start=$(date +%s.%N)
 for controller in ncfs ncfo pid; do
   echo "[demo] $SCENARIO with $controller: ${DURATION} s simulated, lockstep graph, bag $OUT/$controller/bag" >&2
   start=$(date +%s)
@@ -41,6 +42,8 @@ for controller in ncfs ncfo pid; do
   BAGS+=("$OUT/$controller/bag")
 done
 "$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[@]}" --out "$OUT"
+wall=$(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$demo_start")
+python -c "import sys; s, w = 3 * float(sys.argv[1]), float(sys.argv[2]); print(f'[demo] {s:g} s simulated (3 controllers, bags and report included) in {w:.1f} s wall: {s / w:.2f} simulated s per wall s')" "$DURATION" "$wall" | tee "$OUT/demo_timing.txt" >&2
 echo
 cat "$OUT/report.md" | sed -n '1,40p'
 echo

@@ -5,7 +5,8 @@
 the cache directory as warm. ``--if-needed`` returns at once when the marker of this
 kernel source (``hexapod_kinematics.jit.CACHE_DIR``) exists; ``scripts/setup.sh`` runs
 it after every build so the first demo or node start does not compile. Cache
-directories of other kernel sources beside the current one are removed.
+directories of other kernel sources beside the current one are removed once they are
+an hour old.
 """
 from __future__ import annotations
 
@@ -19,14 +20,18 @@ import time
 MARKER = ".warm"
 
 
-def prune_stale(cache_dir: pathlib.Path) -> list[str]:
-    """Remove the sibling cache directories of other kernel sources; returns their names."""
+def prune_stale(cache_dir: pathlib.Path, min_age_s: float = 3600.0) -> list[str]:
+    """Remove the sibling cache directories of other kernel sources warmed more than
+    ``min_age_s`` ago (a younger one may belong to a build still in use); returns their names."""
     removed = []
     parent = cache_dir.parent
     if not parent.is_dir():
         return removed
+    now = time.time()
     for d in parent.iterdir():
-        if d.is_dir() and d.name != cache_dir.name and len(d.name) == 16 and (d / MARKER).exists():
+        marker = d / MARKER
+        if (d.is_dir() and d.name != cache_dir.name and len(d.name) == 16 and marker.exists()
+                and now - marker.stat().st_mtime > min_age_s):
             shutil.rmtree(d, ignore_errors=True)
             removed.append(d.name)
     return removed
