@@ -6,7 +6,8 @@ step through the public ``LegController.step`` (input checks, estimators, law,
 adaptation, NCFO's forward kinematics and observer, the ControlOutput) over a closed
 loop of the scenario (:func:`hexapod_control.simulate.run_scenario`), beside, measured
 on the same steps, the bare compiled kernel call inside it and (NCFO) the forward
-kinematics, which still runs in Python (``hexapod_kinematics.forward_kinematics``).
+kinematics that kernel runs (:func:`hexapod_control.kernels.observer_pose`, timed from
+Python on the loop's strokes after the run, dispatch included).
 Target: each ``*_step_us`` <= 20.
 """
 from __future__ import annotations
@@ -47,24 +48,36 @@ def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = No
     sc = simulate.load_scenario(scenario)
     _, cfg = sc["_controller_configs"][law]
     ctl = simulate.build_controller(law, cfg)          # compiled/loaded (warm-up) here, not in the loop
-    steps, kern, fk = [], [], []
+    steps, kern, strokes = [], [], []
     name = "pid_step" if law == "pid" else "sliding_mode_step"
     real_kernel = getattr(kernels, name)
-    real_fk = ForceObserver.pose_from_strokes
     ctl.step = _timed(ctl.step, steps)                 # the instance's public step, as run_scenario calls it
     setattr(kernels, name, _timed(real_kernel, kern))
-    ForceObserver.pose_from_strokes = _timed(real_fk, fk)
+    hook = (lambda k, t, meas, sens, ref, out, plant: strokes.append(sens.stroke_m)) if law == "ncfo" else None
     try:
-        rec, wall = simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl)
+        rec, wall = simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl, hook=hook)
     finally:
         setattr(kernels, name, real_kernel)
-        ForceObserver.pose_from_strokes = real_fk
     n = len(rec.t_s)
     out = {"step_us": _median_us(steps), "kernel_us": _median_us(kern[-n:]),
            "step_p99_us": round(float(np.percentile(steps, 99)) / 1e3, 2), "steps": n}
     if law == "ncfo":
-        out["fk_us"] = _median_us(fk[-n:])
+        obs = ForceObserver(ctl.observer.geometry, ctl.observer.inertia, ctl.observer.hydraulics,
+                            ctl.observer.fk_tol_m, ctl.observer.fk_max_iter)
+        obs.reset(strokes[0])
+        out["fk_us"] = _median_us(_timed_calls(kernels.observer_pose, obs.kernel_state, strokes))
     return out
+
+
+def _timed_calls(fn, state, samples) -> list:
+    """Wall times (ns) of ``fn(state, x)`` for each ``x`` of ``samples`` in turn."""
+    clock = time.perf_counter_ns
+    ns = []
+    for x in samples:
+        a = clock()
+        fn(state, x)
+        ns.append(clock() - a)
+    return ns
 
 
 def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
@@ -84,8 +97,9 @@ def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
             "*_step_us": "median wall time of LegController.step (checks, estimators, law, adaptation, "
                          "NCFO's FK and observer, ControlOutput) over the closed loop",
             "baseline_kernel_us": "median of the bare compiled step kernel call inside it (same steps)",
-            "ncfo_forward_kinematics_us": "median of NCFO's forward kinematics inside its step "
-                                          "(Python hexapod_kinematics.forward_kinematics)",
+            "ncfo_forward_kinematics_us": "median of the compiled forward kinematics NCFO's step kernel "
+                                          "runs (kernels.observer_pose on the loop's strokes, called "
+                                          "from Python after the run: dispatch included)",
             "step_p99_us": "99th percentile of *_step_us",
         },
         "python": platform.python_version(),

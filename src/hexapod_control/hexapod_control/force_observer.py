@@ -19,7 +19,11 @@ consistent at the same sample, with no one-step delay.  :meth:`ForceObserver.fro
 takes ``q''`` from elsewhere, and :meth:`ForceObserver.estimate` is eq. (3) itself.
 The arithmetic is :func:`hexapod_control.kernels.observer_from_pressures` and its
 neighbours, on :mod:`hexapod_kinematics.kernels`; the forward kinematics is
-:func:`hexapod_kinematics.forward_kinematics`.
+:func:`hexapod_control.kernels.observer_pose` (the compiled
+:func:`hexapod_kinematics.kernels.fk_solve` with its factorization kept between solves,
+as :class:`hexapod_kinematics.ForwardKinematicsSolver` does), called inside NCFO's step
+kernel.  The observer's parameters, last pose and FK workspace are one array,
+:attr:`ForceObserver.kernel_state`.
 
 ``inertia`` is a ``hexapod_kinematics.PlatformInertia`` (``mass_kg``,
 ``inertia_diag_kg_m2``, ``gravity_m_s2``).
@@ -50,46 +54,69 @@ class ForceObserver:
     Attributes
     ----------
     pose : ndarray, shape (6,)
-        Last pose used (m, rad); the warm start of the next FK.
+        Last pose used (m, rad); the warm start of the next FK (a copy).
     fk_ok : bool
         False if the last FK failed; the previous good pose was used instead.
-    kernel_params : ndarray, shape (41,)
-        The kernels' packing ``[platform mass, g, I1, I2, I3, A (6x3), B (6x3)]``.
+    fk_status : int
+        Status of the last FK (``hexapod_kinematics.kernels.FK_*``, 0 = converged).
+    kernel_state : ndarray, shape (OBS_ROWS, 6)
+        The kernels' observer state (rows ``hexapod_control.kernels.O_*``): platform
+        mass, gravity, principal moments, ``q0``, the joints, the last good pose and the
+        FK workspace; updated in place by the kernels.
     hydraulics_vector : ndarray, shape (8,)
         :meth:`HydraulicConstants.vector` of ``hydraulics``.
     """
 
     def __init__(self, geometry, inertia, hydraulics: HydraulicConstants,
                  fk_tol_m: float = 1e-10, fk_max_iter: int = 20) -> None:
-        import hexapod_kinematics as hk
+        from hexapod_kinematics import kernels as kk
 
-        self._hk = hk
         self.geometry, self.inertia, self.hydraulics = geometry, inertia, hydraulics
         self.fk_tol_m, self.fk_max_iter = float(fk_tol_m), int(fk_max_iter)
-        self.kernel_params = np.concatenate((
-            [float(inertia.mass_kg), float(inertia.gravity_m_s2)],
-            np.asarray(inertia.inertia_diag_kg_m2, dtype=float).reshape(3),
-            np.asarray(geometry.base_joints_m, dtype=float).reshape(18),
-            np.asarray(geometry.platform_joints_m, dtype=float).reshape(18)))
+        if not 0.0 < self.fk_tol_m < np.inf:
+            raise ValueError(f"fk_tol_m must be finite and > 0, got {fk_tol_m!r}")
+        if self.fk_max_iter < 0:
+            raise ValueError(f"fk_max_iter must be >= 0, got {fk_max_iter!r}")
+        A, B, q_min, q_max = geometry._kernel       # the kinematics kernels' joints and leg-length range
+        st = np.zeros((_k.OBS_ROWS, 6))
+        st[_k.O_PRM] = (float(inertia.mass_kg), float(inertia.gravity_m_s2),
+                        *np.asarray(inertia.inertia_diag_kg_m2, dtype=float).reshape(3), float(geometry.q0_m))
+        st[_k.O_A:_k.O_A + 3] = A.reshape(3, 6)
+        st[_k.O_B:_k.O_B + 3] = B.reshape(3, 6)
+        kk.fk_workspace(A, B, q_min, q_max, self.fk_tol_m, self.fk_max_iter, st[_k.O_FKW:])
+        self.kernel_state = st
         self.hydraulics_vector = hydraulics.vector()
-        self.pose = np.array(geometry.neutral_pose, dtype=float)
-        self.fk_ok = True
+        self.reset()
+
+    @property
+    def pose(self) -> np.ndarray:
+        return self.kernel_state[_k.O_POSE].copy()
+
+    @property
+    def fk_ok(self) -> bool:
+        return bool(self.kernel_state[_k.O_FK, 0] != 0.0)
+
+    @property
+    def fk_status(self) -> int:
+        return int(self.kernel_state[_k.O_FK, 1])
 
     def reset(self, x_L0=None) -> None:
-        """Warm start at the neutral pose, then solve FK for ``x_L0`` if given (m, (6,))."""
-        self.pose = np.array(self.geometry.neutral_pose, dtype=float)
-        self.fk_ok = True
+        """Warm start at the neutral pose (no stored factorization), then solve FK for
+        ``x_L0`` if given (m, (6,))."""
+        from hexapod_kinematics import kernels as kk
+
+        st = self.kernel_state
+        st[_k.O_POSE] = self.geometry.neutral_pose
+        st[_k.O_FK] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        st[_k.O_FKW + kk.W_STATE] = 0.0
         if x_L0 is not None:
             self.pose_from_strokes(x_L0)
 
     def pose_from_strokes(self, x_L) -> np.ndarray:
-        """Pose (6,) from strokes by warm-started FK; keeps the last pose on failure."""
-        q = self.geometry.q0_m + np.asarray(x_L, dtype=float)
-        res = self._hk.forward_kinematics(self.geometry, q, self.pose, self.fk_tol_m, self.fk_max_iter)
-        self.fk_ok = bool(res.success)
-        if res.success:
-            self.pose = np.array(res.pose, dtype=float)
-        return self.pose.copy()
+        """Pose (6,) from strokes (m) by warm-started FK (:func:`hexapod_control.kernels.observer_pose`,
+        as in NCFO's step); keeps the last pose on failure (:attr:`fk_ok` False)."""
+        _k.observer_pose(self.kernel_state, np.array(x_L, dtype=float).reshape(6))
+        return self.pose
 
     @staticmethod
     def _check(ok: bool) -> None:
@@ -101,14 +128,14 @@ class ForceObserver:
 
         Raises ``numpy.linalg.LinAlgError`` at a singular Jacobian."""
         F = np.empty(6)
-        self._check(_k.observer_estimate(self.kernel_params, _v.legs(X), _v.legs(Xd), _v.legs(Xdd), F))
+        self._check(_k.observer_estimate(self.kernel_state, _v.legs(X), _v.legs(Xd), _v.legs(Xdd), F))
         return F
 
     def from_legs(self, x_L, x_L_d, x_L_dd) -> np.ndarray:
         """``F_d_hat`` (N, (6,)) from stroke (m), its rate (m/s) and acceleration (m/s^2)."""
         X = self.pose_from_strokes(x_L)
         F = np.empty(6)
-        self._check(_k.observer_from_legs(self.kernel_params, _v.legs(X), _v.legs(x_L_d), _v.legs(x_L_dd), F))
+        self._check(_k.observer_from_legs(self.kernel_state, _v.legs(X), _v.legs(x_L_d), _v.legs(x_L_dd), F))
         return F
 
     def from_pressures(self, x_L, x_L_d, P1, P2) -> tuple[np.ndarray, np.ndarray]:
@@ -130,6 +157,6 @@ class ForceObserver:
         """
         X = self.pose_from_strokes(x_L)
         F, acc = np.empty(6), np.empty(6)
-        self._check(_k.observer_from_pressures(self.kernel_params, self.hydraulics_vector, _v.legs(X),
+        self._check(_k.observer_from_pressures(self.kernel_state, self.hydraulics_vector, _v.legs(X),
                                                _v.legs(x_L_d), _v.legs(P1), _v.legs(P2), F, acc))
         return F, acc

@@ -25,6 +25,8 @@ from typing import Optional, Protocol, runtime_checkable
 import numpy as np
 
 from . import _validation as _v
+from . import kernels as _k
+from .estimators import NO_VALUE
 
 
 def _all_finite(arrays) -> bool:
@@ -238,18 +240,24 @@ class ControlOutput:
 
     @classmethod
     def from_kernel(cls, out, theta_hat, saturated, theta_at_bound, adaptation_active: bool, mode: str,
-                    message: str) -> "ControlOutput":
+                    message: str, owned_theta: bool = True) -> "ControlOutput":
         """Build from the new arrays a step kernel filled: ``out`` (>= 4, 6) rows u, e, s,
         ``load_force_used_n``; ``theta_hat`` (6, 4); ``saturated`` bool (6,);
         ``theta_at_bound`` bool (6, 4).  Made read-only in place, neither copied nor
-        re-checked: the kernels keep every output finite (inputs clipped, NaN -> 0)."""
-        for a in (out, theta_hat, saturated, theta_at_bound):
-            a.setflags(write=False)
+        re-checked: the kernels keep every output finite (inputs clipped, NaN -> 0).
+        ``owned_theta`` False: ``theta_hat`` and ``theta_at_bound`` are shared arrays that
+        are read-only already (the PID's zeros)."""
+        out.setflags(write=False)
+        saturated.setflags(write=False)
+        if owned_theta:
+            theta_hat.setflags(write=False)
+            theta_at_bound.setflags(write=False)
         obj = object.__new__(cls)
-        obj.__dict__.update(u=out[0], e=out[1], s=out[2], theta_hat=theta_hat, load_force_used_n=out[3],
-                            saturated=saturated, theta_at_bound=theta_at_bound,
-                            adaptation_active=adaptation_active, safe_state=False, input_rejected=False,
-                            mode=mode, message=message)
+        # one dict literal: the frozen dataclass's __setattr__ is bypassed, nothing re-validated
+        object.__setattr__(obj, "__dict__", {
+            "u": out[0], "e": out[1], "s": out[2], "theta_hat": theta_hat, "load_force_used_n": out[3],
+            "saturated": saturated, "theta_at_bound": theta_at_bound, "adaptation_active": adaptation_active,
+            "safe_state": False, "input_rejected": False, "mode": mode, "message": message})
         return obj
 
 
@@ -266,6 +274,27 @@ def safe_output(mode: str, message: str, theta_hat=None) -> ControlOutput:
     return ControlOutput(u=z, e=z, s=z, theta_hat=th, load_force_used_n=z,
                          saturated=np.zeros(6, bool), theta_at_bound=np.zeros((6, 4), bool),
                          safe_state=True, input_rejected=True, mode=mode, message=message)
+
+
+#: ``ov`` of :func:`kernel_inputs` without overrides.
+_NO_OVERRIDES = (NO_VALUE, NO_VALUE, NO_VALUE)
+
+
+def kernel_inputs(sensors: LegSensors, ref: LegReference) -> tuple:
+    """A sample as the step kernels take it: ``(sens, ps, ov, overrides, ref)`` (see
+    :func:`hexapod_control.kernels.sliding_mode_step`): tuples of the (6,) arrays, one
+    dispatcher argument each; ``ov`` the ideal overrides (:data:`NO_VALUE` where not
+    given) flagged by the bits ``overrides``."""
+    v, a, fr = sensors.stroke_velocity_m_s, sensors.stroke_acceleration_m_s2, sensors.load_force_rate_n_s
+    if v is None and a is None and fr is None:
+        ov, flags = _NO_OVERRIDES, 0
+    else:
+        flags = ((0 if v is None else _k.HAS_VELOCITY) | (0 if a is None else _k.HAS_ACCELERATION)
+                 | (0 if fr is None else _k.HAS_FORCE_RATE))
+        ov = (NO_VALUE if v is None else v, NO_VALUE if a is None else a, NO_VALUE if fr is None else fr)
+    return ((sensors.stroke_m, sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n),
+            sensors.supply_pressure_pa, ov, flags,
+            (ref.stroke_m, ref.velocity_m_s, ref.acceleration_m_s2, ref.jerk_m_s3))
 
 
 #: The reasons :func:`check_inputs` gives for non-finite samples.

@@ -24,7 +24,8 @@ Layouts (all arrays float64, legs along the last axis of length 6):
 * Sliding-mode parameters ``P_*`` indices into ``p`` (:data:`SM_SIZE`,) and the state
   rows ``S_*`` of ``st`` (:data:`SM_ROWS`, 6); PID: ``Q_*`` and ``PID_ROWS``.
 * Law output rows ``L_*`` of :func:`law_legs` (:data:`LAW_ROWS`, 6).
-* Observer ``obs`` (41,): ``[platform mass, g, I1, I2, I3, A (6x3 row-major), B (6x3)]``.
+* Observer ``obs`` (:data:`OBS_ROWS`, 6): parameters, joints, the last good pose and the
+  forward-kinematics workspace (rows ``O_*``).
 
 Every input is clipped to +-:data:`INPUT_CLIP` and every estimator state to
 +-:data:`STATE_CLIP` (NaN -> 0) so that absurd but finite samples keep all arithmetic
@@ -87,6 +88,7 @@ ACTIVE = 1
 SATURATED = 2
 REJECTED_SENSORS = 4      # a non-finite sensor value (nothing was updated)
 REJECTED_REFERENCE = 8    # a non-finite reference value (nothing was updated)
+REJECTED = REJECTED_SENSORS | REJECTED_REFERENCE
 
 # --- PID -------------------------------------------------------------------------------
 Q_KP, Q_KI, Q_KD, Q_ON_MEASUREMENT, Q_BACK_CALCULATION, Q_KB, Q_UMAX, Q_FF, Q_KV = range(9)
@@ -441,38 +443,65 @@ def adapt_legs(theta, Y, gain, lo, hi, dt):
 # ======================================================================================
 # force observer (3)
 # ======================================================================================
-@njit
-def _solve_normal(J, b, x, transpose):
-    """Solve ``J x = b`` (or ``J^T x = b``) for a square, non-singular ``J`` through the
-    normal equations and :func:`hexapod_kinematics.kernels.cholesky_solve`; False if
-    singular."""
-    n = J.shape[0]
-    N = np.empty((n, n))
-    r = np.empty(n)
-    for i in range(n):
-        s = 0.0
-        for k in range(n):
-            s += (J[i, k] if transpose else J[k, i]) * b[k]
-        r[i] = s
-        for j in range(n):
-            s = 0.0
-            for k in range(n):
-                s += (J[i, k] * J[j, k]) if transpose else (J[k, i] * J[k, j])
-            N[i, j] = s
-    return kk.cholesky_solve(N, r, x)
+# --- observer state obs (OBS_ROWS, 6) --------------------------------------------------
+O_PRM = 0            # [platform mass (kg), g (m/s^2), I1, I2, I3 (kg m^2), q0 (m)]
+O_A = 1              # rows 1-3: base joints A (6, 3), C order (m)
+O_B = 4              # rows 4-6: platform joints B (6, 3), C order (m)
+O_POSE = 7           # last good pose: the FK warm start and the pose the observer uses
+O_X = 8              # scratch: the FK iterate
+O_Q = 9              # scratch: the leg lengths q0 + x_L
+O_FK = 10            # [last FK converged (1/0), its status FK_*, iterations, residual (m), 0, 0]
+O_FKW = 11           # the FK workspace of hexapod_kinematics.kernels.fk_solve (FK_WORK_ROWS rows)
+OBS_ROWS = O_FKW + kk.FK_WORK_ROWS
 
 
 @njit
-def _observer_twist(obs, X, qd, J, Xd, jdxd):
-    """``J`` at ``X``, ``X' = J^-1 q'`` and ``J' X'``; False if ``J`` is singular."""
-    A = obs[5:23].reshape((6, 3))
-    B = obs[23:41].reshape((6, 3))
+def observer_pose(obs, x):
+    """Pose of the strokes ``x`` (m, (6,)) by :func:`hexapod_kinematics.kernels.fk_solve`
+    warm-started at ``obs[O_POSE]`` (its stored factorization kept between calls).
+
+    On success ``obs[O_POSE]`` becomes the solution; on failure it keeps the last good
+    pose (and the workspace drops its factorization).  ``obs[O_FK]`` records the
+    outcome.  Returns the FK status (``hexapod_kinematics.kernels.FK_*``).
+    """
+    q = obs[O_Q]
+    q0 = obs[O_PRM, 5]
+    for i in range(6):
+        q[i] = q0 + x[i]
+    status, it, res = kk.fk_solve(q, obs[O_POSE], obs[O_X], obs[O_FKW:O_FKW + kk.FK_WORK_ROWS])
+    ok = status == kk.FK_CONVERGED
+    obs[O_FK, 0] = 1.0 if ok else 0.0
+    obs[O_FK, 1] = status
+    obs[O_FK, 2] = it
+    obs[O_FK, 3] = res
+    if ok:
+        for j in range(6):
+            obs[O_POSE, j] = obs[O_X, j]
+    return status
+
+
+@njit
+def _lu_of(J, transpose, LU, piv):
+    """``LU``, ``piv`` := :func:`hexapod_kinematics.kernels.lu_factor` of ``J`` (or
+    ``J^T``) (6, 6); False if ``J`` is singular (a zero or NaN pivot ratio)."""
+    for i in range(6):
+        for j in range(6):
+            LU[i, j] = J[j, i] if transpose else J[i, j]
+    return kk.lu_factor(LU, piv) > 0.0
+
+
+@njit
+def _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
+    """``J`` at ``X`` and its factorization ``LU``, ``piv``, ``X' = J^-1 q'`` and ``J' X'``;
+    False if ``J`` is singular."""
+    A = obs[O_A:O_A + 3].reshape((6, 3))
+    B = obs[O_B:O_B + 3].reshape((6, 3))
     q = np.empty(6)
     tmp = np.empty(6)
-    zero = np.zeros(6)
-    kk.leg_kinematics(A, B, X, zero, q, tmp, J, jdxd)
-    if not _solve_normal(J, qd, Xd, False):
+    kk.leg_kinematics(A, B, X, np.zeros(6), q, tmp, J, jdxd)
+    if not _lu_of(J, False, LU, piv):
         return False
+    kk.lu_solve(LU, piv, qd, Xd)
     kk.leg_kinematics(A, B, X, Xd, q, tmp, J, jdxd)
     return True
 
@@ -481,39 +510,45 @@ def _observer_twist(obs, X, qd, J, Xd, jdxd):
 def observer_estimate(obs, X, Xd, Xdd, F):
     """Eq. (3): fill ``F`` (6,) N with ``J^-T (M X'' + V X' + G)`` at pose ``X``; False
     if ``J`` is singular."""
-    A = obs[5:23].reshape((6, 3))
-    B = obs[23:41].reshape((6, 3))
-    I = obs[2:5]
+    A = obs[O_A:O_A + 3].reshape((6, 3))
+    B = obs[O_B:O_B + 3].reshape((6, 3))
+    I = obs[O_PRM, 2:5]
     J = np.empty((6, 6))
     q = np.empty(6)
     tmp = np.empty(6)
     kk.leg_kinematics(A, B, X, Xd, q, tmp, J, tmp)
     M = np.empty((6, 6))
-    kk.mass_matrix(obs[0], I, X, M)
+    kk.mass_matrix(obs[O_PRM, 0], I, X, M)
     rhs = np.empty(6)
-    kk.bias_force(obs[0], obs[1], I, X, Xd, rhs)
+    kk.bias_force(obs[O_PRM, 0], obs[O_PRM, 1], I, X, Xd, rhs)
     for i in range(6):
         s = 0.0
         for j in range(6):
             s += M[i, j] * Xdd[j]
         rhs[i] += s
-    return _solve_normal(J, rhs, F, True)
+    LU = np.empty((6, 6))
+    piv = np.empty(6)
+    if not _lu_of(J, True, LU, piv):
+        return False
+    kk.lu_solve(LU, piv, rhs, F)
+    return True
 
 
 @njit
 def observer_from_legs(obs, X, qd, qdd, F):
     """Eq. (3) with ``X' = J^-1 q'``, ``X'' = J^-1 (q'' - J' X')``; False if singular."""
     J = np.empty((6, 6))
+    LU = np.empty((6, 6))
+    piv = np.empty(6)
     Xd = np.empty(6)
     jdxd = np.empty(6)
-    if not _observer_twist(obs, X, qd, J, Xd, jdxd):
+    if not _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
         return False
     r = np.empty(6)
     for i in range(6):
         r[i] = qdd[i] - jdxd[i]
     Xdd = np.empty(6)
-    if not _solve_normal(J, r, Xdd, False):
-        return False
+    kk.lu_solve(LU, piv, r, Xdd)
     return observer_estimate(obs, X, Xd, Xdd, F)
 
 
@@ -528,16 +563,18 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
     False if ``J`` is singular (``F``, ``acc`` untouched).
     """
     J = np.empty((6, 6))
+    LU = np.empty((6, 6))
+    piv = np.empty(6)
     Xd = np.empty(6)
     jdxd = np.empty(6)
-    if not _observer_twist(obs, X, qd, J, Xd, jdxd):
+    if not _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
         return False
     m = hp[7]
-    I = obs[2:5]
+    I = obs[O_PRM, 2:5]
     H = np.empty((6, 6))
-    kk.mass_matrix(obs[0], I, X, H)
+    kk.mass_matrix(obs[O_PRM, 0], I, X, H)
     b = np.empty(6)
-    kk.bias_force(obs[0], obs[1], I, X, Xd, b)
+    kk.bias_force(obs[O_PRM, 0], obs[O_PRM, 1], I, X, Xd, b)
     ap = np.empty(6)
     for i in range(6):
         ap[i] = (hp[0] * P1[i] - hp[1] * P2[i]) / m
@@ -576,34 +613,41 @@ def _all_finite(a):
 
 
 @njit
-def inputs_finite(x, P1, P2, F, ps, ov_v, ov_a, ov_fr, overrides, rx, rv, ra, rj):
+def inputs_finite(sens, ps, ov, overrides, ref):
     """0 if every sensor value (the overrides flagged in ``overrides`` included) and
     every reference value is finite, else ``REJECTED_SENSORS`` or (sensors finite)
-    ``REJECTED_REFERENCE``: the order of ``interface.check_inputs``."""
-    ok = (math.isfinite(ps) and _all_finite(x) and _all_finite(P1) and _all_finite(P2) and _all_finite(F)
-          and (not (overrides & HAS_VELOCITY) or _all_finite(ov_v))
-          and (not (overrides & HAS_ACCELERATION) or _all_finite(ov_a))
-          and (not (overrides & HAS_FORCE_RATE) or _all_finite(ov_fr)))
+    ``REJECTED_REFERENCE``: the order of ``interface.check_inputs``.
+
+    ``sens`` = (x, P1, P2, F), ``ov`` = (x', x'', F') and ``ref`` = (x_d, x_d', x_d'',
+    x_d''') are tuples of (6,) arrays (one dispatcher argument each); ``ps`` float.
+    """
+    ok = (math.isfinite(ps) and _all_finite(sens[0]) and _all_finite(sens[1]) and _all_finite(sens[2])
+          and _all_finite(sens[3])
+          and (not (overrides & HAS_VELOCITY) or _all_finite(ov[0]))
+          and (not (overrides & HAS_ACCELERATION) or _all_finite(ov[1]))
+          and (not (overrides & HAS_FORCE_RATE) or _all_finite(ov[2])))
     if not ok:
         return REJECTED_SENSORS
-    if not (_all_finite(rx) and _all_finite(rv) and _all_finite(ra) and _all_finite(rj)):
+    if not (_all_finite(ref[0]) and _all_finite(ref[1]) and _all_finite(ref[2]) and _all_finite(ref[3])):
         return REJECTED_REFERENCE
     return 0
 
 
 @njit
-def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx, rv, ra, rj, t, dt,
-                      ov_v, ov_a, ov_fr, overrides, check, out, theta_out, saturated, at_bound):
+def sliding_mode_step(p, st, theta, obs, sens, ps_in, ov, overrides, ref, t, dt, check, out, theta_out, saturated,
+                      at_bound):
     """One step of NCFS (``p[P_IS_NCFO] == 0``) or NCFO.
 
     Parameters
     ----------
     p : (SM_SIZE,) parameters.  st : (SM_ROWS, 6) state, updated.  theta : (6, 4), updated.
-    obs : (41,) observer parameters, X : (6,) pose of the measured strokes (NCFO only).
-    x_in, P1_in, P2_in, F_in : (6,) stroke (m), pressures (Pa), load cells (N); ps_in (Pa).
-    rx, rv, ra, rj : (6,) leg reference (m, m/s, m/s^2, m/s^3).  t, dt : s.
-    ov_v, ov_a, ov_fr : (6,) ideal overrides of x_L', x_L'', F_d', used where the bits
+    obs : (OBS_ROWS, 6) observer state (NCFO: its pose and FK workspace updated;
+        NCFS: unused).
+    sens : tuple (x, P1, P2, F) of (6,) stroke (m), pressures (Pa), load cells (N).
+    ps_in : float, supply pressure (Pa).
+    ov : tuple (x_L', x_L'', F_d') of (6,) ideal overrides, used where the bits
         HAS_VELOCITY, HAS_ACCELERATION, HAS_FORCE_RATE of ``overrides`` are set.
+    ref : tuple (x_Ld, x_Ld', x_Ld'', x_Ld''') of (6,) (m, m/s, m/s^2, m/s^3).  t, dt : s.
     check : bool
         Refuse non-finite inputs first (:func:`inputs_finite`; state untouched).
     out : (4, 6) filled with u (V), e (m), s (m/s^2), F_d used (N).
@@ -618,14 +662,19 @@ def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx,
 
     Notes
     -----
-    Order: velocity estimate -> ``F_d``, ``F_d'``, ``x_L''`` -> switch-on of the
-    adaptation test -> law with the previous ``theta_hat`` -> adaptation with the
-    applied ``u`` (so the output of step k uses the estimate of step k-1).
+    Order: (NCFO: forward kinematics of the strokes, :func:`observer_pose`, skipped for
+    a non-finite stroke) -> velocity estimate -> ``F_d``, ``F_d'``, ``x_L''`` ->
+    switch-on of the adaptation test -> law with the previous ``theta_hat`` ->
+    adaptation with the applied ``u`` (so the output of step k uses the estimate of
+    step k-1).
     """
     if check:
-        why = inputs_finite(x_in, P1_in, P2_in, F_in, ps_in, ov_v, ov_a, ov_fr, overrides, rx, rv, ra, rj)
+        why = inputs_finite(sens, ps_in, ov, overrides, ref)
         if why:
             return why
+    x_in, P1_in, P2_in, F_in = sens
+    ov_v, ov_a, ov_fr = ov
+    rx, rv, ra, rj = ref
     hp = p[P_HYD:P_HYD + 8]
     g = p[P_GAINS:P_GAINS + 9]
     ncfo = p[P_IS_NCFO] != 0.0
@@ -642,6 +691,8 @@ def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx,
         # the acceleration that drives the velocity estimate: NCFS the force balance with
         # the load cells now, NCFO the observer's of the previous step
         vacc[i] = st[S_LAST_RAW, i] if ncfo else clip(raw_acceleration(hp, P1[i], P2[i], F[i]), STATE_CLIP)
+    if ncfo and _all_finite(x_in):         # else the last good pose (only with check off)
+        observer_pose(obs, x)
     ps = min(max(ps_in, 0.0), INPUT_CLIP)
     if not ps > hp[6]:                     # failed supply sensor: the nominal
         ps = hp[5]
@@ -663,7 +714,7 @@ def sliding_mode_step(p, st, theta, obs, X, x_in, P1_in, P2_in, F_in, ps_in, rx,
     acc_blk = st[S_ACC:S_ACC + 2]
     raw = np.empty(6)
     if ncfo:
-        if not observer_from_pressures(obs, hp, X, xd, P1, P2, F, raw):
+        if not observer_from_pressures(obs, hp, obs[O_POSE], xd, P1, P2, F, raw):
             for i in range(6):             # singular Jacobian: keep the last estimate
                 F[i] = st[S_LAST_F, i]
                 raw[i] = acc_blk[0, i]
@@ -761,13 +812,22 @@ def sliding_mode_reset(p, st, theta, x0, v0, has_v0, u_prev, handover):
 
 
 @njit
-def pid_step(p, st, x_in, F_in, rx_in, rv_in, dt, out, saturated):
+def pid_step(p, st, sens, ps, ov, overrides, ref, dt, check, out, saturated):
     """One PID step on ``e = x_Ld - x_L`` (see :mod:`hexapod_control.pid`).
 
-    Fills ``out`` (4, 6) with u (V), ``x_L - x_Ld`` (m), 0 (no s), the load cells (N) and
-    ``saturated`` (bool (6,)); returns True if any leg saturated.  The integrator is
-    advanced after the output.
+    ``sens``, ``ps``, ``ov``, ``overrides``, ``ref`` as in :func:`sliding_mode_step`
+    (the PID uses the strokes, load cells and reference stroke and velocity; ``check``
+    refuses a non-finite value of any of them first, state untouched).  Fills ``out``
+    (4, 6) with u (V), ``x_L - x_Ld`` (m), 0 (no s), the load cells (N) and ``saturated``
+    (bool (6,)); returns ``SATURATED`` if any leg saturated, or ``REJECTED_SENSORS`` /
+    ``REJECTED_REFERENCE`` alone.  The integrator is advanced after the output.
     """
+    if check:
+        why = inputs_finite(sens, ps, ov, overrides, ref)
+        if why:
+            return why
+    x_in, F_in = sens[0], sens[3]
+    rx_in, rv_in = ref[0], ref[1]
     on_meas = p[Q_ON_MEASUREMENT] != 0.0
     umax = p[Q_UMAX]
     x = np.empty(6)
@@ -796,7 +856,7 @@ def pid_step(p, st, x_in, F_in, rx_in, rv_in, dt, out, saturated):
         out[3, i] = clip(F_in[i], INPUT_CLIP)
         saturated[i] = abs(uu) > umax
         any_sat = any_sat or saturated[i]
-    return any_sat
+    return SATURATED if any_sat else 0
 
 
 @njit

@@ -26,22 +26,16 @@ import numpy as np
 from . import _validation as _v
 from . import kernels as _k
 from .estimators import FilteredDerivative
-from .estimators import NO_VALUE
 from .interface import (REFERENCE_REJECTED, SENSORS_REJECTED, ControlOutput, LegReference, LegSensors,
-                        check_time, safe_output)
+                        check_time, kernel_inputs, safe_output)
 from .params import PIDParams
 
 
-def _finite_args(sensors: LegSensors, ref: LegReference) -> tuple:
-    """The arguments of :func:`hexapod_control.kernels.inputs_finite` for a sample."""
-    flags, ov = 0, []
-    for bit, a in ((_k.HAS_VELOCITY, sensors.stroke_velocity_m_s), (_k.HAS_ACCELERATION, sensors.stroke_acceleration_m_s2),
-                   (_k.HAS_FORCE_RATE, sensors.load_force_rate_n_s)):
-        flags |= 0 if a is None else bit
-        ov.append(NO_VALUE if a is None else a)
-    return (sensors.stroke_m, sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n,
-            sensors.supply_pressure_pa, *ov, flags, ref.stroke_m, ref.velocity_m_s, ref.acceleration_m_s2,
-            ref.jerk_m_s3)
+#: ``theta_hat`` and ``theta_at_bound`` of every PID output (read-only, shared).
+_NO_THETA = np.zeros((6, 4))
+_NO_THETA.setflags(write=False)
+_NO_BOUND = np.zeros((6, 4), dtype=bool)
+_NO_BOUND.setflags(write=False)
 
 
 class PIDController:
@@ -112,22 +106,25 @@ class PIDController:
         _k.pid_initialize(self._p, self._state, _v.legs(u_prev), sensors.stroke_m, ref.stroke_m, ref.velocity_m_s)
 
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
-        """One control period; see :class:`~hexapod_control.interface.LegController`."""
+        """One control period; see :class:`~hexapod_control.interface.LegController`.
+
+        The checks of :func:`~hexapod_control.interface.check_inputs` (the arrays' inside
+        the kernel, before anything is updated)."""
         why = check_time(t_s, dt_s)
-        if not why:
-            rejected = _k.inputs_finite(*_finite_args(sensors, ref))
-            why = (SENSORS_REJECTED if rejected == _k.REJECTED_SENSORS
-                   else REFERENCE_REJECTED if rejected else "")
         if why:
             return safe_output(self.mode, why)
-        return self.step_checked(t_s, dt_s, sensors, ref)
+        return self._step(dt_s, sensors, ref, True)
 
     def step_checked(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
+        return self._step(dt_s, sensors, ref, False)
+
+    def _step(self, dt_s, sensors, ref, check):
         out = np.empty((4, 6))
         saturated = np.empty(6, dtype=bool)
-        sat_any = _k.pid_step(self._p, self._state, sensors.stroke_m, sensors.load_force_n, ref.stroke_m,
-                              ref.velocity_m_s, float(dt_s), out, saturated)
-        return ControlOutput.from_kernel(out, np.zeros((6, 4)), saturated, np.zeros((6, 4), bool), False,
-                                         self.mode, "u saturated" if sat_any else "")
+        bits = _k.pid_step(self._p, self._state, *kernel_inputs(sensors, ref), float(dt_s), check, out, saturated)
+        if bits & _k.REJECTED:
+            return safe_output(self.mode, SENSORS_REJECTED if bits & _k.REJECTED_SENSORS else REFERENCE_REJECTED)
+        return ControlOutput.from_kernel(out, _NO_THETA, saturated, _NO_BOUND, False, self.mode,
+                                         "u saturated" if bits & _k.SATURATED else "", owned_theta=False)

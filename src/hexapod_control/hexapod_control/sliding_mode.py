@@ -72,8 +72,9 @@ Implementation: the whole step is one call of
 estimators exist only there); the classes validate at the edge, pack the parameters
 into a float64 vector when they are set, and hold the state in arrays that the kernel
 updates (the estimator objects ``velocity``, ``bias_tracker``, ``acceleration``,
-``force_rate`` are views into that state).  NCFO's forward kinematics runs before the
-kernel, through :meth:`~hexapod_control.force_observer.ForceObserver.pose_from_strokes`.
+``force_rate`` are views into that state).  NCFO's forward kinematics and observer run
+inside that kernel, on the observer's
+:attr:`~hexapod_control.force_observer.ForceObserver.kernel_state`.
 The functions :func:`sliding_mode_law`, :func:`adaptation_regressor`, :func:`project`
 and :func:`adaptation_step` call the same kernels on their own arguments.
 """
@@ -89,7 +90,7 @@ from . import kernels as _k
 from .estimators import NO_VALUE, AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
 from .hydraulics import HydraulicConstants, Regressors
 from .interface import (REFERENCE_REJECTED, SENSORS_REJECTED, ControlOutput, LegReference, LegSensors,
-                        check_time, safe_output)
+                        check_time, kernel_inputs, safe_output)
 from .params import AdaptationParams, EstimatorParams, SlidingModeParams
 
 #: :func:`hexapod_control.kernels.sat` elementwise: ``x`` clipped to ``[-1, 1]`` (31).
@@ -239,8 +240,9 @@ def lyapunov_v1(s, theta_true, theta_hat, params: AdaptationParams) -> float:
     return float(0.5 * np.sum(np.asarray(s, float) ** 2) + 0.5 * np.sum(params.gamma * tt ** 2))
 
 
-_NO_OBSERVER = np.zeros(41)     # NCFS: the observer arguments of the step kernel, unused
-_NO_POSE = np.zeros(6)
+#: NCFS: the observer argument of the step kernel, unused (writable like an observer's,
+#: so that both laws share one compiled specialization).
+_NO_OBSERVER = np.zeros((_k.OBS_ROWS, 6))
 
 
 class _SlidingModeController:
@@ -352,9 +354,9 @@ class _SlidingModeController:
         self._p[_k.P_COMMAND_DELAY] = d
 
     # --- hooks (NCFO) ---------------------------------------------------------
-    def _observer_args(self, sensors: LegSensors):
-        """(observer parameters, pose) for the step kernel."""
-        return _NO_OBSERVER, _NO_POSE
+    def _observer_state(self) -> np.ndarray:
+        """The observer state the step kernel uses (NCFO's observer, else unused)."""
+        return _NO_OBSERVER
 
     def _reset_extra(self, x_L0) -> None:
         pass
@@ -404,37 +406,18 @@ class _SlidingModeController:
         return self._step(t_s, dt_s, sensors, ref, False)
 
     def _step(self, t_s, dt_s, sensors, ref, check):
-        flags = 0
-        v, a, fr = sensors.stroke_velocity_m_s, sensors.stroke_acceleration_m_s2, sensors.load_force_rate_n_s
-        if v is None:
-            v = NO_VALUE
-        else:
-            flags |= _k.HAS_VELOCITY
-        if a is None:
-            a = NO_VALUE
-        else:
-            flags |= _k.HAS_ACCELERATION
-        if fr is None:
-            fr = NO_VALUE
-        else:
-            flags |= _k.HAS_FORCE_RATE
-        obs, X = self._observer_args(sensors)
         out = np.empty((4, 6))
         theta = np.empty((6, 4))
         saturated = np.empty(6, dtype=bool)
         at_bound = np.empty((6, 4), dtype=bool)
-        bits = _k.sliding_mode_step(self._p, self._state, self._theta, obs, X, sensors.stroke_m,
-                                    sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n,
-                                    sensors.supply_pressure_pa, ref.stroke_m, ref.velocity_m_s,
-                                    ref.acceleration_m_s2, ref.jerk_m_s3, float(t_s), float(dt_s), v, a, fr, flags,
-                                    check, out, theta, saturated, at_bound)
-        if bits & _k.REJECTED_SENSORS:
-            return safe_output(self.mode, SENSORS_REJECTED, self._theta)
-        if bits & _k.REJECTED_REFERENCE:
-            return safe_output(self.mode, REFERENCE_REJECTED, self._theta)
-        sat_any = bool(bits & _k.SATURATED)
-        return ControlOutput.from_kernel(out, theta, saturated, at_bound, bool(bits & _k.ACTIVE), self.mode,
-                                         "u saturated" if sat_any else "")
+        sens, ps, ov, flags, rf = kernel_inputs(sensors, ref)
+        bits = _k.sliding_mode_step(self._p, self._state, self._theta, self._observer_state(), sens, ps, ov, flags,
+                                    rf, float(t_s), float(dt_s), check, out, theta, saturated, at_bound)
+        if bits & _k.REJECTED:
+            return safe_output(self.mode, SENSORS_REJECTED if bits & _k.REJECTED_SENSORS else REFERENCE_REJECTED,
+                               self._theta)
+        return ControlOutput.from_kernel(out, theta, saturated, at_bound, bits & _k.ACTIVE != 0, self.mode,
+                                         "u saturated" if bits & _k.SATURATED else "")
 
 
 class NCFSController(_SlidingModeController):
@@ -485,14 +468,8 @@ class NCFOController(_SlidingModeController):
         """The last observed leg force (N), shape (6,) (a copy)."""
         return self._state[_k.S_LAST_F].copy()
 
-    def _observer_args(self, sensors):
-        # FK of the clipped strokes before the kernel (it does not depend on the estimates);
-        # none for a non-finite sample, which the kernel refuses
-        x = sensors.stroke_m
-        if np.isfinite(x).all():
-            return self.observer.kernel_params, self.observer.pose_from_strokes(
-                np.clip(x, -_v.INPUT_CLIP, _v.INPUT_CLIP))
-        return self.observer.kernel_params, self.observer.pose
+    def _observer_state(self) -> np.ndarray:
+        return self.observer.kernel_state
 
     def _reset_extra(self, x_L0) -> None:
         self.observer.reset(x_L0)

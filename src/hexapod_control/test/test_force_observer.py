@@ -85,3 +85,33 @@ def test_ncfo_survives_garbage_strokes():
     for bad in (np.full(6, 1e8), np.full(6, -1e8), x_L):
         out = ctl.step(0.0, 0.002, sensors(bad, 1e6, 0.8e6, 0.0), reference(x_L))
         assert np.all(np.isfinite(out.u)) and np.all(np.abs(out.u) <= 10.0)
+
+
+def test_ncfo_keeps_last_pose_when_forward_kinematics_fails():
+    """FK inside the step kernel: finite strokes beyond the plausible leg range fail (FK_Q_RANGE);
+    the observer keeps the last good pose (fk_ok False), the step still returns a finite
+    bounded u, and the next good sample solves again from that pose."""
+    from hexapod_kinematics import kernels as kk
+
+    X, Xd, Xdd, x_L, qd, qdd, F, _ = _truth(1.3)
+    obs = ForceObserver(GEOM, INERTIA, HC)
+    ctl = NCFOController(SlidingModeParams(), HC, EstimatorParams(), obs)
+    ctl.reset(x_L)
+    good = obs.pose
+    np.testing.assert_allclose(good, X, atol=1e-9)
+    assert obs.fk_ok and obs.fk_status == kk.FK_CONVERGED
+    P2 = np.full(6, 0.8e6)
+    P1 = (HC.piston_mass_kg * qdd + F + HC.rod_area_m2 * P2) / HC.cap_area_m2
+    bad = x_L + 10.0 * GEOM.stroke_m                    # q > q0 + 2 L: outside (q_min, q_max]
+    out = ctl.step(0.0, 0.002, sensors(bad, P1, P2, 0.0, stroke_velocity_m_s=qd), reference(x_L, qd, qdd, 0.0))
+    assert not out.safe_state and not obs.fk_ok and obs.fk_status == kk.FK_Q_RANGE
+    np.testing.assert_array_equal(obs.pose, good)       # the last good pose, used by the observer
+    assert np.all(np.isfinite(out.u)) and np.all(np.abs(out.u) <= 10.0)
+    np.testing.assert_allclose(out.load_force_used_n, F, rtol=1e-6, atol=1e-3)   # observed at that pose
+    ctl.step(0.002, 0.002, sensors(x_L, P1, P2, 0.0, stroke_velocity_m_s=qd), reference(x_L, qd, qdd, 0.0))
+    assert obs.fk_ok
+    np.testing.assert_allclose(obs.pose, X, atol=1e-9)
+    # the public path is the same kernel
+    assert not np.array_equal(obs.pose_from_strokes(bad), bad) and not obs.fk_ok
+    np.testing.assert_allclose(obs.pose_from_strokes(np.full(6, np.nan)), X, atol=1e-9)
+    assert obs.fk_status == kk.FK_Q_NONFINITE
