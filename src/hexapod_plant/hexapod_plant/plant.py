@@ -201,7 +201,7 @@ class HexapodPlant:
 
     def _eval(self, t, y, u):
         """Kernel right-hand side at (t, y) for an applied input u: (dy, L, ext, J, ok)."""
-        y = np.ascontiguousarray(y, dtype=float)
+        y = np.array(y, dtype=float)   # writable C float64: one kernel signature
         dy, L, ext, J = np.empty(y.shape[0]), np.empty(12), np.empty((_k.N_EXT, 6)), np.empty((6, 6))
         ok = _k.rhs(float(t), y, self._valve_input(u), self._geo, self._prm, self._dist, dy, L, ext, J)
         return dy, L, ext, J, ok
@@ -273,7 +273,7 @@ class HexapodPlant:
         ``u_max`` and quantized by the ``dac_bits`` D/A converter (LSB ``2 u_max / 2**dac_bits``);
         ``ValueError`` if not finite."""
         ua = np.empty(6)
-        if not _k.applied_input(np.asarray(u, dtype=float).reshape(6), self._prm, ua):
+        if not _k.applied_input(np.array(u, dtype=float).reshape(6), self._prm, ua):
             raise ValueError("step: u must be finite")
         return ua
 
@@ -282,8 +282,8 @@ class HexapodPlant:
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
         u = np.asarray(u, dtype=float)
-        if u.shape != (6,):
-            u = u.reshape(6)
+        if u.shape != (6,) or not (u.flags.writeable and u.flags.c_contiguous):
+            u = np.array(u).reshape(6)   # one kernel signature: writable C float64
         st = _k.step(self._y, self._mech, u, self._u, self._t, dt_s, self._cached, self._geo, self._prm,
                      self._dist)
         if st == _k.BAD_INPUT:
