@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexapod_control</name>
   <version>0.1.0</version>
-  <description>NCFS, NCFO and PID leg controllers with adaptation (pure numpy), the offline closed-loop simulator and the 500 Hz controller node.</description>
+  <description>NCFS, NCFO and PID leg controllers with adaptation (numba-compiled kernels), the offline closed-loop simulator and the 500 Hz controller node.</description>
   <maintainer email="hexapod@example.com">Hexapod maintainers</maintainer>
   <license>Apache-2.0</license>
 

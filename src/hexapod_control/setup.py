@@ -20,7 +20,7 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='NCFS, NCFO and PID leg controllers with adaptation (pure numpy), the offline closed-loop simulator and the 500 Hz controller node.',
+    description='NCFS, NCFO and PID leg controllers with adaptation (numba-compiled kernels), the offline closed-loop simulator and the 500 Hz controller node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

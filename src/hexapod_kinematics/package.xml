@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexapod_kinematics</name>
   <version>0.1.0</version>
-  <description>Stewart platform kinematics, rigid-body dynamics and reference trajectories (pure numpy), with the trajectory and kinematics nodes.</description>
+  <description>Stewart platform kinematics, rigid-body dynamics and reference trajectories (numba-compiled kernels), with the trajectory and kinematics nodes.</description>
   <maintainer email="hexapod@example.com">Hexapod maintainers</maintainer>
   <license>Apache-2.0</license>
 

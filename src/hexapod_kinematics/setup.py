@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='Stewart platform kinematics, rigid-body dynamics and reference trajectories (pure numpy), with the trajectory and kinematics nodes.',
+    description='Stewart platform kinematics, rigid-body dynamics and reference trajectories (numba-compiled kernels), with the trajectory and kinematics nodes.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexapod_plant</name>
   <version>0.1.0</version>
-  <description>Hydraulic Stewart platform plant: six single-rod cylinders and servo valves coupled to the platform (pure numpy), with the plant node.</description>
+  <description>Hydraulic Stewart platform plant: six single-rod cylinders and servo valves coupled to the platform (numba-compiled kernels), with the plant node.</description>
   <maintainer email="hexapod@example.com">Hexapod maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='Hydraulic Stewart platform plant: six single-rod cylinders and servo valves coupled to the platform (pure numpy), with the plant node.',
+    description='Hydraulic Stewart platform plant: six single-rod cylinders and servo valves coupled to the platform (numba-compiled kernels), with the plant node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
