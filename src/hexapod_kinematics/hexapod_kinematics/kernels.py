@@ -71,19 +71,21 @@ def leg_kinematics(A, B, X, Xd, q, qd, J, qdd_bias):
 
 
 @njit
+def _body_rates(ca, sa, cb, sb, Xd):
+    """Body angular velocity ``w_b = Q_b psi'`` and its derivative at ``psi'' = 0``
+    (rad/s, rad/s^2), from the cosines and sines of psi_x, psi_y and ``X'`` (6,)."""
+    ad, bd, cd = Xd[3], Xd[4], Xd[5]
+    return (ad - sb * cd, ca * bd + sa * cb * cd, -sa * bd + ca * cb * cd, -cb * bd * cd,
+            -sa * ad * bd + (ca * cb * ad - sa * sb * bd) * cd, -ca * ad * bd + (-sa * cb * ad - ca * sb * bd) * cd)
+
+
+@njit
 def _leg_rows(A, B, X, Xd, ca, sa, cb, sb, cc, sc, q, qd, J, qdd_bias):
     """:func:`leg_kinematics` with the pose angles' cosines and sines given."""
     r00, r01, r02 = cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa
     r10, r11, r12 = sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa
     r20, r21, r22 = -sb, cb * sa, cb * ca
-    ad, bd, cd = Xd[3], Xd[4], Xd[5]
-    # body angular velocity w_b = Q_b psi' and its derivative at psi'' = 0
-    wbx = ad - sb * cd
-    wby = ca * bd + sa * cb * cd
-    wbz = -sa * bd + ca * cb * cd
-    wdx = -cb * bd * cd
-    wdy = -sa * ad * bd + (ca * cb * ad - sa * sb * bd) * cd
-    wdz = -ca * ad * bd + (-sa * cb * ad - ca * sb * bd) * cd
+    wbx, wby, wbz, wdx, wdy, wdz = _body_rates(ca, sa, cb, sb, Xd)
     w0 = r00 * wbx + r01 * wby + r02 * wbz
     w1 = r10 * wbx + r11 * wby + r12 * wbz
     w2 = r20 * wbx + r21 * wby + r22 * wbz
@@ -158,13 +160,7 @@ def bias_force(mass_kg, gravity_m_s2, inertia_diag, X, Xd, out):
 def _bias_rows(mass_kg, gravity_m_s2, inertia_diag, ca, sa, cb, sb, Xd, out):
     """:func:`bias_force` with the cosines and sines of psi_x, psi_y given."""
     I1, I2, I3 = inertia_diag[0], inertia_diag[1], inertia_diag[2]
-    ad, bd, cd = Xd[3], Xd[4], Xd[5]
-    wbx = ad - sb * cd
-    wby = ca * bd + sa * cb * cd
-    wbz = -sa * bd + ca * cb * cd
-    wdx = -cb * bd * cd
-    wdy = -sa * ad * bd + (ca * cb * ad - sa * sb * bd) * cd
-    wdz = -ca * ad * bd + (-sa * cb * ad - ca * sb * bd) * cd
+    wbx, wby, wbz, wdx, wdy, wdz = _body_rates(ca, sa, cb, sb, Xd)
     tx = I1 * wdx + (I3 - I2) * wby * wbz
     ty = I2 * wdy + (I1 - I3) * wbz * wbx
     tz = I3 * wdz + (I2 - I1) * wbx * wby
