@@ -96,6 +96,14 @@ def legs(value: Any) -> np.ndarray:
     return a
 
 
+def legs_into(value: Any, buf: np.ndarray, row: int) -> None:
+    """:func:`legs` of ``value`` written into row ``row`` of ``buf`` (n, 6) (one copy)."""
+    a = np.asarray(value, dtype=float).reshape(-1)
+    if a.shape != (6,) and a.shape != (1,):
+        raise ValueError(f"expected 6 per-leg values, got shape {np.shape(value)}")
+    buf[row] = a
+
+
 def bounded(x, lim: float = STATE_CLIP) -> np.ndarray:
     """Replace NaN by 0 and clip to ``[-lim, lim]`` (estimator states stay finite).
 

@@ -26,7 +26,6 @@ import numpy as np
 
 from . import _validation as _v
 from . import kernels as _k
-from .estimators import NO_VALUE
 
 
 def _all_finite(arrays) -> bool:
@@ -35,14 +34,37 @@ def _all_finite(arrays) -> bool:
     return bool(np.isfinite(np.concatenate(arrays)).all())
 
 
-def _arr(obj, name, optional=False):
-    value = getattr(obj, name)
-    if value is None and optional:
-        return
+def _pack(obj, buf, names, optional=()) -> int:
+    """Copy the (6,) fields ``names`` (then the ``optional`` ones given) of ``obj`` into
+    the rows of ``buf`` in that order (absent ones stay 0); returns the bit mask of the
+    optional ones present."""
     try:
-        object.__setattr__(obj, name, _v.legs(value))
+        for row, name in enumerate(names):
+            _v.legs_into(getattr(obj, name), buf, row)
+        present = 0
+        for k, name in enumerate(optional):
+            if getattr(obj, name) is not None:
+                _v.legs_into(getattr(obj, name), buf, len(names) + k)
+                present |= 1 << k
     except ValueError as exc:
         raise ValueError(f"{name}: {exc}") from None
+    return present
+
+
+def _unpack(obj, buf, names, optional=(), present=0) -> None:
+    """Make ``buf`` read-only and the fields ``names`` (``optional``: where present) its rows."""
+    buf.setflags(write=False)
+    object.__setattr__(obj, "_kernel", buf)
+    for row, name in enumerate(names):
+        object.__setattr__(obj, name, buf[row])
+    for k, name in enumerate(optional):
+        if present >> k & 1:
+            object.__setattr__(obj, name, buf[len(names) + k])
+
+
+_SENSOR_ROWS = ("stroke_m", "cap_pressure_pa", "rod_pressure_pa", "load_force_n")
+_OVERRIDE_ROWS = ("stroke_velocity_m_s", "stroke_acceleration_m_s2", "load_force_rate_n_s")
+_REFERENCE_ROWS = ("stroke_m", "velocity_m_s", "acceleration_m_s2", "jerk_m_s3")
 
 
 @dataclass(frozen=True)
@@ -66,7 +88,9 @@ class LegSensors:
     Notes
     -----
     Only shapes are checked here; finiteness is checked by the controllers so that a
-    bad sample produces the safe output instead of an exception.
+    bad sample produces the safe output instead of an exception.  The arrays are
+    read-only rows of one float64 block (layout ``IN_*`` of :mod:`hexapod_control.kernels`,
+    the step kernels' ``sens`` argument), copied from the inputs once here.
     """
 
     stroke_m: np.ndarray
@@ -79,21 +103,20 @@ class LegSensors:
     load_force_rate_n_s: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
-        for name in ("stroke_m", "cap_pressure_pa", "rod_pressure_pa", "load_force_n"):
-            _arr(self, name)
-        for name in ("stroke_velocity_m_s", "stroke_acceleration_m_s2", "load_force_rate_n_s"):
-            _arr(self, name, optional=True)
+        buf = np.zeros((_k.IN_ROWS, 6))
+        present = _pack(self, buf, _SENSOR_ROWS, _OVERRIDE_ROWS)   # bit k: override k given
         try:
-            object.__setattr__(self, "supply_pressure_pa", float(self.supply_pressure_pa))
+            ps = float(self.supply_pressure_pa)
         except (TypeError, ValueError):
             raise ValueError(f"supply_pressure_pa must be a real number, got {self.supply_pressure_pa!r}") from None
+        object.__setattr__(self, "supply_pressure_pa", ps)
+        buf[_k.IN_MISC, 0] = ps
+        buf[_k.IN_MISC, 1] = present      # the kernels' HAS_* bits, in the order of _OVERRIDE_ROWS
+        _unpack(self, buf, _SENSOR_ROWS, _OVERRIDE_ROWS, present)
 
     def is_finite(self) -> bool:
-        """True iff every value present is finite."""
-        arrays = [a for a in (self.stroke_m, self.cap_pressure_pa, self.rod_pressure_pa, self.load_force_n,
-                              self.stroke_velocity_m_s, self.stroke_acceleration_m_s2,
-                              self.load_force_rate_n_s) if a is not None]
-        return math.isfinite(self.supply_pressure_pa) and _all_finite(arrays)
+        """True iff every value present is finite (absent overrides are zeros in the block)."""
+        return bool(np.isfinite(self._kernel).all())
 
 
 @dataclass(frozen=True)
@@ -104,6 +127,9 @@ class LegReference:
     ----------
     stroke_m, velocity_m_s, acceleration_m_s2, jerk_m_s3 : array_like, shape (6,)
         ``x_Ld`` (m), ``x_Ld'`` (m/s), ``x_Ld''`` (m/s^2), ``x_Ld'''`` (m/s^3).
+
+    The arrays are the read-only rows of one (4, 6) float64 block (the step kernels'
+    ``ref`` argument).
     """
 
     stroke_m: np.ndarray
@@ -112,8 +138,9 @@ class LegReference:
     jerk_m_s3: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in ("stroke_m", "velocity_m_s", "acceleration_m_s2", "jerk_m_s3"):
-            _arr(self, name)
+        buf = np.empty((4, 6))
+        _pack(self, buf, _REFERENCE_ROWS)
+        _unpack(self, buf, _REFERENCE_ROWS)
 
     @classmethod
     def hold(cls, x_L) -> "LegReference":
@@ -122,7 +149,7 @@ class LegReference:
         return cls(x_L, z, z, z)
 
     def is_finite(self) -> bool:
-        return _all_finite((self.stroke_m, self.velocity_m_s, self.acceleration_m_s2, self.jerk_m_s3))
+        return bool(np.isfinite(self._kernel).all())
 
     def shifted(self, dt_s: float) -> "LegReference":
         """The reference ``dt_s`` (s) later, by its own derivatives (jerk held):
@@ -143,11 +170,7 @@ class LegReference:
         vs = [v[i] + d * (a[i] + d * j[i] / 2.0) for i in range(6)]
         acs = [a[i] + d * j[i] for i in range(6)]
         out = object.__new__(LegReference)
-        for name, values in (("stroke_m", xs), ("velocity_m_s", vs), ("acceleration_m_s2", acs)):
-            arr = np.array(values)
-            arr.setflags(write=False)
-            object.__setattr__(out, name, arr)
-        object.__setattr__(out, "jerk_m_s3", self.jerk_m_s3)    # read-only already, shared
+        _unpack(out, np.array((xs, vs, acs, j), dtype=float), _REFERENCE_ROWS)
         return out
 
 
@@ -274,27 +297,6 @@ def safe_output(mode: str, message: str, theta_hat=None) -> ControlOutput:
     return ControlOutput(u=z, e=z, s=z, theta_hat=th, load_force_used_n=z,
                          saturated=np.zeros(6, bool), theta_at_bound=np.zeros((6, 4), bool),
                          safe_state=True, input_rejected=True, mode=mode, message=message)
-
-
-#: ``ov`` of :func:`kernel_inputs` without overrides.
-_NO_OVERRIDES = (NO_VALUE, NO_VALUE, NO_VALUE)
-
-
-def kernel_inputs(sensors: LegSensors, ref: LegReference) -> tuple:
-    """A sample as the step kernels take it: ``(sens, ps, ov, overrides, ref)`` (see
-    :func:`hexapod_control.kernels.sliding_mode_step`): tuples of the (6,) arrays, one
-    dispatcher argument each; ``ov`` the ideal overrides (:data:`NO_VALUE` where not
-    given) flagged by the bits ``overrides``."""
-    v, a, fr = sensors.stroke_velocity_m_s, sensors.stroke_acceleration_m_s2, sensors.load_force_rate_n_s
-    if v is None and a is None and fr is None:
-        ov, flags = _NO_OVERRIDES, 0
-    else:
-        flags = ((0 if v is None else _k.HAS_VELOCITY) | (0 if a is None else _k.HAS_ACCELERATION)
-                 | (0 if fr is None else _k.HAS_FORCE_RATE))
-        ov = (NO_VALUE if v is None else v, NO_VALUE if a is None else a, NO_VALUE if fr is None else fr)
-    return ((sensors.stroke_m, sensors.cap_pressure_pa, sensors.rod_pressure_pa, sensors.load_force_n),
-            sensors.supply_pressure_pa, ov, flags,
-            (ref.stroke_m, ref.velocity_m_s, ref.acceleration_m_s2, ref.jerk_m_s3))
 
 
 #: The reasons :func:`check_inputs` gives for non-finite samples.

@@ -90,6 +90,13 @@ REJECTED_SENSORS = 4      # a non-finite sensor value (nothing was updated)
 REJECTED_REFERENCE = 8    # a non-finite reference value (nothing was updated)
 REJECTED = REJECTED_SENSORS | REJECTED_REFERENCE
 
+# --- one sample: the rows of LegSensors' block sens (IN_ROWS, 6) and LegReference's ref (4, 6)
+IN_X, IN_P1, IN_P2, IN_F = range(4)   # stroke (m), cap and rod pressure (Pa), load cell (N)
+IN_V, IN_A, IN_FR = 4, 5, 6           # ideal overrides of x_L', x_L'', F_d' (0 where absent)
+IN_MISC = 7                           # [supply pressure (Pa), HAS_* bits of the overrides given, 0...]
+IN_ROWS = 8
+REF_X, REF_V, REF_A, REF_J = range(4)  # x_Ld (m), x_Ld' (m/s), x_Ld'' (m/s^2), x_Ld''' (m/s^3)
+
 # --- PID -------------------------------------------------------------------------------
 Q_KP, Q_KI, Q_KD, Q_ON_MEASUREMENT, Q_BACK_CALCULATION, Q_KB, Q_UMAX, Q_FF, Q_KV = range(9)
 PID_SIZE = 9
@@ -613,29 +620,24 @@ def _all_finite(a):
 
 
 @njit
-def inputs_finite(sens, ps, ov, overrides, ref):
-    """0 if every sensor value (the overrides flagged in ``overrides`` included) and
-    every reference value is finite, else ``REJECTED_SENSORS`` or (sensors finite)
-    ``REJECTED_REFERENCE``: the order of ``interface.check_inputs``.
-
-    ``sens`` = (x, P1, P2, F), ``ov`` = (x', x'', F') and ``ref`` = (x_d, x_d', x_d'',
-    x_d''') are tuples of (6,) arrays (one dispatcher argument each); ``ps`` float.
-    """
-    ok = (math.isfinite(ps) and _all_finite(sens[0]) and _all_finite(sens[1]) and _all_finite(sens[2])
-          and _all_finite(sens[3])
-          and (not (overrides & HAS_VELOCITY) or _all_finite(ov[0]))
-          and (not (overrides & HAS_ACCELERATION) or _all_finite(ov[1]))
-          and (not (overrides & HAS_FORCE_RATE) or _all_finite(ov[2])))
-    if not ok:
-        return REJECTED_SENSORS
-    if not (_all_finite(ref[0]) and _all_finite(ref[1]) and _all_finite(ref[2]) and _all_finite(ref[3])):
-        return REJECTED_REFERENCE
+def inputs_finite(sens, ref):
+    """0 if every value of the sample block ``sens`` (:data:`IN_ROWS`, 6) (absent
+    overrides are zeros, so the whole block) is finite and every value of ``ref`` (4, 6),
+    else ``REJECTED_SENSORS`` or (sensors finite) ``REJECTED_REFERENCE``: the order of
+    ``interface.check_inputs``."""
+    for r in range(IN_ROWS):
+        for i in range(6):
+            if not math.isfinite(sens[r, i]):
+                return REJECTED_SENSORS
+    for r in range(4):
+        for i in range(6):
+            if not math.isfinite(ref[r, i]):
+                return REJECTED_REFERENCE
     return 0
 
 
 @njit
-def sliding_mode_step(p, st, theta, obs, sens, ps_in, ov, overrides, ref, t, dt, check, out, theta_out, saturated,
-                      at_bound):
+def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out, saturated, at_bound):
     """One step of NCFS (``p[P_IS_NCFO] == 0``) or NCFO.
 
     Parameters
@@ -643,11 +645,11 @@ def sliding_mode_step(p, st, theta, obs, sens, ps_in, ov, overrides, ref, t, dt,
     p : (SM_SIZE,) parameters.  st : (SM_ROWS, 6) state, updated.  theta : (6, 4), updated.
     obs : (OBS_ROWS, 6) observer state (NCFO: its pose and FK workspace updated;
         NCFS: unused).
-    sens : tuple (x, P1, P2, F) of (6,) stroke (m), pressures (Pa), load cells (N).
-    ps_in : float, supply pressure (Pa).
-    ov : tuple (x_L', x_L'', F_d') of (6,) ideal overrides, used where the bits
-        HAS_VELOCITY, HAS_ACCELERATION, HAS_FORCE_RATE of ``overrides`` are set.
-    ref : tuple (x_Ld, x_Ld', x_Ld'', x_Ld''') of (6,) (m, m/s, m/s^2, m/s^3).  t, dt : s.
+    sens : (IN_ROWS, 6) the sample (rows ``IN_*``): stroke (m), pressures (Pa), load
+        cells (N), the ideal overrides of x_L', x_L'', F_d' (used where the bits
+        HAS_VELOCITY, HAS_ACCELERATION, HAS_FORCE_RATE of ``sens[IN_MISC, 1]`` are set)
+        and the supply pressure ``sens[IN_MISC, 0]`` (Pa).
+    ref : (4, 6) x_Ld, x_Ld', x_Ld'', x_Ld''' (m, m/s, m/s^2, m/s^3).  t, dt : s.
     check : bool
         Refuse non-finite inputs first (:func:`inputs_finite`; state untouched).
     out : (4, 6) filled with u (V), e (m), s (m/s^2), F_d used (N).
@@ -669,12 +671,14 @@ def sliding_mode_step(p, st, theta, obs, sens, ps_in, ov, overrides, ref, t, dt,
     step k-1).
     """
     if check:
-        why = inputs_finite(sens, ps_in, ov, overrides, ref)
+        why = inputs_finite(sens, ref)
         if why:
             return why
-    x_in, P1_in, P2_in, F_in = sens
-    ov_v, ov_a, ov_fr = ov
-    rx, rv, ra, rj = ref
+    x_in, P1_in, P2_in, F_in = sens[IN_X], sens[IN_P1], sens[IN_P2], sens[IN_F]
+    ov_v, ov_a, ov_fr = sens[IN_V], sens[IN_A], sens[IN_FR]
+    ps_in = sens[IN_MISC, 0]
+    overrides = int(sens[IN_MISC, 1])
+    rx, rv, ra, rj = ref[REF_X], ref[REF_V], ref[REF_A], ref[REF_J]
     hp = p[P_HYD:P_HYD + 8]
     g = p[P_GAINS:P_GAINS + 9]
     ncfo = p[P_IS_NCFO] != 0.0
@@ -812,10 +816,10 @@ def sliding_mode_reset(p, st, theta, x0, v0, has_v0, u_prev, handover):
 
 
 @njit
-def pid_step(p, st, sens, ps, ov, overrides, ref, dt, check, out, saturated):
+def pid_step(p, st, sens, ref, dt, check, out, saturated):
     """One PID step on ``e = x_Ld - x_L`` (see :mod:`hexapod_control.pid`).
 
-    ``sens``, ``ps``, ``ov``, ``overrides``, ``ref`` as in :func:`sliding_mode_step`
+    ``sens``, ``ref`` as in :func:`sliding_mode_step`
     (the PID uses the strokes, load cells and reference stroke and velocity; ``check``
     refuses a non-finite value of any of them first, state untouched).  Fills ``out``
     (4, 6) with u (V), ``x_L - x_Ld`` (m), 0 (no s), the load cells (N) and ``saturated``
@@ -823,11 +827,11 @@ def pid_step(p, st, sens, ps, ov, overrides, ref, dt, check, out, saturated):
     ``REJECTED_REFERENCE`` alone.  The integrator is advanced after the output.
     """
     if check:
-        why = inputs_finite(sens, ps, ov, overrides, ref)
+        why = inputs_finite(sens, ref)
         if why:
             return why
-    x_in, F_in = sens[0], sens[3]
-    rx_in, rv_in = ref[0], ref[1]
+    x_in, F_in = sens[IN_X], sens[IN_F]
+    rx_in, rv_in = ref[REF_X], ref[REF_V]
     on_meas = p[Q_ON_MEASUREMENT] != 0.0
     umax = p[Q_UMAX]
     x = np.empty(6)

@@ -27,7 +27,7 @@ from . import _validation as _v
 from . import kernels as _k
 from .estimators import FilteredDerivative
 from .interface import (REFERENCE_REJECTED, SENSORS_REJECTED, ControlOutput, LegReference, LegSensors,
-                        check_time, kernel_inputs, safe_output)
+                        check_time, safe_output)
 from .params import PIDParams
 
 
@@ -123,7 +123,7 @@ class PIDController:
     def _step(self, dt_s, sensors, ref, check):
         out = np.empty((4, 6))
         saturated = np.empty(6, dtype=bool)
-        bits = _k.pid_step(self._p, self._state, *kernel_inputs(sensors, ref), float(dt_s), check, out, saturated)
+        bits = _k.pid_step(self._p, self._state, sensors._kernel, ref._kernel, float(dt_s), check, out, saturated)
         if bits & _k.REJECTED:
             return safe_output(self.mode, SENSORS_REJECTED if bits & _k.REJECTED_SENSORS else REFERENCE_REJECTED)
         return ControlOutput.from_kernel(out, _NO_THETA, saturated, _NO_BOUND, False, self.mode,

@@ -90,7 +90,7 @@ from . import kernels as _k
 from .estimators import NO_VALUE, AccelerationEstimator, BiasedAccelerationTracker, FilteredDerivative, VelocityEstimator
 from .hydraulics import HydraulicConstants, Regressors
 from .interface import (REFERENCE_REJECTED, SENSORS_REJECTED, ControlOutput, LegReference, LegSensors,
-                        check_time, kernel_inputs, safe_output)
+                        check_time, safe_output)
 from .params import AdaptationParams, EstimatorParams, SlidingModeParams
 
 #: :func:`hexapod_control.kernels.sat` elementwise: ``x`` clipped to ``[-1, 1]`` (31).
@@ -410,9 +410,8 @@ class _SlidingModeController:
         theta = np.empty((6, 4))
         saturated = np.empty(6, dtype=bool)
         at_bound = np.empty((6, 4), dtype=bool)
-        sens, ps, ov, flags, rf = kernel_inputs(sensors, ref)
-        bits = _k.sliding_mode_step(self._p, self._state, self._theta, self._observer_state(), sens, ps, ov, flags,
-                                    rf, float(t_s), float(dt_s), check, out, theta, saturated, at_bound)
+        bits = _k.sliding_mode_step(self._p, self._state, self._theta, self._observer_state(), sensors._kernel,
+                                    ref._kernel, float(t_s), float(dt_s), check, out, theta, saturated, at_bound)
         if bits & _k.REJECTED:
             return safe_output(self.mode, SENSORS_REJECTED if bits & _k.REJECTED_SENSORS else REFERENCE_REJECTED,
                                self._theta)
