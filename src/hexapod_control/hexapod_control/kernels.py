@@ -72,7 +72,11 @@ S_LAST_U = 17
 S_LAST_F = 18        # NCFO: last observed force (its fallback)
 S_LAST_RAW = 19      # NCFO: last raw observer acceleration (the next velocity estimate's)
 S_MISC = 20          # [adaptation switched on, ...]
-SM_ROWS = 21
+# scratch rows of one step (no allocation per step): the clipped sample, the accelerations,
+# the cancelled velocity, an override, then the law's output rows L_*
+S_T_X, S_T_P1, S_T_P2, S_T_F, S_T_VACC, S_T_RAW, S_T_XDD, S_T_X2C, S_T_OV = range(21, 30)
+S_LAW = 30
+SM_ROWS = S_LAW + 17
 
 # --- law output rows -------------------------------------------------------------------
 (L_U, L_U_UNSAT, L_E, L_ED, L_EDD, L_S, L_U_HAT, L_V, L_F_HAT, L_G_HAT, L_PHI1, L_PHI2, L_PHI4, L_DIR,
@@ -459,7 +463,12 @@ O_X = 8              # scratch: the FK iterate
 O_Q = 9              # scratch: the leg lengths q0 + x_L
 O_FK = 10            # [last FK converged (1/0), its status FK_*, iterations, residual (m), 0, 0]
 O_FKW = 11           # the FK workspace of hexapod_kinematics.kernels.fk_solve (FK_WORK_ROWS rows)
-OBS_ROWS = O_FKW + kk.FK_WORK_ROWS
+# scratch of observer_from_pressures (no allocation per step): J, its LU, M + m J^T J, vectors
+O_J = O_FKW + kk.FK_WORK_ROWS
+O_LU = O_J + 6
+O_H = O_LU + 6
+O_PIV, O_XD, O_JDXD, O_BIAS, O_AP, O_R, O_XDD, O_TQ, O_TMP, O_ZERO = range(O_H + 6, O_H + 16)   # O_ZERO stays 0
+OBS_ROWS = O_ZERO + 1
 
 
 @njit
@@ -503,9 +512,9 @@ def _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
     False if ``J`` is singular."""
     A = obs[O_A:O_A + 3].reshape((6, 3))
     B = obs[O_B:O_B + 3].reshape((6, 3))
-    q = np.empty(6)
-    tmp = np.empty(6)
-    kk.leg_kinematics(A, B, X, np.zeros(6), q, tmp, J, jdxd)
+    q = obs[O_TQ]
+    tmp = obs[O_TMP]
+    kk.leg_kinematics(A, B, X, obs[O_ZERO], q, tmp, J, jdxd)
     if not _lu_of(J, False, LU, piv):
         return False
     kk.lu_solve(LU, piv, qd, Xd)
@@ -569,23 +578,23 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
     ``F = m (a_p - J'X' - J X'')``.  No one-step delay between ``F`` and ``q''``.
     False if ``J`` is singular (``F``, ``acc`` untouched).
     """
-    J = np.empty((6, 6))
-    LU = np.empty((6, 6))
-    piv = np.empty(6)
-    Xd = np.empty(6)
-    jdxd = np.empty(6)
+    J = obs[O_J:O_J + 6]
+    LU = obs[O_LU:O_LU + 6]
+    piv = obs[O_PIV]
+    Xd = obs[O_XD]
+    jdxd = obs[O_JDXD]
     if not _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
         return False
     m = hp[7]
     I = obs[O_PRM, 2:5]
-    H = np.empty((6, 6))
+    H = obs[O_H:O_H + 6]
     kk.mass_matrix(obs[O_PRM, 0], I, X, H)
-    b = np.empty(6)
+    b = obs[O_BIAS]
     kk.bias_force(obs[O_PRM, 0], obs[O_PRM, 1], I, X, Xd, b)
-    ap = np.empty(6)
+    ap = obs[O_AP]
     for i in range(6):
         ap[i] = (hp[0] * P1[i] - hp[1] * P2[i]) / m
-    r = np.empty(6)
+    r = obs[O_R]
     for i in range(6):
         s = 0.0
         for k in range(6):
@@ -596,7 +605,7 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
             for k in range(6):
                 s += J[k, i] * J[k, j]
             H[i, j] += m * s
-    Xdd = np.empty(6)
+    Xdd = obs[O_XDD]
     if not kk.cholesky_solve(H, r, Xdd):
         return False
     for i in range(6):
@@ -682,11 +691,11 @@ def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out
     hp = p[P_HYD:P_HYD + 8]
     g = p[P_GAINS:P_GAINS + 9]
     ncfo = p[P_IS_NCFO] != 0.0
-    x = np.empty(6)
-    P1 = np.empty(6)
-    P2 = np.empty(6)
-    F = np.empty(6)
-    vacc = np.empty(6)
+    x = st[S_T_X]
+    P1 = st[S_T_P1]
+    P2 = st[S_T_P2]
+    F = st[S_T_F]
+    vacc = st[S_T_VACC]
     for i in range(6):
         x[i] = clip(x_in[i], INPUT_CLIP)
         P1[i] = clip(P1_in[i], INPUT_CLIP)
@@ -705,7 +714,7 @@ def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out
     bias_blk = st[S_BIAS:S_BIAS + 6] if separate else vel
     has_bias = separate or vel[4, 1] != 0.0
     if overrides & HAS_VELOCITY:
-        v0 = np.empty(6)
+        v0 = st[S_T_OV]
         for i in range(6):
             v0[i] = clip(ov_v[i], INPUT_CLIP)
         tracker_reset(vel, x, v0, True)
@@ -713,10 +722,10 @@ def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out
         tracker_update(vel, x, dt, vacc, p[P_VEL_USES_ACC] != 0.0)
         if separate:
             tracker_update(bias_blk, x, dt, vacc, True)
-    xd = vel[1].copy()
+    xd = vel[1]                            # not written again in this step
     fr = st[S_FR:S_FR + 3]
     acc_blk = st[S_ACC:S_ACC + 2]
-    raw = np.empty(6)
+    raw = st[S_T_RAW]
     if ncfo:
         if not observer_from_pressures(obs, hp, obs[O_POSE], xd, P1, P2, F, raw):
             for i in range(6):             # singular Jacobian: keep the last estimate
@@ -730,7 +739,7 @@ def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out
         derivative_update(fr, F, dt)
     else:
         if overrides & HAS_FORCE_RATE:
-            d0 = np.empty(6)
+            d0 = st[S_T_OV]
             for i in range(6):
                 d0[i] = clip(ov_fr[i], INPUT_CLIP)
             derivative_reset(fr, F, d0, True)
@@ -741,8 +750,10 @@ def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out
     for i in range(6):
         raw[i] -= bias_blk[2, i] if has_bias else 0.0
     lowpass_update(acc_blk, raw, dt)
-    Fr = fr[1].copy()
-    xdd = acc_blk[0].copy()
+    Fr = fr[1]                             # not written again in this step
+    xdd = st[S_T_XDD]                      # the estimate, or the override (the filter kept)
+    for i in range(6):
+        xdd[i] = acc_blk[0, i]
     if overrides & HAS_ACCELERATION:
         for i in range(6):
             xdd[i] = clip(ov_a[i], INPUT_CLIP)
@@ -758,11 +769,11 @@ def sliding_mode_step(p, st, theta, obs, sens, ref, t, dt, check, out, theta_out
     lead = g[G_LEAD] + p[P_COMMAND_DELAY]
     kappa = g[G_KAPPA]
     lead_measured = g[G_LEAD_MEASURED] != 0.0
-    x2c = np.empty(6)
+    x2c = st[S_T_X2C]
     for i in range(6):
         xv = xd[i] if kappa == 1.0 else kappa * xd[i] + (1.0 - kappa) * rv[i]
         x2c[i] = xv + lead * (xdd[i] if lead_measured else ra[i]) if lead > 0.0 else xv
-    L = np.empty((LAW_ROWS, 6))
+    L = st[S_LAW:S_LAW + LAW_ROWS]
     law_legs(hp, g, theta, x, xd, xdd, P1, P2, Fr, ps, rx, rv, ra, rj, x2c, L)
 
     gain = p[P_RATE_GAIN:P_RATE_GAIN + 4]
