@@ -5,7 +5,8 @@ Prints ONE JSON line: per law (NCFS, NCFO, PID) the median wall time of one cont
 step through the public ``LegController.step`` (input checks, estimators, law,
 adaptation, NCFO's forward kinematics and observer, the ControlOutput) over a closed
 loop of the scenario (:func:`hexapod_control.simulate.run_scenario`), beside, measured
-on the same steps, the bare compiled kernel call inside it and (NCFO) the forward
+over a second run of the same loop (so that its timer is not inside the timed step),
+the bare compiled kernel call inside the step and (NCFO) the forward
 kinematics that kernel runs (:func:`hexapod_control.kernels.observer_pose`, timed from
 Python on the loop's strokes after the run, dispatch included).
 Target: each ``*_step_us`` <= 20.
@@ -47,15 +48,19 @@ def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = No
 
     sc = simulate.load_scenario(scenario)
     _, cfg = sc["_controller_configs"][law]
+    # run 1: the public step alone timed (no timer inside it)
     ctl = simulate.build_controller(law, cfg)          # compiled/loaded (warm-up) here, not in the loop
     steps, kern, strokes = [], [], []
+    ctl.step = _timed(ctl.step, steps)                 # the instance's public step, as run_scenario calls it
+    hook = (lambda k, t, meas, sens, ref, out, plant: strokes.append(sens.stroke_m)) if law == "ncfo" else None
+    rec, wall = simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl, hook=hook)
+    # run 2, the same loop: the bare kernel call inside the step timed
+    ctl = simulate.build_controller(law, cfg)
     name = "pid_step" if law == "pid" else "sliding_mode_step"
     real_kernel = getattr(kernels, name)
-    ctl.step = _timed(ctl.step, steps)                 # the instance's public step, as run_scenario calls it
     setattr(kernels, name, _timed(real_kernel, kern))
-    hook = (lambda k, t, meas, sens, ref, out, plant: strokes.append(sens.stroke_m)) if law == "ncfo" else None
     try:
-        rec, wall = simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl, hook=hook)
+        simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl)
     finally:
         setattr(kernels, name, real_kernel)
     n = len(rec.t_s)
@@ -96,7 +101,7 @@ def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
         "measures": {
             "*_step_us": "median wall time of LegController.step (checks, estimators, law, adaptation, "
                          "NCFO's FK and observer, ControlOutput) over the closed loop",
-            "baseline_kernel_us": "median of the bare compiled step kernel call inside it (same steps)",
+            "baseline_kernel_us": "median of the bare compiled step kernel call inside it (a second run of the same loop)",
             "ncfo_forward_kinematics_us": "median of the compiled forward kinematics NCFO's step kernel "
                                           "runs (kernels.observer_pose on the loop's strokes, called "
                                           "from Python after the run: dispatch included)",

@@ -269,6 +269,43 @@ class _Progress:
         sys.stderr.flush()
 
 
+# Steps whose references and sensor blocks are prepared at once (bounded memory).
+_CHUNK = 2048
+
+
+def _sample_builders():
+    """``(reference(block), sensors(buf, meas, q0))``: the LegReference whose rows are
+    ``block`` (4, 6), and the LegSensors of a plant measurement written into ``buf``
+    (``kernels.IN_ROWS``, 6), the step kernels' ``sens`` layout, zeros outside the rows
+    written here. They build what ``LegReference(*block)`` and ``LegSensors(meas.leg_length_m
+    - q0, meas.cap_pressure_pa, meas.rod_pressure_pa, meas.load_force_n,
+    meas.supply_pressure_pa)`` do (read-only rows of one float64 block), without the
+    constructors' second copy and checks: blocks the loop owns and never writes again."""
+    from .interface import _OVERRIDE_ROWS, _REFERENCE_ROWS, _SENSOR_ROWS, LegReference, LegSensors, _unpack
+    from .kernels import IN_F, IN_MISC, IN_P1, IN_P2, IN_X
+    new = object.__new__
+
+    def reference(block):
+        ref = new(LegReference)
+        _unpack(ref, block, _REFERENCE_ROWS)
+        return ref
+
+    def sensors(buf, meas, q0):
+        np.subtract(meas.leg_length_m, q0, out=buf[IN_X])
+        buf[IN_P1] = meas.cap_pressure_pa
+        buf[IN_P2] = meas.rod_pressure_pa
+        buf[IN_F] = meas.load_force_n
+        ps = float(meas.supply_pressure_pa)
+        buf[IN_MISC, 0] = ps
+        obj = new(LegSensors)
+        obj.__dict__.update(supply_pressure_pa=ps, stroke_velocity_m_s=None, stroke_acceleration_m_s2=None,
+                            load_force_rate_n_s=None)
+        _unpack(obj, buf, _SENSOR_ROWS, _OVERRIDE_ROWS, 0)
+        return obj
+
+    return reference, sensors
+
+
 def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = None, seed: int | None = None,
                  progress: bool = False, *, hook: Callable | None = None, timing: dict | None = None,
                  sensors_fn: Callable | None = None, controller_obj=None, command_delay_s: float = 0.0,
@@ -309,7 +346,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     from hexapod_plant.disturbance import onset_s
     from hexapod_plant.scenario import plant_from_scenario
 
-    from .interface import LegReference, LegSensors
+    from .kernels import IN_F, IN_ROWS, IN_X
     from .results import RunRecord
 
     sc = scenario if "_controller_configs" in scenario else validate_scenario(scenario)
@@ -338,60 +375,76 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         ctl.set_command_delay(delay)
     q0 = geom.q0_m
 
+    _reference, _sensors = _sample_builders()
     meas0 = plant.measure()
     ctl.reset(np.asarray(meas0.leg_length_m) - q0)
 
     rec = {k: np.zeros((n, 6)) for k in ("pose_desired", "pose_true", "stroke_desired_m", "stroke_true_m",
                                           "stroke_measured_m", "valve_input", "sliding_variable",
                                           "load_force_n", "disturbance_n")}
-    t_rec = np.zeros(n)
+    # t_k = k * dt as the lockstep graph's clock computes it (an int times a float)
+    t_rec = np.arange(n, dtype=np.float64) * dt
     th_rec = np.zeros((n, 6, 4))
+    pose_true, stroke_true, dist = rec["pose_true"], rec["stroke_true_m"], rec["disturbance_n"]
+    u_rec, s_rec, xm_rec = rec["valve_input"], rec["sliding_variable"], rec["stroke_measured_m"]
     tp = tc = tk = tr = 0.0
     pc = time.perf_counter
     bar = _Progress(n, f"{sc.get('name', '?')}/{controller}", progress)
     u_prev = np.zeros(6)
     wall0 = pc()
-    for k in range(n):
-        t = k * dt
+    for k0 in range(0, n, _CHUNK):
+        k1 = min(n, k0 + _CHUNK)
         a = pc()
-        meas = plant.measure()                                      # 1. measure
-        b = pc()
-        X, Xd, Xdd, Xddd = traj.evaluate(t)                         # 2. reference k
-        r = refgen.update(X, Xd, Xdd, Xddd)
-        ref = LegReference(r.stroke_m, r.velocity_m_s, r.acceleration_m_s2, r.jerk_m_s3)
-        c = pc()
-        sens = LegSensors(np.asarray(meas.leg_length_m) - q0, meas.cap_pressure_pa, meas.rod_pressure_pa,
-                          meas.load_force_n, meas.supply_pressure_pa)
-        if sensors_fn is not None:
-            sens = sensors_fn(sens, plant)
-        out = ctl.step(t, dt, sens, ref)                            # 3. controller step -> u_k
-        d = pc()
-        if hook is not None:
-            hook(k, t, meas, sens, ref, out, plant)
-        tru = plant.truth()                                         # 4. record row k
-        t_rec[k] = t
-        rec["pose_desired"][k] = X
-        rec["pose_true"][k] = tru.pose
-        rec["stroke_desired_m"][k] = r.stroke_m
-        rec["stroke_true_m"][k] = tru.stroke_m
-        rec["stroke_measured_m"][k] = sens.stroke_m
-        rec["valve_input"][k] = out.u
-        rec["sliding_variable"][k] = out.s
-        rec["load_force_n"][k] = meas.load_force_n
-        rec["disturbance_n"][k] = tru.disturbance_n
-        th_rec[k] = out.theta_hat
-        e = pc()
-        if delay > 0.0:                                             # 5. plant.step(u_k), ZOH
-            plant.step_schedule([(0.0, u_prev), (delay, out.u)], dt)
-            u_prev = out.u
-        else:
-            plant.step(out.u, dt)
-        f = pc()
-        tp += (b - a) + (f - e)
-        tk += c - b
-        tc += d - c
-        tr += e - d
-        bar.update(k)
+        # 2. the chunk's references at once: the kernels evaluate() and update() call per
+        # step, same arithmetic, same values (the lockstep graph computes them per step)
+        X_c = traj.evaluate_many(t_rec[k0:k1])
+        R_c, _ = refgen.update_many(X_c)
+        R_c.setflags(write=False)
+        rec["pose_desired"][k0:k1] = X_c[:, 0]
+        rec["stroke_desired_m"][k0:k1] = R_c[:, 1]
+        # the chunk's sensor blocks (a new array per chunk: a LegSensors is never rewritten)
+        S_c = np.zeros((k1 - k0, IN_ROWS, 6))
+        tk += pc() - a
+        for k in range(k0, k1):
+            t = k * dt
+            a = pc()
+            meas = plant.measure()                                  # 1. measure
+            b = pc()
+            ref = _reference(R_c[k - k0, 1:])                       # 2. reference k
+            c = pc()
+            sens = _sensors(S_c[k - k0], meas, q0)
+            if sensors_fn is not None:
+                sens = sensors_fn(sens, plant)
+                xm_rec[k] = sens.stroke_m
+            out = ctl.step(t, dt, sens, ref)                        # 3. controller step -> u_k
+            d = pc()
+            if hook is not None:
+                hook(k, t, meas, sens, ref, out, plant)
+            tru = plant.truth()                                     # 4. record row k
+            pose_true[k] = tru.pose
+            stroke_true[k] = tru.stroke_m
+            dist[k] = tru.disturbance_n
+            u_rec[k] = out.u
+            s_rec[k] = out.s
+            th_rec[k] = out.theta_hat
+            e = pc()
+            if delay > 0.0:                                         # 5. plant.step(u_k), ZOH
+                plant.step_schedule([(0.0, u_prev), (delay, out.u)], dt)
+                u_prev = out.u
+            else:
+                plant.step(out.u, dt)
+            f = pc()
+            tp += (b - a) + (f - e)
+            tk += c - b
+            tc += d - c
+            tr += e - d
+            if progress:
+                bar.update(k)
+        a = pc()
+        if sensors_fn is None:
+            xm_rec[k0:k1] = S_c[:, IN_X]
+        rec["load_force_n"][k0:k1] = S_c[:, IN_F]    # meas.load_force_n, copied into the block
+        tr += pc() - a
     wall = pc() - wall0
     if timing is not None:
         timing.update(plant_s=tp, controller_s=tc, kinematics_s=tk, record_s=tr, steps=n)
