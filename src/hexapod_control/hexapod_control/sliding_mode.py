@@ -450,8 +450,10 @@ class NCFOController(_SlidingModeController):
     kinematics of the measured legs, estimated leg velocity, pressures; ``tau_r``
     omitted on purpose), its rate a filtered derivative; ``x_L''`` is the observer's
     consistent leg acceleration ``(A1 P1 - A2 P2 - F_d_hat)/m``, low-passed, and the
-    velocity estimate is aided by that acceleration of the previous step.  At a
-    singular Jacobian the last estimate is kept.  The load cells
+    velocity estimate is aided by that acceleration of the previous step.  The forward
+    kinematics runs inside the step kernel; when it fails the last good pose is used
+    (``observer.fk_ok`` False, ``observer.fk_status`` the reason).  At a singular
+    Jacobian the last estimate is kept.  The load cells
     (``sensors.load_force_n``) are ignored, and so is ``sensors.load_force_rate_n_s``.
     """
 

@@ -116,3 +116,44 @@ def test_wrong_shape_refused_at_construction():
 def test_kernel_clips_are_the_validation_clips():
     from hexapod_control import _validation, kernels
     assert (kernels.INPUT_CLIP, kernels.STATE_CLIP) == (_validation.INPUT_CLIP, _validation.STATE_CLIP)
+
+
+def test_sample_block_is_the_fields():
+    """LegSensors/LegReference hand the kernels one read-only block each: the fields are its
+    rows (absent overrides zero and None), the supply pressure and override bits its last row."""
+    from hexapod_control import kernels as K
+    s = sensors(0.25, 1e6, 0.9e6, 2000.0, 1.9e6, stroke_acceleration_m_s2=np.arange(6.0))
+    blk = s._kernel
+    assert blk.shape == (K.IN_ROWS, 6) and blk.dtype == np.float64 and not blk.flags.writeable
+    for row, a in ((K.IN_X, s.stroke_m), (K.IN_P1, s.cap_pressure_pa), (K.IN_P2, s.rod_pressure_pa),
+                   (K.IN_F, s.load_force_n), (K.IN_A, s.stroke_acceleration_m_s2)):
+        assert np.shares_memory(a, blk) and not a.flags.writeable
+        np.testing.assert_array_equal(blk[row], a)
+    assert s.stroke_velocity_m_s is None and s.load_force_rate_n_s is None
+    np.testing.assert_array_equal(blk[[K.IN_V, K.IN_FR]], 0.0)
+    assert blk[K.IN_MISC, 0] == 1.9e6 and int(blk[K.IN_MISC, 1]) == K.HAS_ACCELERATION
+    r = reference(0.25, 0.1, 0.2, 0.3)
+    sh = r.shifted(0.001)
+    for ref in (r, sh):
+        assert ref._kernel.shape == (4, 6) and not ref._kernel.flags.writeable
+        np.testing.assert_array_equal(ref._kernel, [ref.stroke_m, ref.velocity_m_s, ref.acceleration_m_s2,
+                                                    ref.jerk_m_s3])
+    np.testing.assert_allclose(sh.stroke_m, 0.25 + 0.1e-3 + 0.1e-6 + 0.05e-9, rtol=1e-15)
+    assert LegSensors(0.25, 1e6, 0.9e6, 0.0, 2e6).stroke_m.shape == (6,)     # a scalar per field broadcast
+
+
+@pytest.mark.parametrize("where", ["stroke_acceleration_m_s2", "load_force_rate_n_s", "jerk", "acceleration"])
+def test_other_non_finite_fields_refused_state_untouched(where):
+    """The fields the kernels check beside BAD_FIELDS; the whole state (scratch rows included)
+    is left as it was by a refused sample."""
+    for ctl in _controllers():
+        ctl.step(0.0, 0.002, sensors(0.25, 1e6, 0.9e6, 2000.0), reference(0.25))
+        state = ctl._state.copy()
+        bad = np.array([0.0, 0.0, math.nan, 0.0, 0.0, 0.0])
+        kw = {where: bad} if where.endswith(("m_s2", "n_s")) else {}
+        ref = (reference(0.25, 0.0, 0.0, bad) if where == "jerk"
+               else reference(0.25, 0.0, bad) if where == "acceleration" else reference(0.25))
+        s = sensors(0.25, 1e6, 0.9e6, 2000.0, **kw)
+        out = ctl.step(0.002, 0.002, s, ref)
+        assert out.safe_state and out.input_rejected and out.message == check_inputs(0.002, 0.002, s, ref)
+        np.testing.assert_array_equal(ctl._state, state)
