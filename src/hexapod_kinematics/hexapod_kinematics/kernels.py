@@ -715,3 +715,204 @@ def inverse_dynamics(mass_kg, gravity_m_s2, inertia_diag, X, Xd, Xdd, out):
         for j in range(6):
             s += M[i, j] * Xdd[j]
         out[i] += s
+
+
+# ---------------------------------------------------------------- reference trajectories
+# A reference is X(t) = X_n + w(t) D(t) (hexapod_kinematics.trajectories): D a sum of
+# sines given as a table, one row per component, w the septic ramp. Results are (4, 6)
+# blocks, rows X, X', X'', X'''.
+
+#: Columns of a sum-of-sines table row: the axis index (0..5, as a float), omega (rad/s),
+#: then ``gain_k = A omega^k`` (4 columns) and ``shift_k = phase + k pi / 2`` (4 columns),
+#: so that ``D^(k) = sum_j gain_jk sin(omega_j t + shift_jk)``.
+SINE_AXIS = 0
+SINE_OMEGA = 1
+SINE_GAIN = 2
+SINE_SHIFT = 6
+SINE_COLS = 10
+#: Entries of a trajectory's parameter array: the ramp duration (s), then X_n (6,).
+TRAJ_RAMP = 0
+TRAJ_NEUTRAL = 1
+TRAJ_PRM = 7
+
+
+@njit
+def smoothstep7(t, T):
+    """Septic smoothstep ``w = 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7`` of ``s = t / T`` and its
+    first three time derivatives.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    T : float
+        Ramp duration (s); ``T <= 0`` means no ramp (``w = 1``).
+
+    Returns
+    -------
+    (w, w', w'', w''') : tuple of float
+        Dimensionless, 1/s, 1/s^2, 1/s^3; 0 for ``t <= 0``, ``(1, 0, 0, 0)`` for ``t >= T``.
+    """
+    if T <= 0.0 or t >= T:
+        return 1.0, 0.0, 0.0, 0.0
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    s = t / T
+    s2 = s * s
+    s3 = s2 * s
+    w = s2 * s2 * (35.0 - 84.0 * s + 70.0 * s2 - 20.0 * s3)
+    # d/ds: 140 s^3 (1 - s)^3; then the chain rule with ds/dt = 1/T
+    om = 1.0 - s
+    w1 = 140.0 * s3 * om**3
+    w2 = 420.0 * s2 * om**2 * (1.0 - 2.0 * s)
+    w3 = 840.0 * s * om * (1.0 - 5.0 * s + 5.0 * s2)
+    return w, w1 / T, w2 / T**2, w3 / T**3
+
+
+@njit
+def sine_offset(S, t, D):
+    """Sum-of-sines offset and its first three derivatives at ``t``.
+
+    Parameters
+    ----------
+    S : ndarray, shape (m, SINE_COLS)
+        Component table (columns ``SINE_*``); m = 0 gives D = 0.
+    t : float
+        Time (s).
+    D : ndarray, shape (4, 6)
+        Filled with ``D^(k)(t)`` (m or rad per s^k); components on one axis add up.
+    """
+    for k in range(4):
+        for i in range(6):
+            D[k, i] = 0.0
+    for j in range(S.shape[0]):
+        a = int(S[j, SINE_AXIS])
+        wt = S[j, SINE_OMEGA] * t
+        # d^k/dt^k sin(w t + p) = w^k sin(w t + p + k pi/2): one sin per order
+        for k in range(4):
+            D[k, a] += S[j, SINE_GAIN + k] * math.sin(wt + S[j, SINE_SHIFT + k])
+
+
+@njit
+def ramp_offset(prm, t, XD):
+    """``X = X_n + w D`` and its derivatives by the Leibniz rule, in place.
+
+    Parameters
+    ----------
+    prm : ndarray, shape (TRAJ_PRM,)
+        Ramp duration (s) and X_n (m, rad) (entries ``TRAJ_*``).
+    t : float
+        Time (s).
+    XD : ndarray, shape (4, 6)
+        On entry ``D^(k)(t)``; on return ``X^(k)(t)`` (m or rad per s^k).
+    """
+    w0, w1, w2, w3 = smoothstep7(t, prm[TRAJ_RAMP])
+    if w0 == 1.0 and w1 == 0.0:
+        for i in range(6):
+            XD[0, i] += prm[TRAJ_NEUTRAL + i]
+        return
+    for i in range(6):
+        # (w D)^(n) = sum_k C(n, k) w^(n-k) D^(k); row n needs rows <= n, so descend
+        d0, d1, d2, d3 = XD[0, i], XD[1, i], XD[2, i], XD[3, i]
+        XD[3, i] = w3 * d0 + 3.0 * w2 * d1 + 3.0 * w1 * d2 + w0 * d3
+        XD[2, i] = w2 * d0 + 2.0 * w1 * d1 + w0 * d2
+        XD[1, i] = w1 * d0 + w0 * d1
+        XD[0, i] = prm[TRAJ_NEUTRAL + i] + w0 * d0
+
+
+@njit
+def trajectory_point(S, prm, t, X):
+    """A sum-of-sines reference at ``t``: fills ``X`` (4, 6) with ``X^(k)(t)``, k = 0..3
+    (m or rad per s^k); ``S`` (m, SINE_COLS) the components, ``prm`` (TRAJ_PRM,) the
+    ramp and neutral pose."""
+    sine_offset(S, t, X)
+    ramp_offset(prm, t, X)
+
+
+@njit
+def trajectory_points(S, prm, ts, X):
+    """:func:`trajectory_point` at each of ``ts`` (n,) s into ``X`` (n, 4, 6), the same
+    arithmetic as n single calls."""
+    for k in range(ts.shape[0]):
+        trajectory_point(S, prm, ts[k], X[k])
+
+
+# ---------------------------------------------------------------- leg references
+#: Status codes of :func:`leg_reference`.
+REF_OK = 0
+REF_NONFINITE = 1        # a setpoint entry is NaN or inf (nothing computed)
+REF_UNREACHABLE = 2      # some stroke outside [lo, hi] (or not finite)
+#: Entries of :func:`leg_reference`'s limits array: q0 (m), the stroke window (m).
+REF_Q0 = 0
+REF_LO = 1
+REF_HI = 2
+
+
+@njit
+def leg_reference(A, B, lim, X, Xd, Xdd, Xddd, out):
+    """Stroke reference and its derivatives for one setpoint, with its checks.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (6, 3)
+        Base and platform joints (m).
+    lim : ndarray, shape (3,)
+        ``[q0, lo, hi]`` (m): the leg length at zero stroke and the allowed stroke window.
+    X, Xd, Xdd, Xddd : ndarray, shape (6,)
+        Pose setpoint (m, rad) and its derivatives (per s, s^2, s^3).
+    out : ndarray, shape (5, 6)
+        Filled with rows ``q``, ``x = q - q0`` (m), ``x'``, ``x''``, ``x'''`` (m/s^k);
+        untouched when the setpoint is not finite.
+
+    Returns
+    -------
+    int
+        ``REF_OK``, ``REF_NONFINITE`` or ``REF_UNREACHABLE``.
+    """
+    for i in range(6):
+        if not (math.isfinite(X[i]) and math.isfinite(Xd[i]) and math.isfinite(Xdd[i])
+                and math.isfinite(Xddd[i])):
+            return REF_NONFINITE
+    leg_derivatives(A, B, X, Xd, Xdd, Xddd, out[0], out[2], out[3], out[4])
+    q0, lo, hi = lim[REF_Q0], lim[REF_LO], lim[REF_HI]
+    st = REF_OK
+    for i in range(6):
+        x = out[0, i] - q0
+        out[1, i] = x
+        if not (lo <= x <= hi):   # NaN fails too
+            st = REF_UNREACHABLE
+    return st
+
+
+@njit
+def leg_references(A, B, lim, X, held, out, status):
+    """:func:`leg_reference` along a stream of setpoints with hold-last-valid.
+
+    Parameters
+    ----------
+    A, B, lim : as :func:`leg_reference`.
+    X : ndarray, shape (n, 4, 6)
+        Setpoints, rows X, X', X'', X''' per step.
+    held : ndarray, shape (2, 6)
+        ``q`` and ``x`` of the last valid reference (m); updated.
+    out : ndarray, shape (n, 5, 6)
+        Rows as :func:`leg_reference`'s ``out``; a refused step gets the held ``q``,
+        ``x`` and zero derivatives.
+    status : ndarray, shape (n,)
+        Filled with each step's status code (as a float).
+    """
+    for k in range(X.shape[0]):
+        o = out[k]
+        st = leg_reference(A, B, lim, X[k, 0], X[k, 1], X[k, 2], X[k, 3], o)
+        status[k] = st
+        if st == REF_OK:
+            for i in range(6):
+                held[0, i] = o[0, i]
+                held[1, i] = o[1, i]
+        else:
+            for i in range(6):
+                o[0, i] = held[0, i]
+                o[1, i] = held[1, i]
+                o[2, i] = 0.0
+                o[3, i] = 0.0
+                o[4, i] = 0.0

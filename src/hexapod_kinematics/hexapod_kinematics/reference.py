@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels as _k
 from .geometry import Geometry
-from .kinematics import FKResult, ForwardKinematicsSolver
-from .taylor import leg_derivatives
+from .kinematics import FKResult, ForwardKinematicsSolver, _f64
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,10 @@ class LegReferenceResult:
 class LegReferenceGenerator:
     """Exact leg references with a reachability check and hold-last-valid.
 
+    One setpoint is one compiled call (``kernels.leg_reference``: the finiteness check,
+    the Taylor-mode derivatives and the stroke window); the refusal message is built in
+    Python only when a setpoint is refused.
+
     Parameters
     ----------
     geom : Geometry
@@ -57,6 +61,9 @@ class LegReferenceGenerator:
 
     def __init__(self, geom: Geometry, stroke_margin_m: float = 0.01):
         self.geom = geom
+        self._A, self._B = geom._kernel[:2]
+        self._lim = np.empty(3)
+        self._lim[_k.REF_Q0] = geom.q0_m
         self.set_margin(stroke_margin_m)
         q_n = np.full(6, geom.neutral_leg_length_m)
         zero = np.zeros(6)
@@ -69,6 +76,8 @@ class LegReferenceGenerator:
         if not (np.isfinite(m) and 0.0 <= m < 0.5 * self.geom.stroke_m):
             raise ValueError(f'stroke_margin_m must be in [0, {0.5 * self.geom.stroke_m}) m, got {stroke_margin_m!r}')
         self.stroke_margin_m = m
+        self._lim[_k.REF_LO] = m
+        self._lim[_k.REF_HI] = self.geom.stroke_m - m
 
     def check(self, X, Xd, Xdd, Xddd) -> str:
         """Reason the setpoint is unusable, or '' if it is fine."""
@@ -80,24 +89,73 @@ class LegReferenceGenerator:
                 return f'{name} is not finite: {a.tolist()}'
         return ''
 
+    def _unreachable(self, x) -> str:
+        lo, hi = self.stroke_margin_m, self.geom.stroke_m - self.stroke_margin_m
+        bad = np.flatnonzero((x < lo) | (x > hi) | ~np.isfinite(x))
+        return (f'unreachable: leg(s) {bad.tolist()} stroke '
+                f'{np.round(x[bad], 4).tolist()} m outside [{lo:.3f}, {hi:.3f}] m')
+
     def update(self, X, Xd, Xdd, Xddd) -> LegReferenceResult:
         """Reference for one setpoint; refused setpoints return the held reference."""
-        reason = self.check(X, Xd, Xdd, Xddd)
-        if not reason:
-            q, qd, qdd, qddd = leg_derivatives(self.geom, X, Xd, Xdd, Xddd)
-            x = q - self.geom.q0_m
-            lo, hi = self.stroke_margin_m, self.geom.stroke_m - self.stroke_margin_m
-            bad = np.flatnonzero((x < lo) | (x > hi) | ~np.isfinite(x))
-            if bad.size:
-                reason = (f'unreachable: leg(s) {bad.tolist()} stroke '
-                          f'{np.round(x[bad], 4).tolist()} m outside [{lo:.3f}, {hi:.3f}] m')
-            else:
-                self._held = LegReferenceResult(q, x, np.zeros(6), np.zeros(6), np.zeros(6),
-                                                False, '')
-                return LegReferenceResult(q, x, qd, qdd, qddd, True, '')
+        a = (_f64(X), _f64(Xd), _f64(Xdd), _f64(Xddd))
+        if a[0].shape == a[1].shape == a[2].shape == a[3].shape == (6,):
+            out = np.empty((5, 6))
+            st = _k.leg_reference(self._A, self._B, self._lim, a[0], a[1], a[2], a[3], out)
+            if st == _k.REF_OK:
+                self._held = _result(out[0], out[1], _ZERO6, _ZERO6, _ZERO6, False, '')
+                return _result(out[0], out[1], out[2], out[3], out[4], True, '')
+            reason = self.check(X, Xd, Xdd, Xddd) if st == _k.REF_NONFINITE else self._unreachable(out[1])
+        else:
+            reason = self.check(X, Xd, Xdd, Xddd)
         h = self._held
-        return LegReferenceResult(h.length_m, h.stroke_m, h.velocity_m_s,
-                                  h.acceleration_m_s2, h.jerk_m_s3, False, reason)
+        return _result(h.length_m, h.stroke_m, h.velocity_m_s, h.acceleration_m_s2, h.jerk_m_s3, False, reason)
+
+    def update_many(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`update` along a stream of setpoints, bit for bit the same references.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 4, 6)
+            Setpoints, ``X[k]`` rows X, X', X'', X''' (as ``Trajectory.evaluate_many``).
+
+        Returns
+        -------
+        ref : ndarray, shape (n, 5, 6)
+            Rows ``length_m``, ``stroke_m``, ``velocity_m_s``, ``acceleration_m_s2``,
+            ``jerk_m_s3`` of each step's :class:`LegReferenceResult`.
+        accepted : ndarray of bool, shape (n,)
+            Each step's ``accepted`` (the reasons: :meth:`update` on that setpoint).
+
+        The held reference afterwards is the one ``n`` calls of :meth:`update` leave.
+        """
+        Xs = _f64(X)
+        if Xs.ndim != 3 or Xs.shape[1:] != (4, 6):
+            raise ValueError(f'X must have shape (n, 4, 6), got {Xs.shape}')
+        n = Xs.shape[0]
+        out = np.empty((n, 5, 6))
+        status = np.empty(n)
+        h = self._held
+        held = np.vstack([h.length_m, h.stroke_m])
+        _k.leg_references(self._A, self._B, self._lim, Xs, held, out, status)
+        accepted = status == _k.REF_OK
+        if accepted.any():
+            last = out[np.flatnonzero(accepted)[-1]]
+            self._held = _result(last[0].copy(), last[1].copy(), _ZERO6, _ZERO6, _ZERO6, False, '')
+        return out, accepted
+
+
+# The held reference's zero derivatives, shared (read-only: results are never written).
+_ZERO6 = np.zeros(6)
+_ZERO6.setflags(write=False)
+
+
+def _result(q, x, v, a, j, accepted, reason) -> LegReferenceResult:
+    # the frozen dataclass's __init__ sets seven fields one object.__setattr__ at a time
+    obj = object.__new__(LegReferenceResult)
+    object.__setattr__(obj, '__dict__', {'length_m': q, 'stroke_m': x, 'velocity_m_s': v,
+                                         'acceleration_m_s2': a, 'jerk_m_s3': j, 'accepted': accepted,
+                                         'reason': reason})
+    return obj
 
 
 class PoseEstimator:

@@ -45,6 +45,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from . import kernels as _k
+
 __all__ = ["Trajectory", "make_trajectory", "smoothstep7", "AXES", "TRAJECTORY_TYPES"]
 
 AXES = ("x", "y", "z", "psi_x", "psi_y", "psi_z")
@@ -69,20 +71,7 @@ def smoothstep7(t_s: float, ramp_s: float) -> tuple[float, float, float, float]:
     (w, w', w'', w''') : tuple of float
         Dimensionless, 1/s, 1/s^2, 1/s^3. ``w', w'', w'''`` vanish at both ends.
     """
-    if ramp_s <= 0.0 or t_s >= ramp_s:
-        return 1.0, 0.0, 0.0, 0.0
-    if t_s <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    s = t_s / ramp_s
-    s2 = s * s
-    s3 = s2 * s
-    w = s2 * s2 * (35.0 - 84.0 * s + 70.0 * s2 - 20.0 * s3)
-    # d/ds: 140 s^3 (1 - s)^3 ; then chain rule with ds/dt = 1/T.
-    om = 1.0 - s
-    w1 = 140.0 * s3 * om**3
-    w2 = 420.0 * s2 * om**2 * (1.0 - 2.0 * s)
-    w3 = 840.0 * s * om * (1.0 - 5.0 * s + 5.0 * s2)
-    return w, w1 / ramp_s, w2 / ramp_s**2, w3 / ramp_s**3
+    return _k.smoothstep7(float(t_s), float(ramp_s))
 
 
 class Trajectory:
@@ -91,7 +80,10 @@ class Trajectory:
     Parameters
     ----------
     offset : callable
-        ``t -> ndarray (4, 6)``: the offset from neutral and its three derivatives.
+        ``t -> ndarray (4, 6)``: the offset from neutral and its three derivatives. The
+        built-in types' offsets (sums of sines, :func:`make_trajectory`) carry their
+        component table, and :meth:`evaluate` is then one compiled call
+        (``kernels.trajectory_point``).
     neutral_pose : array_like, shape (6,)
         ``X_n`` (m, rad).
     ramp_s : float
@@ -109,6 +101,10 @@ class Trajectory:
         self.ramp_s = float(ramp_s)
         self.name = name
         self.spec = dict(spec or {})
+        self._table = getattr(offset, "table", None)
+        self._prm = np.empty(_k.TRAJ_PRM)
+        self._prm[_k.TRAJ_RAMP] = self.ramp_s
+        self._prm[_k.TRAJ_NEUTRAL:] = self.neutral_pose
 
     def evaluate(self, t_s: float):
         """Pose and derivatives at time ``t_s``.
@@ -121,40 +117,66 @@ class Trajectory:
         Returns
         -------
         X, Xd, Xdd, Xddd : ndarray, shape (6,) each
-            m and rad; per s, s^2, s^3.
+            m and rad; per s, s^2, s^3 (the rows of one new (4, 6) array).
         """
         t = float(t_s)
         if not math.isfinite(t):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
-        D = self._offset(t)
-        w0, w1, w2, w3 = smoothstep7(t, self.ramp_s)
-        if w0 == 1.0 and w1 == 0.0:
-            X = self.neutral_pose + D[0]
-            return X, D[1].copy(), D[2].copy(), D[3].copy()
-        # Leibniz rule (w D)^(n) = sum_k C(n, k) w^(n-k) D^(k) as one 4x4 product.
-        W = np.array(
-            [[w0, 0.0, 0.0, 0.0], [w1, w0, 0.0, 0.0], [w2, 2.0 * w1, w0, 0.0], [w3, 3.0 * w2, 3.0 * w1, w0]]
-        )
-        out = W @ D
-        return self.neutral_pose + out[0], out[1], out[2], out[3]
+        if self._table is not None:
+            out = np.empty((4, 6))
+            _k.trajectory_point(self._table, self._prm, t, out)
+        else:
+            out = np.array(self._offset(t), dtype=np.float64)
+            if out.shape != (4, 6):
+                raise ValueError(f"offset({t}) must have shape (4, 6), got {out.shape}")
+            _k.ramp_offset(self._prm, t, out)
+        return out[0], out[1], out[2], out[3]
+
+    def evaluate_many(self, t_s) -> np.ndarray:
+        """:meth:`evaluate` at many times at once, bit for bit the same values.
+
+        Parameters
+        ----------
+        t_s : array_like, shape (n,)
+            Times (s), finite.
+
+        Returns
+        -------
+        ndarray, shape (n, 4, 6)
+            ``out[k]`` holds the four arrays of ``evaluate(t_s[k])`` as rows (m, rad per s^k).
+        """
+        ts = np.array(t_s, dtype=np.float64).reshape(-1)
+        if not np.isfinite(ts).all():
+            raise ValueError("t_s must be finite")
+        if self._table is None:
+            return np.array([np.stack(self.evaluate(t)) for t in ts.tolist()]).reshape(-1, 4, 6)
+        out = np.empty((ts.shape[0], 4, 6))
+        _k.trajectory_points(self._table, self._prm, ts, out)
+        return out
 
     def __repr__(self) -> str:
         return f"Trajectory({self.name!r}, ramp_s={self.ramp_s})"
 
 
-def _sines(amp: np.ndarray, omega: np.ndarray, phase: np.ndarray, axis_idx: np.ndarray) -> OffsetFn:
-    """Sum of ``amp_j sin(omega_j t + phase_j)`` on axis ``axis_idx_j``."""
-    k = np.arange(4)[:, None]
-    # d^k/dt^k sin(w t + p) = w^k sin(w t + p + k pi/2): one sin call gives all orders.
-    gain = amp[None, :] * omega[None, :] ** k  # (4, m)
-    shift = phase[None, :] + k * (math.pi / 2.0)  # (4, m)
-    select = np.zeros((amp.size, 6))
-    select[np.arange(amp.size), axis_idx] = 1.0  # sums components sharing an axis
+class _Sines:
+    """Sum of ``amp_j sin(omega_j t + phase_j)`` on axis ``axis_idx_j`` (arrays (m,)): the
+    offset callable of every built-in type, with its component table (m, SINE_COLS)
+    (``kernels.SINE_*`` columns) for the compiled path."""
 
-    def offset(t: float) -> np.ndarray:
-        return (gain * np.sin(omega * t + shift)) @ select
+    def __init__(self, amp, omega, phase, axis_idx):
+        amp, omega, phase = (np.asarray(v, dtype=float).reshape(-1) for v in (amp, omega, phase))
+        k = np.arange(4)[None, :]
+        table = np.empty((amp.size, _k.SINE_COLS))
+        table[:, _k.SINE_AXIS] = np.asarray(axis_idx).reshape(-1)
+        table[:, _k.SINE_OMEGA] = omega
+        table[:, _k.SINE_GAIN:_k.SINE_GAIN + 4] = amp[:, None] * omega[:, None] ** k
+        table[:, _k.SINE_SHIFT:_k.SINE_SHIFT + 4] = phase[:, None] + k * (math.pi / 2.0)
+        self.table = table
 
-    return offset
+    def __call__(self, t: float) -> np.ndarray:
+        D = np.empty((4, 6))
+        _k.sine_offset(self.table, float(t), D)
+        return D
 
 
 def _num(spec: Mapping[str, Any], key: str, default=None, *, positive=False, nonneg=False, where="") -> float:
@@ -227,19 +249,19 @@ def make_trajectory(spec: Mapping[str, Any]) -> Trajectory:
         filled.update(amplitude_m=a, amplitude_deg=b, period_s=T)
         w = 2.0 * math.pi / T
         br = math.radians(b)
-        offset = _sines(np.array([a, a, br, br, br]), np.full(5, w), np.zeros(5), np.array([0, 1, 3, 4, 5]))
+        offset = _Sines(np.array([a, a, br, br, br]), np.full(5, w), np.zeros(5), np.array([0, 1, 3, 4, 5]))
     elif kind == "circle":
         r = _num(spec, "radius_m", 0.1, nonneg=True)
         T = _num(spec, "period_s", 16.0, positive=True)
         filled.update(radius_m=r, period_s=T)
         w = 2.0 * math.pi / T
         # cos(wt) = sin(wt + pi/2)
-        offset = _sines(np.array([r, r]), np.array([w, w]), np.array([math.pi / 2.0, 0.0]), np.array([0, 1]))
+        offset = _Sines(np.array([r, r]), np.array([w, w]), np.array([math.pi / 2.0, 0.0]), np.array([0, 1]))
     elif kind == "rot_x":
         a = _num(spec, "amplitude_deg", 2.0)
         f = _num(spec, "frequency_hz", 1.0 / 16.0, positive=True)
         filled.update(amplitude_deg=a, frequency_hz=f)
-        offset = _sines(np.array([math.radians(a)]), np.array([2.0 * math.pi * f]), np.zeros(1), np.array([3]))
+        offset = _Sines(np.array([math.radians(a)]), np.array([2.0 * math.pi * f]), np.zeros(1), np.array([3]))
     elif kind == "sum_of_sines":
         comps = spec.get("components")
         if comps is None:
@@ -273,11 +295,8 @@ def make_trajectory(spec: Mapping[str, Any]) -> Trajectory:
             ax.append(AXES.index(axis))
             filled_c.append({"axis": axis, akey: A, "frequency_hz": f, "phase_rad": p})
         filled["components"] = filled_c
-        offset = _sines(np.array(amp), np.array(om), np.array(ph), np.array(ax))
-    else:  # hold
-        zero = np.zeros((4, 6))
-
-        def offset(t: float) -> np.ndarray:
-            return zero.copy()
+        offset = _Sines(np.array(amp), np.array(om), np.array(ph), np.array(ax))
+    else:  # hold: no components
+        offset = _Sines(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
 
     return Trajectory(offset, neutral, ramp, kind, filled)

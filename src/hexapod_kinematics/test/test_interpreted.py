@@ -12,12 +12,14 @@ import numpy as np
 import hexapod_kinematics as hk
 
 # A short computation through the public API: IK, J, Taylor derivatives, FK (stateless
-# and stateful, cold and warm), M, V X' + G, inverse dynamics. Prints one JSON line.
+# and stateful, cold and warm), M, V X' + G, inverse dynamics, a ramped reference and its
+# leg references (one step and a stream). Prints one JSON line.
 SCRIPT = r"""
 import json, sys
 import numpy as np
 import hexapod_kinematics as hk
 from hexapod_kinematics.jit import JIT_DISABLED
+from hexapod_kinematics.reference import LegReferenceGenerator
 G, P = hk.Geometry(), hk.PlatformInertia()
 X = np.array([0.03, -0.02, 1.63, 0.04, -0.05, 0.06])
 Xd = np.array([0.1, -0.2, 0.05, 0.3, -0.1, 0.2])
@@ -28,6 +30,8 @@ r = hk.forward_kinematics(G, q, G.neutral_pose)
 s = hk.ForwardKinematicsSolver(G)
 r1 = s.solve(q, X + 1e-4)
 r2 = s.solve(hk.inverse_kinematics(G, X + 2e-4), r1.pose)
+traj = hk.make_trajectory({"type": "paper_sim", "ramp_s": 2.0})
+ref = LegReferenceGenerator(G).update(*traj.evaluate(0.7))
 out = {
     "jit_disabled": JIT_DISABLED,
     "q": q.tolist(), "J": hk.leg_jacobian(G, X).tolist(),
@@ -37,6 +41,10 @@ out = {
     "fk_stateful": [r1.pose.tolist(), r2.pose.tolist(), r1.iterations, r2.iterations, s.last_factorizations],
     "M": P.mass_matrix(X).tolist(), "bias": P.bias_force(X, Xd).tolist(),
     "tau": P.inverse_dynamics(X, Xd, Xdd).tolist(),
+    "traj": [a.tolist() for a in traj.evaluate(0.7)],
+    "traj_many": traj.evaluate_many([0.0, 0.7, 2.5]).tolist(),
+    "ref": [getattr(ref, f).tolist() for f in ("length_m", "stroke_m", "velocity_m_s", "jerk_m_s3")],
+    "ref_many": LegReferenceGenerator(G).update_many(traj.evaluate_many([0.0, 0.7, 2.5]))[0].tolist(),
 }
 print(json.dumps(out))
 """

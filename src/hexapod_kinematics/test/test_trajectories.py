@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hexapod_kinematics import Geometry, inverse_kinematics, is_reachable, leg_derivatives
-from hexapod_kinematics.trajectories import TRAJECTORY_TYPES, make_trajectory, smoothstep7
+from hexapod_kinematics.trajectories import TRAJECTORY_TYPES, Trajectory, make_trajectory, smoothstep7
 
 G = Geometry()
 
@@ -205,3 +205,52 @@ def test_spec_defaults_are_recorded():
     tr = make_trajectory({"type": "paper_sim"})
     assert tr.spec == {"type": "paper_sim", "ramp_s": 0.0, "neutral_height_m": 1.6,
                        "amplitude_m": 0.1, "amplitude_deg": 5.0, "period_s": 16.0}
+
+
+@pytest.mark.parametrize("name", sorted(SPECS))
+def test_evaluate_many_is_evaluate_bit_for_bit(name):
+    # The offline simulator evaluates a chunk of steps at once, the lockstep graph one per
+    # step: the two must agree exactly (t_k = k * dt as both compute it).
+    tr = make_trajectory(SPECS[name])
+    ts = np.arange(3000) * 0.002
+    many = tr.evaluate_many(ts)
+    assert many.shape == (3000, 4, 6)
+    for k in list(range(0, 3000, 37)) + [999, 1000, 1001, 1500, 2000, 2999]:
+        np.testing.assert_array_equal(np.stack(tr.evaluate(k * 0.002)), many[k], err_msg=f"step {k}")
+
+
+def test_evaluate_matches_the_closed_form_product_rule():
+    # X''' = w''' D + 3 w'' D' + 3 w' D'' + w D''' on paper_sim's sines, written out here
+    tr = make_trajectory(SPECS["paper_sim_ramped"])
+    om, A, B = 2 * math.pi / 16.0, 0.1, math.radians(5.0)
+    amp = np.array([A, A, 0.0, B, B, B])
+    for t in (0.4, 1.7, 2.95, 5.0):
+        D = [amp * om**k * math.sin(om * t + k * math.pi / 2) for k in range(4)]
+        w = smoothstep7(t, 3.0)
+        ref = [G.neutral_pose + w[0] * D[0], w[1] * D[0] + w[0] * D[1],
+               w[2] * D[0] + 2 * w[1] * D[1] + w[0] * D[2],
+               w[3] * D[0] + 3 * w[2] * D[1] + 3 * w[1] * D[2] + w[0] * D[3]]
+        for a, b in zip(tr.evaluate(t), ref):
+            np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-17)
+
+
+def test_a_custom_offset_callable_is_ramped_the_same_way():
+    builtin = make_trajectory(SPECS["circle_ramped"])
+    custom = Trajectory(builtin._offset.__call__, G.neutral_pose, 4.0, "custom")   # no table: Python offset path
+    assert custom._table is None
+    ts = [0.0, 0.5, 2.0, 3.99, 4.0, 7.5]
+    for t in ts:
+        for a, b in zip(custom.evaluate(t), builtin.evaluate(t)):
+            np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(custom.evaluate_many(ts), builtin.evaluate_many(ts))
+    bad = Trajectory(lambda t: np.zeros((3, 6)), G.neutral_pose)
+    with pytest.raises(ValueError, match="shape"):
+        bad.evaluate(0.0)
+
+
+def test_evaluate_refuses_non_finite_times():
+    tr = make_trajectory(SPECS["paper_sim"])
+    with pytest.raises(ValueError, match="finite"):
+        tr.evaluate(float("nan"))
+    with pytest.raises(ValueError, match="finite"):
+        tr.evaluate_many([0.0, float("inf")])
