@@ -507,18 +507,16 @@ def _lu_of(J, transpose, LU, piv):
 
 
 @njit
-def _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
-    """``J`` at ``X`` and its factorization ``LU``, ``piv``, ``X' = J^-1 q'`` and ``J' X'``;
-    False if ``J`` is singular."""
+def _observer_twist(obs, X, qd, J, LU, piv, Xd):
+    """``J`` at ``X`` and its factorization ``LU``, ``piv``, and ``X' = J^-1 q'``; False if
+    ``J`` is singular."""
     A = obs[O_A:O_A + 3].reshape((6, 3))
     B = obs[O_B:O_B + 3].reshape((6, 3))
-    q = obs[O_TQ]
     tmp = obs[O_TMP]
-    kk.leg_kinematics(A, B, X, obs[O_ZERO], q, tmp, J, jdxd)
+    kk.leg_kinematics(A, B, X, obs[O_ZERO], obs[O_TQ], tmp, J, tmp)
     if not _lu_of(J, False, LU, piv):
         return False
     kk.lu_solve(LU, piv, qd, Xd)
-    kk.leg_kinematics(A, B, X, Xd, q, tmp, J, jdxd)
     return True
 
 
@@ -558,8 +556,10 @@ def observer_from_legs(obs, X, qd, qdd, F):
     piv = np.empty(6)
     Xd = np.empty(6)
     jdxd = np.empty(6)
-    if not _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
+    if not _observer_twist(obs, X, qd, J, LU, piv, Xd):
         return False
+    kk.leg_kinematics(obs[O_A:O_A + 3].reshape((6, 3)), obs[O_B:O_B + 3].reshape((6, 3)), X, Xd, obs[O_TQ],
+                      obs[O_TMP], J, jdxd)
     r = np.empty(6)
     for i in range(6):
         r[i] = qdd[i] - jdxd[i]
@@ -583,14 +583,14 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
     piv = obs[O_PIV]
     Xd = obs[O_XD]
     jdxd = obs[O_JDXD]
-    if not _observer_twist(obs, X, qd, J, LU, piv, Xd, jdxd):
+    if not _observer_twist(obs, X, qd, J, LU, piv, Xd):
         return False
     m = hp[7]
-    I = obs[O_PRM, 2:5]
     H = obs[O_H:O_H + 6]
-    kk.mass_matrix(obs[O_PRM, 0], I, X, H)
     b = obs[O_BIAS]
-    kk.bias_force(obs[O_PRM, 0], obs[O_PRM, 1], I, X, Xd, b)
+    # J' X', M (into H) and V X' + G at (X, X') in one call (the trigonometry shared)
+    kk.platform_terms(obs[O_A:O_A + 3].reshape((6, 3)), obs[O_B:O_B + 3].reshape((6, 3)), obs[O_PRM, 0],
+                      obs[O_PRM, 1], obs[O_PRM, 2:5], X, Xd, obs[O_TQ], obs[O_TMP], J, jdxd, H, b)
     ap = obs[O_AP]
     for i in range(6):
         ap[i] = (hp[0] * P1[i] - hp[1] * P2[i]) / m

@@ -8,7 +8,9 @@ graph executes, so that it can reproduce a run bit for bit:
 
 1. ``meas_k = plant.measure()``  (the DAQ sample at ``t_k``; the controller sees only this)
 2. ``X_k.. = trajectory.evaluate(t_k)``; ``ref_k = LegReferenceGenerator.update(X_k..)``
-   (exact leg derivatives to jerk by ``leg_derivatives``; kinematics_node does the same)
+   (exact leg derivatives to jerk by ``leg_derivatives``; kinematics_node does the same;
+   here computed for a chunk of steps at once by ``evaluate_many``/``update_many``, which
+   give the per-step values bit for bit)
 3. ``out_k = controller.step(t_k, dt, sensors(meas_k), ref_k)``
 4. record row ``k`` (desired/true pose and strokes at ``t_k``, ``u_k``, ``s_k``, ...)
 5. ``plant.step(out_k.u, dt)``  (zero-order hold of ``u_k`` over ``[t_k, t_k + dt)``)

@@ -282,6 +282,7 @@ class _SlidingModeController:
         self.params = params
         ad = params.adaptation
         self._theta[:] = ad.theta_hat0 if ad.theta_before_start is None else ad.theta_before_start
+        self._obs = self._observer_state()
         self._warm_up()
 
     # --- parameters and state ------------------------------------------------
@@ -410,7 +411,7 @@ class _SlidingModeController:
         theta = np.empty((6, 4))
         saturated = np.empty(6, dtype=bool)
         at_bound = np.empty((6, 4), dtype=bool)
-        bits = _k.sliding_mode_step(self._p, self._state, self._theta, self._observer_state(), sensors._kernel,
+        bits = _k.sliding_mode_step(self._p, self._state, self._theta, self._obs, sensors._kernel,
                                     ref._kernel, float(t_s), float(dt_s), check, out, theta, saturated, at_bound)
         if bits & _k.REJECTED:
             return safe_output(self.mode, SENSORS_REJECTED if bits & _k.REJECTED_SENSORS else REFERENCE_REJECTED,

@@ -242,3 +242,76 @@ def test_command_delay_is_validated_and_felt(tmp_path, capsys):
             err[law, d] = _leg_err(rec)
     assert err["ncfs", 1e-3] > 2.0 * err["ncfs", 0.0], err
     assert err["pid", 1e-3] < 1.5 * err["pid", 0.0], err
+
+
+def test_sample_builders_build_what_the_constructors_build():
+    # the loop's LegSensors/LegReference skip the constructors' copies: same fields, same
+    # read-only float64 blocks (so the step kernels see one array type), same values
+    import hexapod_kinematics as hk
+    import numba
+    from hexapod_control import kernels
+    from hexapod_control.interface import LegReference, LegSensors
+    from hexapod_control.simulate import _sample_builders
+    from hexapod_plant.scenario import plant_from_scenario
+    reference, sensors = _sample_builders()
+    g = hk.Geometry()
+    for profile in ("paper_sim", "paper_circle"):      # ideal and realistic sensors
+        plant = plant_from_scenario(load_scenario(profile), geometry=g, inertia=hk.PlatformInertia())
+        plant.step(np.full(6, 0.3), 0.002)
+        meas = plant.measure()
+        want = LegSensors(np.asarray(meas.leg_length_m) - g.q0_m, meas.cap_pressure_pa, meas.rod_pressure_pa,
+                          meas.load_force_n, meas.supply_pressure_pa)
+        got = sensors(np.zeros((kernels.IN_ROWS, 6)), meas, g.q0_m)
+        assert sorted(vars(got)) == sorted(vars(want))
+        for name, v in vars(want).items():
+            w = getattr(got, name)
+            if isinstance(v, np.ndarray):
+                np.testing.assert_array_equal(w, v, err_msg=name)
+                assert numba.typeof(w) == numba.typeof(v), name
+            else:
+                assert w == v, name
+    block = np.random.default_rng(1).standard_normal((3, 5, 6))
+    block.setflags(write=False)
+    want, got = LegReference(*block[1, 1:]), reference(block[1, 1:])
+    assert sorted(vars(got)) == sorted(vars(want))
+    for name, v in vars(want).items():
+        np.testing.assert_array_equal(getattr(got, name), v, err_msg=name)
+        assert numba.typeof(getattr(got, name)) == numba.typeof(v), name
+
+
+def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
+    # references computed a chunk at a time equal LegReferenceGenerator.update per step
+    # (what the lockstep graph's kinematics node does); any chunk length gives one record
+    import hexapod_kinematics as hk
+    import hexapod_control.simulate as sim
+    from hexapod_kinematics.reference import LegReferenceGenerator
+    sc = load_scenario("paper_circle")
+    traj = hk.make_trajectory(dict(sc["trajectory"]))
+    gen = LegReferenceGenerator(sim._geometry(), stroke_margin_m=0.0)
+    seen = []
+
+    def hook(k, t, meas, sens, ref, out, plant):
+        assert t == k * 0.002
+        r = gen.update(*traj.evaluate(t))
+        for a, b in ((ref.stroke_m, r.stroke_m), (ref.velocity_m_s, r.velocity_m_s),
+                     (ref.acceleration_m_s2, r.acceleration_m_s2), (ref.jerk_m_s3, r.jerk_m_s3)):
+            np.testing.assert_array_equal(a, b)
+        seen.append(sens.stroke_m.copy())
+
+    def ideal_velocity(sens, plant):
+        from hexapod_control.interface import LegSensors
+        return LegSensors(sens.stroke_m + 1e-6, sens.cap_pressure_pa, sens.rod_pressure_pa, sens.load_force_n,
+                          sens.supply_pressure_pa, stroke_velocity_m_s=plant.truth().stroke_velocity_m_s)
+
+    whole, _ = run_scenario(sc, "ncfs", duration_s=0.1, hook=hook, sensors_fn=ideal_velocity)
+    np.testing.assert_array_equal(whole.stroke_measured_m, np.array(seen))     # what sensors_fn returned
+    plain, _ = run_scenario(sc, "ncfs", duration_s=0.1)
+    monkeypatch.setattr(sim, "_CHUNK", 7)
+    chunked, _ = run_scenario(sc, "ncfs", duration_s=0.1)
+    seen.clear()
+    chunked_fn, _ = run_scenario(sc, "ncfs", duration_s=0.1, hook=hook, sensors_fn=ideal_velocity)
+    for name in ("t_s", "pose_desired", "pose_true", "stroke_desired_m", "stroke_true_m", "stroke_measured_m",
+                 "valve_input", "sliding_variable", "theta_hat", "load_force_n", "disturbance_n"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(plain, name), err_msg=name)
+        np.testing.assert_array_equal(getattr(chunked_fn, name), getattr(whole, name), err_msg=name)
+    assert not np.array_equal(whole.valve_input, plain.valve_input)
