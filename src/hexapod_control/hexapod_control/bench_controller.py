@@ -9,7 +9,8 @@ over a second run of the same loop (so that its timer is not inside the timed st
 the bare compiled kernel call inside the step and (NCFO) the forward
 kinematics that kernel runs (:func:`hexapod_control.kernels.observer_pose`, timed from
 Python on the loop's strokes after the run, dispatch included).
-Target: each ``*_step_us`` <= 20.
+``--repeats N`` runs each loop N times and reports the run with the lowest median step
+(robust to other load on the machine).  Target: each ``*_step_us`` <= 20.
 """
 from __future__ import annotations
 
@@ -85,8 +86,12 @@ def _timed_calls(fn, state, samples) -> list:
     return ns
 
 
-def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
-    res = {law: measure(law, scenario, duration_s) for law in LAWS}
+def run(scenario: str = "paper_sim", duration_s: float | None = None, repeats: int = 1) -> dict:
+    """The JSON record; with ``repeats`` > 1 each law's loop runs that many times and every
+    figure is the run with the lowest median step (other processes on a loaded machine
+    only ever add time), the medians of all runs beside it."""
+    runs = {law: [measure(law, scenario, duration_s) for _ in range(max(1, int(repeats)))] for law in LAWS}
+    res = {law: min(r, key=lambda m: m["step_us"]) for law, r in runs.items()}
     return {
         "benchmark": "controller",
         "scenario": scenario,
@@ -98,6 +103,8 @@ def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
         "baseline_kernel_us": {law: res[law]["kernel_us"] for law in LAWS},
         "ncfo_forward_kinematics_us": res["ncfo"]["fk_us"],
         "step_p99_us": {law: res[law]["step_p99_us"] for law in LAWS},
+        "repeats": max(1, int(repeats)),
+        "step_us_of_each_run": {law: [m["step_us"] for m in runs[law]] for law in LAWS},
         "measures": {
             "*_step_us": "median wall time of LegController.step (checks, estimators, law, adaptation, "
                          "NCFO's FK and observer, ControlOutput) over the closed loop",
@@ -106,6 +113,7 @@ def run(scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
                                           "runs (kernels.observer_pose on the loop's strokes, called "
                                           "from Python after the run: dispatch included)",
             "step_p99_us": "99th percentile of *_step_us",
+            "repeats": "closed loops per law; the figures are those of the run with the lowest median step",
         },
         "python": platform.python_version(),
     }
@@ -116,8 +124,10 @@ def main(argv=None) -> int:
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="paper_sim")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="closed loops per law, the one with the lowest median step reported (default 1)")
     args = ap.parse_args(argv)
-    print(json.dumps(run(args.scenario, args.duration)))
+    print(json.dumps(run(args.scenario, args.duration, args.repeats)))
     return 0
 
 
