@@ -308,34 +308,23 @@ def period(y, mech, uin, t, h, n, te, cached, geo, prm, dist):
                 Lz[m] = L[m] * z
             else:
                 s[j] = y[j] + h2 * dy[j]
-        # stage 2
-        ok &= _mechanics(ti + h2, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
-        _hydraulics(s, uin, prm, mech, dy, L, False, noext)
-        for j in range(N):
-            if 12 <= j < 24:
-                m = j - 12
-                nv = dy[j] - Lz[m]
-                k2[j] = nv
-                z = h2 * nv
-                s[j] = y[j] + z
-                Lz[m] = L[m] * z
-            else:
-                k2[j] = dy[j]
-                s[j] = y[j] + h2 * dy[j]
-        # stage 3
-        ok &= _mechanics(ti + h2, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
-        _hydraulics(s, uin, prm, mech, dy, L, False, noext)
-        for j in range(N):
-            if 12 <= j < 24:
-                m = j - 12
-                nv = dy[j] - Lz[m]
-                k3[j] = nv
-                z = h * nv * E[m]
-                s[j] = y[j] + z
-                Lz[m] = L[m] * z
-            else:
-                k3[j] = dy[j]
-                s[j] = y[j] + h * dy[j]
+        # stages 2 and 3 (both at the mid-point; stage 3 leads to the end, hence exp(L h/2) there)
+        for st in range(2):
+            ok &= _mechanics(ti + h2, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
+            _hydraulics(s, uin, prm, mech, dy, L, False, noext)
+            kst = k2 if st == 0 else k3
+            c = h2 if st == 0 else h
+            for j in range(N):
+                if 12 <= j < 24:
+                    m = j - 12
+                    nv = dy[j] - Lz[m]
+                    kst[j] = nv
+                    z = c * nv * (1.0 if st == 0 else E[m])
+                    s[j] = y[j] + z
+                    Lz[m] = L[m] * z
+                else:
+                    kst[j] = dy[j]
+                    s[j] = y[j] + c * dy[j]
         # stage 4 and update
         ok &= _mechanics(ti + h, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb)
         _hydraulics(s, uin, prm, mech, dy, L, False, noext)
