@@ -340,8 +340,10 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         ``hook(k, t_k, meas, sensors, ref, out, plant)`` after the controller step
         (before ``plant.step``); for diagnostics and tests.
     timing : dict, optional
-        Filled with cumulative wall times ``plant_s``, ``controller_s``,
-        ``kinematics_s``, ``record_s`` and ``steps``.
+        Filled with cumulative wall times (s) and ``steps``: ``plant_s`` (measure and
+        step), ``controller_s`` (the sensor sample and ``LegController.step``),
+        ``kinematics_s`` (each chunk's references and each step's LegReference),
+        ``record_s`` (truth, the rows, and each chunk's copies from its blocks).
     """
     import hexapod_kinematics as hk
     from hexapod_kinematics.reference import LegReferenceGenerator
