@@ -114,6 +114,19 @@ class LegSensors:
         buf[_k.IN_MISC, 1] = present      # the kernels' HAS_* bits, in the order of _OVERRIDE_ROWS
         _unpack(self, buf, _SENSOR_ROWS, _OVERRIDE_ROWS, present)
 
+    @classmethod
+    def from_block(cls, block: np.ndarray) -> "LegSensors":
+        """The sample whose fields are the rows of ``block`` ((IN_ROWS, 6) float64 in the step
+        kernels' layout: strokes, cap and rod pressures, load forces, the supply pressure at
+        ``[IN_MISC, 0]``, no overrides), without a copy: for a loop that fills one block per
+        sample; the block becomes read-only."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(supply_pressure_pa=float(block[_k.IN_MISC, 0]), stroke_velocity_m_s=None,
+                            stroke_acceleration_m_s2=None, load_force_rate_n_s=None)
+        block[_k.IN_MISC, 1] = 0.0
+        _unpack(obj, block, _SENSOR_ROWS, _OVERRIDE_ROWS, 0)
+        return obj
+
     def is_finite(self) -> bool:
         """True iff every value present is finite (absent overrides are zeros in the block)."""
         return bool(np.isfinite(self._kernel).all())
@@ -141,6 +154,14 @@ class LegReference:
         buf = np.empty((4, 6))
         _pack(self, buf, _REFERENCE_ROWS)
         _unpack(self, buf, _REFERENCE_ROWS)
+
+    @classmethod
+    def from_block(cls, block: np.ndarray) -> "LegReference":
+        """The reference whose fields are the rows of ``block`` ((4, 6) float64: stroke,
+        velocity, acceleration, jerk), without a copy; the block becomes read-only."""
+        ref = object.__new__(cls)
+        _unpack(ref, block, _REFERENCE_ROWS)
+        return ref
 
     @classmethod
     def hold(cls, x_L) -> "LegReference":

@@ -278,34 +278,22 @@ _CHUNK = 2048
 def _sample_builders():
     """``(reference(block), sensors(buf, meas, q0))``: the LegReference whose rows are
     ``block`` (4, 6), and the LegSensors of a plant measurement written into ``buf``
-    (``kernels.IN_ROWS``, 6), the step kernels' ``sens`` layout, zeros outside the rows
-    written here. They build what ``LegReference(*block)`` and ``LegSensors(meas.leg_length_m
-    - q0, meas.cap_pressure_pa, meas.rod_pressure_pa, meas.load_force_n,
-    meas.supply_pressure_pa)`` do (read-only rows of one float64 block), without the
-    constructors' second copy and checks: blocks the loop owns and never writes again."""
-    from .interface import _OVERRIDE_ROWS, _REFERENCE_ROWS, _SENSOR_ROWS, LegReference, LegSensors, _unpack
+    (``kernels.IN_ROWS``, 6), the step kernels' layout: what ``LegReference(*block)`` and
+    ``LegSensors(meas.leg_length_m - q0, meas.cap_pressure_pa, meas.rod_pressure_pa,
+    meas.load_force_n, meas.supply_pressure_pa)`` build, without their second copy, on
+    blocks the loop owns and never writes again."""
+    from .interface import LegReference, LegSensors
     from .kernels import IN_F, IN_MISC, IN_P1, IN_P2, IN_X
-    new = object.__new__
-
-    def reference(block):
-        ref = new(LegReference)
-        _unpack(ref, block, _REFERENCE_ROWS)
-        return ref
 
     def sensors(buf, meas, q0):
         np.subtract(meas.leg_length_m, q0, out=buf[IN_X])
         buf[IN_P1] = meas.cap_pressure_pa
         buf[IN_P2] = meas.rod_pressure_pa
         buf[IN_F] = meas.load_force_n
-        ps = float(meas.supply_pressure_pa)
-        buf[IN_MISC, 0] = ps
-        obj = new(LegSensors)
-        obj.__dict__.update(supply_pressure_pa=ps, stroke_velocity_m_s=None, stroke_acceleration_m_s2=None,
-                            load_force_rate_n_s=None)
-        _unpack(obj, buf, _SENSOR_ROWS, _OVERRIDE_ROWS, 0)
-        return obj
+        buf[IN_MISC, 0] = meas.supply_pressure_pa
+        return LegSensors.from_block(buf)
 
-    return reference, sensors
+    return LegReference.from_block, sensors
 
 
 def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = None, seed: int | None = None,

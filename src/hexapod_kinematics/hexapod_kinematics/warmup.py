@@ -43,6 +43,8 @@ def warm_up() -> float:
     inertia.inverse_dynamics(X, Xd, zero)
     inertia.kinetic_energy(X, Xd)
     traj = make_trajectory({"type": "paper_sim"})
-    LegReferenceGenerator(g).update(*traj.evaluate(0.0))
+    gen = LegReferenceGenerator(g)
+    gen.update(*traj.evaluate(0.0))
+    gen.update_many(traj.evaluate_many([0.0, 0.002]))   # the offline simulator's stream form
     PoseEstimator(g).update(q - g.q0_m)
     return time.perf_counter() - t0
