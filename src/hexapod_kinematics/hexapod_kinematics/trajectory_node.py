@@ -46,6 +46,7 @@ from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
 from .trajectories import make_trajectory
+from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
 
@@ -164,7 +165,7 @@ class TrajectoryNode(Node):
 
 
 def main(args=None):
-    return run(TrajectoryNode, args)
+    return run(TrajectoryNode, args, warm_up=warm_up)
 
 
 if __name__ == '__main__':

@@ -84,6 +84,13 @@ def process_age_s() -> float:
         return float('nan')
 
 
+def _compiled_kernels():
+    """Compiled signatures per kernel (``hexapod_kinematics.jit.compiled_signatures``) if this
+    process uses the compiled kernels, else None; read without importing them."""
+    jit = sys.modules.get('hexapod_kinematics.jit')
+    return None if jit is None else jit.compiled_signatures()
+
+
 def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
     """Init rclpy, run ``warm_up()``, build the node with ``node_factory()``, spin until shut down.
 
@@ -100,6 +107,7 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
               'check the --ros-args part of the command line', file=sys.stderr)
         return 1
     node = None
+    kernels_at_start = None
     code = 0
     try:
         t0 = time.perf_counter()
@@ -114,12 +122,17 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
         ex = make_executor(executor)
         ex.add_node(node)
         freeze_startup_objects()
+        kernels_at_start = _compiled_kernels()
         node.get_logger().info(f'ready: {process_age_s():.2f} s after process start '
                                f'(compiled kernels {kernels_s:.2f} s)')
         spin_until_shutdown(ex)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if node is not None and kernels_at_start is not None:
+            late = {k: n for k, n in _compiled_kernels().items() if n != kernels_at_start.get(k, 0)}
+            if late:   # a kernel compiled or loaded inside the loop: a gap in it
+                node.get_logger().warning(f'kernels compiled after start-up (missing from warm_up): {late}')
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:
