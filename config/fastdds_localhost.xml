@@ -17,7 +17,10 @@
   by unicast to the initial peer 127.0.0.1 (the participant ports of the first 32
   participants of the domain on this host: maxInitialPeersRange, default 4, would leave
   participants 5 and later unable to find each other), which keeps the graph on this
-  machine as LOCALHOST did. Two machines (graph.sh role target and host): set
+  machine as LOCALHOST did. Socket buffers of 4 MiB (the kernel caps them at
+  net.core.rmem_max / wmem_max): the OS default of 208 KiB let a busy reader's socket
+  overflow (the kernel's UDP RcvbufErrors counter rising by thousands per run and a bag
+  missing LegStates). Two machines (graph.sh role target and host): set
   ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET yourself; then this file is not applied.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -27,6 +30,8 @@
         <transport_id>hexapod_udpv4_loopback</transport_id>
         <type>UDPv4</type>
         <maxInitialPeersRange>32</maxInitialPeersRange>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
         <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       </transport_descriptor>
     </transport_descriptors>
