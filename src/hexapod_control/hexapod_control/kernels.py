@@ -467,7 +467,7 @@ O_FKW = 11           # the FK workspace of hexapod_kinematics.kernels.fk_solve (
 O_J = O_FKW + kk.FK_WORK_ROWS
 O_LU = O_J + 6
 O_H = O_LU + 6
-O_PIV, O_XD, O_JDXD, O_BIAS, O_AP, O_R, O_XDD, O_TQ, O_TMP, O_ZERO = range(O_H + 6, O_H + 16)   # O_ZERO stays 0
+O_PIV, O_XD, O_JDXD, O_BIAS, O_R, O_XDD, O_TQ, O_TMP, O_ZERO = range(O_H + 6, O_H + 15)   # O_ZERO stays 0
 OBS_ROWS = O_ZERO + 1
 
 
@@ -574,7 +574,8 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
 
     With ``q'' = a_p - F/m`` (2), ``a_p = (A1 P1 - A2 P2)/m``, and ``q'' = J X'' + J'X'``,
     eq. (3) ``J^T F = M X'' + V X' + G`` becomes the symmetric positive definite system
-    ``(M + m J^T J) X'' = m J^T (a_p - J'X') - (V X' + G)``; then
+    ``(M + m J^T J) X'' = m J^T (a_p - J'X') - (V X' + G)``
+    (:func:`hexapod_kinematics.kernels.piston_coupled_acceleration`, the plant's own); then
     ``F = m (a_p - J'X' - J X'')``.  No one-step delay between ``F`` and ``q''``.
     False if ``J`` is singular (``F``, ``acc`` untouched).
     """
@@ -591,29 +592,14 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
     # J' X', M (into H) and V X' + G at (X, X') in one call (the trigonometry shared)
     kk.platform_terms(obs[O_A:O_A + 3].reshape((6, 3)), obs[O_B:O_B + 3].reshape((6, 3)), obs[O_PRM, 0],
                       obs[O_PRM, 1], obs[O_PRM, 2:5], X, Xd, obs[O_TQ], obs[O_TMP], J, jdxd, H, b)
-    ap = obs[O_AP]
+    f = obs[O_R]
     for i in range(6):
-        ap[i] = (hp[0] * P1[i] - hp[1] * P2[i]) / m
-    r = obs[O_R]
-    for i in range(6):
-        s = 0.0
-        for k in range(6):
-            s += J[k, i] * (ap[k] - jdxd[k])
-        r[i] = m * s - b[i]
-        for j in range(6):
-            s = 0.0
-            for k in range(6):
-                s += J[k, i] * J[k, j]
-            H[i, j] += m * s
+        f[i] = hp[0] * P1[i] - hp[1] * P2[i]     # m a_p: the hydraulic force on the piston
     Xdd = obs[O_XDD]
-    if not kk.cholesky_solve(H, r, Xdd):
+    if not kk.piston_coupled_acceleration(J, jdxd, f, m, H, b, Xdd, acc):
         return False
     for i in range(6):
-        s = 0.0
-        for j in range(6):
-            s += J[i, j] * Xdd[j]
-        F[i] = m * (ap[i] - jdxd[i] - s)
-        acc[i] = ap[i] - F[i] / m
+        F[i] = f[i] - m * acc[i]
     return True
 
 

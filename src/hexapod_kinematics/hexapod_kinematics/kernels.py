@@ -184,6 +184,46 @@ def platform_terms(A, B, mass_kg, gravity_m_s2, inertia_diag, X, Xd, q, qd, J, q
 
 
 @njit
+def piston_coupled_acceleration(J, qdd_bias, f, mass_kg, M, bias, Xdd, qdd):
+    """The platform's ``X''`` with a piston of mass ``m`` moving with each leg.
+
+    Solves ``(M + m J^T J) X'' = J^T (f - m J'X') - (V X' + G)`` (Cholesky) and fills
+    ``qdd`` (6,) m/s^2 with ``q'' = J X'' + J'X'``; the force the rods pass to the platform
+    is then ``F - m q''`` for a leg force ``F``.
+
+    Parameters
+    ----------
+    J : (6, 6) leg Jacobian; qdd_bias : (6,) ``J'X'`` (m/s^2).
+    f : (6,) N, the axial force on each piston besides its inertia (push positive); it
+        may be the same array as ``qdd`` (read before ``qdd`` is written).
+    mass_kg : piston mass ``m``.
+    M : (6, 6) the platform's mass matrix, bias : (6,) its ``V X' + G`` (both overwritten).
+    Xdd : (6,) filled with ``X''``.
+
+    Returns False (``Xdd``, ``qdd`` untouched) if the system is not positive definite.
+    """
+    for k in range(6):
+        bias[k] = -bias[k]
+    # lower triangle, leg by leg (independent sums)
+    for i in range(6):
+        fi = f[i] - mass_kg * qdd_bias[i]
+        for k in range(6):
+            Jik = J[i, k]
+            bias[k] += Jik * fi
+            mJ = mass_kg * Jik
+            for l in range(k + 1):
+                M[k, l] += mJ * J[i, l]
+    if not cholesky_solve(M, bias, Xdd):
+        return False
+    for i in range(6):
+        a = qdd_bias[i]
+        for k in range(6):
+            a += J[i, k] * Xdd[k]
+        qdd[i] = a
+    return True
+
+
+@njit
 def cholesky_solve(M, b, x):
     """Solve ``M x = b`` for symmetric positive definite ``M`` (n, n), reading its lower triangle;
     ``M`` is overwritten by the lower Cholesky factor, its diagonal by the factor's reciprocals

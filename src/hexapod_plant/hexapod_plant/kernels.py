@@ -154,27 +154,17 @@ def _mechanics(t, s, geo, prm, dist, dy, mech, J, qb, Fh, M, hb):
             if fs > 0.0:
                 F -= fs
         Fh[i] = F
-    for k in range(6):
-        hb[k] = -hb[k]
-    # (M + m J^T J) X'' = J^T f - V X' - G, lower triangle, leg by leg (independent sums)
+    # the platform with the pistons on it; the load cell reads F_d = F_h - m q''
+    Fd = mech[M_FD]
     for i in range(6):
-        fi = Fh[i] - mp * qb[i] - d[i]
-        for k in range(6):
-            Jik = J[i, k]
-            hb[k] += Jik * fi
-            mJ = mp * Jik
-            for l in range(k + 1):
-                M[k, l] += mJ * J[i, l]
+        Fd[i] = Fh[i] - d[i]
     Xdd = mech[M_XDD]
-    ok = kk.cholesky_solve(M, hb, Xdd)
+    ok = kk.piston_coupled_acceleration(J, qb, Fd, mp, M, hb, Xdd, Fd)
     for k in range(6):
         dy[k] = s[6 + k]
         dy[6 + k] = Xdd[k]
     for i in range(6):
-        a = qb[i]
-        for k in range(6):
-            a += J[i, k] * Xdd[k]
-        mech[M_FD, i] = Fh[i] - mp * a
+        Fd[i] = Fh[i] - mp * Fd[i]
     return ok
 
 
