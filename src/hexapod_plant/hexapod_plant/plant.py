@@ -149,7 +149,6 @@ class HexapodPlant:
         self.g = g
         self._L = p.stroke_m
         self._ka = p.spool_gain
-        self._kqka = p.flow_gain * p.spool_gain
         self._valve2 = p.valve_dynamics == "second_order"
         self.n_state = 24 + (12 if self._valve2 else 0)
         self._iflow = self.n_state
@@ -169,7 +168,7 @@ class HexapodPlant:
         prm[_k.I_VALVE2], prm[_k.I_FLOWS], prm[_k.I_NSTATE] = float(self._valve2), float(self.track_flows), self.n_state
         prm[_k.I_UMAX], prm[_k.I_SUBSTEPS] = p.u_max, p.substeps
         prm[_k.I_DAC_LSB] = 2.0 * p.u_max / 2 ** p.dac_bits if p.dac_bits else 0.0
-        prm[_k.I_VGAIN] = self._ka if self._valve2 else self._kqka
+        prm[_k.I_VGAIN] = p.spool_gain if self._valve2 else p.flow_gain * p.spool_gain
         self._prm = prm
         self._mech = np.zeros((_k.N_MECH, 6))
         self._cached = False
@@ -197,7 +196,7 @@ class HexapodPlant:
     # ------------------------------------------------------------------ model
     def _valve_input(self, u) -> np.ndarray:
         """Kernel valve input for an applied u (6,): k_q k_a u (ideal valve) or k_a u (2nd order)."""
-        return np.asarray(u, dtype=float) * (self._ka if self._valve2 else self._kqka)
+        return np.asarray(u, dtype=float) * self._prm[_k.I_VGAIN]
 
     def _eval(self, t, y, u):
         """Kernel right-hand side at (t, y) for an applied input u: (dy, L, ext, J, ok)."""
