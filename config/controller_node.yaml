@@ -12,8 +12,9 @@ controller_node:
     # clock_mode: realtime       # read-only: realtime (wall-clock timer) | lockstep (one step per LegState, /clock)
     # mode: ncfs                 # dynamic: ncfs | ncfo | pid (bumpless switch)
     switch_blend_s: 0.05         # dynamic: blend into ncfs/ncfo after a switch or a safe state (s)
-    watchdog_periods: 3          # read-only, realtime: safe state after this many periods without fresh data
+    watchdog_periods: 3          # read-only, realtime: safe state after this many periods without a fresh LegState
     realtime:
       delay_compensation: true   # dynamic: NCFS/NCFO predict over the estimated sample-to-command delay
       max_reference_shift_s: 0.03  # read-only: LegState/LegReference stamps further apart give the safe output
+      reference_timeout_s: 0.02    # read-only: safe state when the newest LegReference is older (s); shorter gaps are bridged
     # controllers_file: /path/to/controllers.yaml   # read-only; default: the workspace's config/controllers.yaml

@@ -16,9 +16,10 @@ Clock modes (``clock_mode``, read-only):
   tick, so the sample-to-command delay is the transport plus the compute time; a
   wall-clock timer of ``control_period_s`` only runs the watchdog.  ``timer``: the
   timer steps with the newest LegState (the two nodes' clocks then add an unsynchronised
-  delay of up to a period).  Watchdog: if the newest LegState or the newest
-  LegReference was received more than ``watchdog_periods`` periods ago (steady clock),
-  the valves go to the safe state (``u = 0``, ``controller = 'safe'``,
+  delay of up to a period).  Watchdog (:class:`.sampling.RealtimeSampler`): if the
+  newest LegState was received more than ``watchdog_periods`` periods ago (steady clock),
+  or the newest LegReference more than ``realtime.reference_timeout_s`` ago (its
+  derivatives bridge shorter gaps, see below), the valves go to the safe state (``u = 0``, ``controller = 'safe'``,
   ``status.safe_state`` with the reason), logged (throttled) and counted; fresh data
   ends it by itself, the controller being re-initialised from the measurements (no
   kick).  Nothing is published before the first LegState and LegReference arrive.
@@ -40,7 +41,7 @@ Clock modes (``clock_mode``, read-only):
   0.05-0.2 ms high here); ``/diagnostics``: ``command_delay_estimate_ms``,
   ``command_delay_source``, beside the plant's ``command_offset_p50_ms``.
 * ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
-  LegState.  On LegState ``k`` the node waits for LegReference ``k`` (references are
+  LegState (:class:`.sampling.LockstepSequencer`).  On LegState ``k`` the node waits for LegReference ``k`` (references are
   buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
   ``k``: exactly one command per LegState, in order.  A LegState whose sequence is
   not above the last one answered is a duplicate and is ignored (counted).  If
@@ -74,7 +75,7 @@ it (measured 6-8 x with the library's default gains, > 100 x without the blend).
 
 Parameters (``ros2 param describe /controller_node <name>`` gives units and ranges):
 ``control_period_s``, ``clock_mode``, ``controllers_file``, ``scenario_file``,
-``scenario_variant``, ``watchdog_periods``, ``geometry.*`` (read-only); ``mode``
+``scenario_variant``, ``watchdog_periods``, ``realtime.*``, ``geometry.*`` (read-only); ``mode``
 (ncfs | ncfo | pid), ``switch_blend_s`` and the gains ``ncfs.*``, ``ncfo.*``, ``pid.*``
 (dynamic, validated as a whole by the params dataclasses, applied between steps);
 ``hydraulics.*``, ``estimators.*`` (read-only); ``lockstep.expected_subscribers``,
@@ -98,7 +99,6 @@ import json
 import math
 import os
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -117,9 +117,10 @@ from hexapod_ros.stamps import stamp_ns
 
 from .interface import LegReference, LegSensors
 from .loop_timing import CommandDelayEstimator, LoopTimer, RollingStats
-from .mode_switch import MODES, ReferenceBuffer, Supervisor, build_controllers
+from .mode_switch import MODES, Supervisor, build_controllers
 from .node_config import DYNAMIC_SECTIONS, SECTIONS, build_section, choices, flatten, parameter_range
 from .params import ControllerConfig, load_controller_config
+from .sampling import LockstepSequencer, RealtimeSampler, SamplerConfig
 from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
@@ -129,6 +130,12 @@ TRIGGERS = ('sample', 'timer')
 def _stamp_diff_s(a, b) -> float:
     """a - b (s) of two stamps, in integer nanoseconds first."""
     return 1e-9 * (stamp_ns(a) - stamp_ns(b))
+
+
+#: How each kind of loop note (:class:`.sampling.Note`) is logged: level, throttle (s, 0 none).
+_NOTE_LOG = {'restart': ('info', 0.0), 'duplicate': ('warning', 1.0), 'reference_missing': ('error', 1.0),
+             'no_reference': ('warning', 1.0), 'trip': ('warning', 0.0), 'watchdog': ('warning', 1.0),
+             'resumed': ('info', 0.0), 'mismatch': ('warning', 5.0)}
 
 
 def default_controllers_file() -> str:
@@ -186,12 +193,15 @@ class ControllerNode(Node):
                           'Blend from the last input to a sliding-mode law after a switch or a '
                           'safe state (s); switches into pid are exact and need none.',
                           min_value=0.0, max_value=1.0)
-        self.watchdog_periods = declare(self, 'watchdog_periods', 3,
-                                        'realtime: safe state when the newest LegState or LegReference '
-                                        'is older than this many periods.', read_only=True,
-                                        min_value=1, max_value=10000)
-        self._watchdog_s = self.watchdog_periods * self.period_s
-        self.align_reference = declare(
+        watchdog_periods = declare(self, 'watchdog_periods', 3,
+                                   'realtime: safe state when the newest LegState is older than this '
+                                   'many periods.', read_only=True, min_value=1, max_value=10000)
+        reference_timeout_s = declare(
+            self, 'realtime.reference_timeout_s', 0.02,
+            'realtime: safe state when the newest LegReference is older than this (s); up to it its '
+            'derivatives bridge the gap (at most realtime.max_reference_shift_s).', read_only=True,
+            min_value=1e-4, max_value=1.0)
+        align_reference = declare(
             self, 'realtime.align_reference', True,
             'realtime: move the newest LegReference to the LegState\'s stamp by its own derivatives '
             '(both wall-clock stamps; at most realtime.max_reference_shift_s).', read_only=True)
@@ -199,7 +209,7 @@ class ControllerNode(Node):
             self, 'realtime.delay_compensation', True,
             'realtime: NCFS/NCFO predict the cancelled hydraulic term over the estimated '
             'sample-to-command delay (diagnostics: command_delay_estimate_ms).')
-        self.max_shift_s = declare(
+        max_shift_s = declare(
             self, 'realtime.max_reference_shift_s', 0.03,
             'realtime: the largest stamp difference between a LegState and the LegReference it is '
             'paired with that the reference\'s derivatives bridge (s); beyond it the pair gives '
@@ -209,6 +219,11 @@ class ControllerNode(Node):
                                'realtime: step on each LegState as it arrives (sample) or on a '
                                'wall-clock timer with the newest one (timer).', read_only=True,
                                choices=TRIGGERS)
+        self.sampler = RealtimeSampler(SamplerConfig(
+            period_s=self.period_s, state_timeout_s=watchdog_periods * self.period_s,
+            reference_timeout_s=reference_timeout_s, align_reference=align_reference,
+            max_reference_shift_s=max_shift_s))
+        self.sequencer = LockstepSequencer()
         import hexapod_kinematics as hk
         geom = hk.Geometry.from_params(declare_group(
             self, 'geometry', hk.DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
@@ -264,9 +279,8 @@ class ControllerNode(Node):
         self.latency = RollingStats()
         self.delay = CommandDelayEstimator(self.period_s) if self.clock_mode == 'realtime' else None
         self.diag = _Diagnostics(self, 'controller', self._refresh_diagnostics)
-        for key in ('steps', 'safe_steps', 'rejected_inputs', 'watchdog_trips', 'references_missing',
-                    'reference_stamp_mismatch',
-                    'duplicate_leg_states', 'mode_switches', 'gain_updates', 'restarts'):
+        loop_counts = self.sampler.counts if self.clock_mode == 'realtime' else self.sequencer.counts
+        for key in ('steps', 'safe_steps', 'rejected_inputs', 'mode_switches', 'gain_updates', *loop_counts):
             self.diag.set(key, 0)
         self.diag.set('mode', mode)
         self.diag.set('clock_mode', self.clock_mode)
@@ -284,15 +298,9 @@ class ControllerNode(Node):
         self.gate.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, self._on_reference,
                                       in_qos)
 
-        self._state = None            # realtime: (msg, receive time)
-        self._state_wall_ns = 0       # realtime: its receive time on the stamps' clock
-        self._ref = None
-        self._watchdog_reason = ''
+        self._state_wall_ns = 0       # realtime: the newest LegState's receive time, wall clock
         self._safe_reason = ''
-        self._pending: deque = deque()  # lockstep: (LegState, receive time) awaiting a reference
-        self._refs = ReferenceBuffer()
-        self._last_seq = -1
-        self._rt_last_seq = None   # realtime: sequence of the LegState last stepped on
+        self._note_logged: dict[str, float] = {}   # note kind -> when last logged (monotonic s)
         if self.clock_mode == 'realtime':
             self.create_timer(self.period_s, self._on_tick)
         self.run_info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
@@ -392,117 +400,51 @@ class ControllerNode(Node):
     def _on_leg_state(self, msg: LegState):
         now = time.perf_counter()
         if self.clock_mode == 'realtime':
-            self._state = (msg, now)
             self._state_wall_ns = time.time_ns()
+            self.sampler.on_state(msg, msg.sequence, stamp_ns(msg.header.stamp), now)
             if self.trigger == 'sample':
-                self._realtime_step(now)
+                self._do(self.sampler.step(now))
             return
-        last = self._pending[-1][0].sequence if self._pending else self._last_seq
-        if msg.sequence == 0 and last >= 0:
-            self.get_logger().info(f'leg state 0 after {last}: a new run, controllers reset at its '
-                                   f'first sample ({len(self._pending)} pending states dropped)')
-            self._pending.clear()
-            self._last_seq = -1
-            self.sup.restart()
-            self.diag.increment('restarts')
-        elif msg.sequence <= last:
-            n = self.diag.increment('duplicate_leg_states')
-            self.get_logger().warning(f'leg state {msg.sequence} not after {last}: ignored ({n} so far)',
-                                      throttle_duration_sec=1.0)
-            return
-        self._pending.append((msg, now))
-        self._drain()
+        self._do(self.sequencer.on_state(msg, msg.sequence, now))
 
     def _on_reference(self, msg: LegReferenceMsg):
         if self.clock_mode == 'realtime':
-            self._ref = (msg, time.perf_counter())
+            self.sampler.on_reference(msg, stamp_ns(msg.header.stamp), time.perf_counter())
             return
-        self._refs.put(msg.sequence, msg)
-        self._drain()
-
-    def _drain(self):
-        """lockstep: answer every pending LegState whose reference is there, in order."""
-        while self._pending:
-            state, t_recv = self._pending[0]
-            ref = self._refs.pop(state.sequence)
-            reason = ''
-            if ref is None:
-                if not self._refs.newer_than(state.sequence):
-                    return  # wait for it
-                n = self.diag.increment('references_missing')
-                reason = f'leg reference {state.sequence} missing'
-                self.get_logger().error(f'{reason} ({n} so far): safe output', throttle_duration_sec=1.0)
-            self._pending.popleft()
-            self._last_seq = state.sequence
-            self._step(state, t_recv, ref, reason)
+        self._do(self.sequencer.on_reference(msg, msg.sequence))
 
     def _on_tick(self):
         now = time.perf_counter()
-        if self.trigger == 'timer':
-            self._realtime_step(now)
-        elif self._state is not None and now - self._state[1] > self._watchdog_s:
-            self._realtime_step(now)   # no sample for too long: the watchdog's safe output
+        if self.trigger == 'timer' or self.sampler.watchdog_due(now):
+            self._do(self.sampler.step(now))   # (sample trigger: no sample for too long)
 
-    def _realtime_step(self, now: float):
-        if self._state is None or self._ref is None:
-            if self._state is not None:   # the plant runs, no reference has come yet
-                n = self.diag.increment('references_missing')
-                self.get_logger().warning(
-                    f'leg state {self._state[0].sequence} unanswered: no leg_reference yet '
-                    f'({n} so far; the plant holds its valves safe while commands are stale)',
-                    throttle_duration_sec=1.0)
+    def _do(self, d) -> None:
+        """Log the loop's notes, reset on a new run, run its steps (:mod:`.sampling`)."""
+        for note in d.notes:
+            self._log_note(note)
+        if d.restart:
+            self.sup.restart()
+        for s in d.steps:
+            self._step(s.state, s.t_recv_s, s.reference, s.reason, s.stale, s.dt_s, s.ref_shift_s)
+        counts = self.sampler.counts if self.clock_mode == 'realtime' else self.sequencer.counts
+        for key, n in counts.items():
+            self.diag.set(key, n)
+
+    def _log_note(self, note) -> None:
+        """Log a loop note, throttled per kind so one kind cannot hide another (here, not by
+        rclpy: its throttle inspects the caller's frame on every call, ~0.1 ms)."""
+        level, throttle_s = _NOTE_LOG.get(note.kind, ('warning', 1.0))
+        now = time.monotonic()
+        if throttle_s and now - self._note_logged.get(note.kind, -math.inf) < throttle_s:
             return
-        state, t_state = self._state
-        ref, t_ref = self._ref
-        limit = self._watchdog_s
-        reason = ''
-        if now - t_state > limit:
-            reason = f'watchdog: no fresh leg_state for {1e3 * (now - t_state):.1f} ms'
-        elif now - t_ref > limit:
-            reason = f'watchdog: no fresh leg_reference for {1e3 * (now - t_ref):.1f} ms'
-        if reason:
-            if not self._watchdog_reason:
-                n = self.diag.increment('watchdog_trips')
-                self.get_logger().warning(f'{reason}: valves to the safe state (trip {n})')
-            self._watchdog_reason = reason
-            self.get_logger().warning(reason, throttle_duration_sec=1.0)
-            self._step(state, t_state, None, reason, stale=True)
-            return
-        if self._watchdog_reason:
-            self.get_logger().info('fresh data again: controller re-initialised, resuming')
-            self._watchdog_reason = ''
-            self._rt_last_seq = None
-        # With the timer trigger the plant's and this node's timers are not synchronised: a
-        # tick may find no new sample (then the plant keeps the last command, which is fresh
-        # for the plant's timeout) or two (then the estimators must integrate over both
-        # periods); with either trigger a lost sample means two. The step's dt is therefore
-        # the sample time between the LegStates actually used.
-        if self._rt_last_seq is not None:
-            gap = state.sequence - self._rt_last_seq
-            if gap <= 0:
-                self.diag.increment('ticks_without_new_sample')
-                return
-            if gap > 1:
-                self.diag.increment('samples_skipped', gap - 1)
-            dt = gap * self.period_s
+        self._note_logged[note.kind] = now
+        logger = self.get_logger()
+        if level == 'info':        # (one call site per severity: rclpy ties a site to one)
+            logger.info(note.message)
+        elif level == 'warning':
+            logger.warning(note.message)
         else:
-            dt = self.period_s
-        self._rt_last_seq = state.sequence
-        shift = 0.0
-        if self.align_reference:
-            # both stamped on the wall clock at their sampling instants (plant, trajectory)
-            shift = _stamp_diff_s(state.header.stamp, ref.header.stamp)
-            if abs(shift) > self.max_shift_s:
-                # fresh by receive time, yet sampled much further apart than a delayed
-                # reference explains: one of them is old (a replayed history) or the hosts'
-                # clocks disagree. Either way not a valid pair: safe output, say why.
-                n = self.diag.increment('reference_stamp_mismatch')
-                reason = (f'leg_reference sampled {1e3 * shift:.1f} ms from the leg_state (old data, '
-                          f'or clocks not synchronised): safe output')
-                self.get_logger().warning(f'{reason} ({n} so far)', throttle_duration_sec=5.0)
-                self._step(state, t_state, ref, reason)
-                return
-        self._step(state, t_state, ref, '', dt_s=dt, ref_shift_s=shift)
+            logger.error(note.message)
 
     # --- the step ---------------------------------------------------------------
     def _step(self, state: LegState, t_recv: float, ref_msg, reason: str, stale: bool = False,
@@ -594,8 +536,8 @@ class ControllerNode(Node):
             self.diag.set('delay_samples_rejected', self.delay.rejected)
         self.diag.set('safe_state', bool(self._safe_reason))
         if self.clock_mode == 'lockstep':
-            self.diag.set('pending_leg_states', len(self._pending))
-            self.diag.set('buffered_references', len(self._refs))
+            self.diag.set('pending_leg_states', self.sequencer.pending)
+            self.diag.set('buffered_references', self.sequencer.buffered)
 
 
 def main(args=None):
