@@ -46,20 +46,31 @@ def _plant_pid(pgid: int) -> int:
 class _Listener:
     def __init__(self, ctx):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.experimental import EventsExecutor
 
         from hexapod_msgs.msg import ControllerStatus, ValveCommand
         from hexapod_ros import topics
         from hexapod_ros.qos import VOLATILE_STEP_QOS
 
         self.node = rclpy.create_node('realtime_graph_test', context=ctx)
-        self.ex = SingleThreadedExecutor(context=ctx)
+        # (the cheaper executor: this listener shares the graph's two cores)
+        self.ex = EventsExecutor(context=ctx)
         self.ex.add_node(self.node)
-        self.status, self.cmds = [], []
+        self.status, self.cmds, self.counters = [], [], []
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 50)
         self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
                                       lambda m: self.status.append((time.monotonic(), m)), VOLATILE_STEP_QOS)
         self.node.create_subscription(ValveCommand, topics.VALVE_COMMAND,
                                       lambda m: self.cmds.append((time.monotonic(), m)), VOLATILE_STEP_QOS)
+
+    def _on_diagnostics(self, arr):
+        for st in arr.status:
+            if st.name.endswith('controller'):
+                values = {kv.key: kv.value for kv in st.values}
+                if 'steps' in values:
+                    stamp = arr.header.stamp.sec + 1e-9 * arr.header.stamp.nanosec
+                    self.counters.append((stamp, values))
 
     def spin_for(self, seconds: float):
         spin_for(self.ex, seconds)
@@ -71,8 +82,13 @@ class _Listener:
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
-        cli = self.node.create_client(SetParameters, '/controller_node/set_parameters')
-        self.spin_until(lambda: cli.service_is_ready(), 20, 'parameter service')
+        if not hasattr(self, '_param_cli'):
+            # one client for every call: a client created just before its call can miss the
+            # reply while DDS still matches its reply reader
+            self._param_cli = self.node.create_client(SetParameters, '/controller_node/set_parameters')
+            self.spin_until(lambda: self._param_cli.service_is_ready(), 20, 'parameter service')
+            self.spin_for(0.5)
+        cli = self._param_cli
         req = SetParameters.Request(parameters=[Parameter(
             name='mode', value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value))])
         fut = cli.call_async(req)
@@ -100,14 +116,19 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
                        'the controller running out of its safe state')
         # --- 1. tracking for 20 s -------------------------------------------------
         lis.status.clear()
+        lis.spin_until(lambda: lis.counters, 5, 'the controller\'s diagnostics')
+        c0 = lis.counters[-1]
         lis.spin_for(20.0)
+        c1 = lis.counters[-1]
         st = [m for _, m in lis.status]
-        # The rate from the samples' own stamps (the plant's wall clock at each sample):
-        # this listener's receive times bunch up whenever it is starved itself.
-        stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in st if not m.safe_state])
-        rate_hz = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        # Rate, safe fraction and overruns from the controller's own counters (its
+        # /diagnostics, stamped by the node): this listener may lose statuses when starved.
+        steps = int(c1[1]['steps']) - int(c0[1]['steps'])
+        rate_hz = steps / (c1[0] - c0[0])
+        safe = (int(c1[1]['safe_steps']) - int(c0[1]['safe_steps'])) / steps
         overruns = st[-1].overruns - st[0].overruns
-        safe = np.mean([m.safe_state for m in st])
+        print(f'\n[realtime] this listener received {len(st)} of the controller\'s {steps} statuses')
+        stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in st if not m.safe_state])
         err = np.array([m.tracking_error_m for m in st if not m.safe_state])
         realtime_max_err = float(np.abs(err).max())
         leg_err = np.abs(err).max(axis=1)
@@ -119,8 +140,8 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         scenario = yaml.safe_load((REPO / 'config' / 'scenarios' / f'{SCENARIO}.yaml').read_text())
         offline, _ = run_scenario(scenario, START, duration_s=25.0)
         offline_max_err = float(np.abs(offline.stroke_measured_m - offline.stroke_desired_m).max())
-        print(f'\n[realtime] rate {rate_hz:.2f} Hz ({100 * (rate_hz / 500 - 1):+.2f} %), overruns '
-              f'{overruns}/{len(st)} ({100 * overruns / len(st):.2f} %), safe-state fraction {safe:.4f}, '
+        print(f'[realtime] rate {rate_hz:.2f} Hz ({100 * (rate_hz / 500 - 1):+.2f} %), overruns '
+              f'{overruns}/{steps} ({100 * overruns / steps:.2f} %), safe-state fraction {safe:.4f}, '
               f'max leg error {1e3 * realtime_max_err:.3f} mm vs lockstep/offline '
               f'{1e3 * offline_max_err:.3f} mm (x{realtime_max_err / offline_max_err:.2f}); '
               f'at {t_max_s:.2f} s of 20, {above_s:.2f} s above 0.5 mm; '

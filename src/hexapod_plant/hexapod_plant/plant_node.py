@@ -55,6 +55,7 @@ import time
 
 import numpy as np
 from rclpy.clock import Clock as RclpyClock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -261,10 +262,16 @@ class PlantNode(Node):
         if self.k >= self.last_k:
             self.get_logger().info(f'duration reached at step {self.k} (t = {self.k * self.period_s:.3f} s)')
             if self.exit_at_end:
-                # Give reliable DDS a moment to deliver the last samples, then stop.
-                self.create_timer(0.5, self._shutdown, clock=self.steady)
+                self.create_timer(0.1, self._shutdown, clock=self.steady)
 
     def _shutdown(self) -> None:
+        """End the run once every matched reliable reader acknowledged every sample (a
+        starved recorder otherwise lost the last ones with this process), at most 5 s."""
+        pubs = [p for p in (self.state_pub, self.truth_pub, getattr(self, 'clock_pub', None)) if p is not None]
+        unacked = [p.topic_name for p in pubs
+                   if not p.publisher.wait_for_all_acked(Duration(seconds=5.0 / len(pubs)))]
+        if unacked:
+            self.get_logger().warning(f'exiting with samples not acknowledged on {", ".join(unacked)}')
         self.get_logger().info('exiting at the end of the run')
         self.context.try_shutdown()
 

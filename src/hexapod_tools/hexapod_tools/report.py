@@ -307,8 +307,8 @@ def _unique_rows(path: pathlib.Path, data: BagData, topic: str) -> dict[int, int
     return dict(zip(uniq.tolist(), first.tolist()))
 
 
-def _join_by_stamp(path: pathlib.Path, data: BagData, dt: float
-                   ) -> tuple[np.ndarray, dict[str, _Take], list[str]]:
+def _join_by_stamp(path: pathlib.Path, data: BagData, dt: float,
+                   max_missing_fraction: float = MAX_MISSING_FRACTION) -> tuple[np.ndarray, dict[str, _Take], list[str]]:
     """The realtime join (module docstring): plant topics on ``sequence``, the reference
     interpolated to each LegState's stamp."""
     _require_messages(path, data, STEP_TOPICS)
@@ -348,9 +348,9 @@ def _join_by_stamp(path: pathlib.Path, data: BagData, dt: float
         brackets[topic] = (order, j, span)
     n_range = hi - lo + 1
     left_out = n_range - int(keep.sum())
-    if left_out > MAX_MISSING_FRACTION * n_range:
+    if left_out > max_missing_fraction * n_range:
         raise ReportError(f'{path}: stamp join: {left_out} of the plant\'s {n_range} steps '
-                          f'[{lo}, {hi}] left out (more than {MAX_MISSING_FRACTION:.0%}):\n  '
+                          f'[{lo}, {hi}] left out (more than {max_missing_fraction:.0%}):\n  '
                           + '\n  '.join(notes))
     index: dict[str, _Take] = {}
     for t in PLANT_TOPICS:
@@ -378,12 +378,14 @@ def _vec4(name: str, value: Any) -> np.ndarray:
 
 
 def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None = None,
-                    notes: list[str] | None = None) -> tuple[RunRecord, float]:
+                    notes: list[str] | None = None,
+                    max_missing_fraction: float = MAX_MISSING_FRACTION) -> tuple[RunRecord, float]:
     """Build the RunRecord of a bag; returns ``(record, wall_time_s)``.
 
     ``overrides`` (from the CLI) take precedence over ``/hexapod/run_info``; keys are
     those of the run_info contract plus ``wall_time_s`` and ``join`` (``JOINS``).
     ``notes`` collects remarks (trimmed messages, inferred metadata, the join).
+    ``max_missing_fraction``: a stamp join leaving out more of the plant's steps fails.
     """
     path = pathlib.Path(path)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
@@ -405,7 +407,7 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
                           f'got {info.get("control_period_s")!r}')
     if join == 'auto':
         join = 'stamp' if info.get('clock_mode') == 'realtime' else 'sequence'
-    steps, index, join_notes = (_join_by_stamp(path, data, dt) if join == 'stamp'
+    steps, index, join_notes = (_join_by_stamp(path, data, dt, max_missing_fraction) if join == 'stamp'
                                 else _join(path, data))
     notes.extend(f'{topic}: {n} watchdog safe output(s) repeating an answered sequence skipped'
                  for topic, n in sorted(data.safe_repeats.items()))
