@@ -664,7 +664,9 @@ def _diag_value(arr, key):
                                          ('pid.kp_v_per_m:=5', 'pid.kp_v_per_m'),
                                          ('mode:=lqr', 'ncfs, ncfo, pid'),
                                          ('clock_mode:=sometimes', 'realtime, lockstep'),
-                                         ('controllers_file:=/nonexistent.yaml', 'nonexistent')])
+                                         ('controllers_file:=/nonexistent.yaml', 'nonexistent'),
+                                         ('realtime.reference_timeout_s:=0.05',
+                                          'must not exceed max_reference_shift_s')])
 def test_invalid_startup_parameters_exit_with_reason(ros_env, arg, needle):
     import subprocess
 

@@ -17,10 +17,10 @@ Clock modes (``clock_mode``, read-only):
   wall-clock timer of ``control_period_s`` only runs the watchdog.  ``timer``: the
   timer steps with the newest LegState (the two nodes' clocks then add an unsynchronised
   delay of up to a period).  Watchdog (:class:`.sampling.RealtimeSampler`): if the
-  newest LegState was received more than ``watchdog_periods`` periods ago (steady clock),
-  or the newest LegReference more than ``realtime.reference_timeout_s`` ago (its
-  derivatives bridge shorter gaps, see below), the valves go to the safe state (``u = 0``, ``controller = 'safe'``,
-  ``status.safe_state`` with the reason), logged (throttled) and counted; fresh data
+  newest LegState was received more than ``watchdog_periods`` periods ago (steady
+  clock), or the newest LegReference more than ``realtime.reference_timeout_s`` ago
+  (its derivatives bridge shorter gaps, see below), the valves go to the safe state
+  (``u = 0``, ``controller = 'safe'``, ``status.safe_state`` with the reason), logged (throttled) and counted; fresh data
   ends it by itself, the controller being re-initialised from the measurements (no
   kick).  Nothing is published before the first LegState and LegReference arrive.
   ``realtime.align_reference`` (default true): the reference is moved to the
@@ -41,8 +41,9 @@ Clock modes (``clock_mode``, read-only):
   0.05-0.2 ms high here); ``/diagnostics``: ``command_delay_estimate_ms``,
   ``command_delay_source``, beside the plant's ``command_offset_p50_ms``.
 * ``lockstep`` (sets ``use_sim_time`` true, /clock from the plant): one step per
-  LegState (:class:`.sampling.LockstepSequencer`).  On LegState ``k`` the node waits for LegReference ``k`` (references are
-  buffered by sequence, they normally arrive first), steps, and publishes ValveCommand
+  LegState (:class:`.sampling.LockstepSequencer`).  On LegState ``k`` the node waits
+  for LegReference ``k`` (references are buffered by sequence, they normally arrive
+  first), steps, and publishes ValveCommand
   ``k``: exactly one command per LegState, in order.  A LegState whose sequence is
   not above the last one answered is a duplicate and is ignored (counted).  If
   reference ``k`` can no longer come (a newer one is buffered and the reliable
@@ -125,11 +126,6 @@ from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
 TRIGGERS = ('sample', 'timer')
-
-
-def _stamp_diff_s(a, b) -> float:
-    """a - b (s) of two stamps, in integer nanoseconds first."""
-    return 1e-9 * (stamp_ns(a) - stamp_ns(b))
 
 
 #: How each kind of loop note (:class:`.sampling.Note`) is logged: level, throttle (s, 0 none).
