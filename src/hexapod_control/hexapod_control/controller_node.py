@@ -275,8 +275,9 @@ class ControllerNode(Node):
         self.latency = RollingStats()
         self.delay = CommandDelayEstimator(self.period_s) if self.clock_mode == 'realtime' else None
         self.diag = _Diagnostics(self, 'controller', self._refresh_diagnostics)
-        loop_counts = self.sampler.counts if self.clock_mode == 'realtime' else self.sequencer.counts
-        for key in ('steps', 'safe_steps', 'rejected_inputs', 'mode_switches', 'gain_updates', *loop_counts):
+        # the loop's own counters (sampling.py), read when /diagnostics is published
+        self._loop_counts = self.sampler.counts if self.clock_mode == 'realtime' else self.sequencer.counts
+        for key in ('steps', 'safe_steps', 'rejected_inputs', 'mode_switches', 'gain_updates'):
             self.diag.set(key, 0)
         self.diag.set('mode', mode)
         self.diag.set('clock_mode', self.clock_mode)
@@ -422,9 +423,6 @@ class ControllerNode(Node):
             self.sup.restart()
         for s in d.steps:
             self._step(s.state, s.t_recv_s, s.reference, s.reason, s.stale, s.dt_s, s.ref_shift_s)
-        counts = self.sampler.counts if self.clock_mode == 'realtime' else self.sequencer.counts
-        for key, n in counts.items():
-            self.diag.set(key, n)
 
     def _log_note(self, note) -> None:
         """Log a loop note, throttled per kind so one kind cannot hide another (here, not by
@@ -517,6 +515,8 @@ class ControllerNode(Node):
             self.sup.set_command_delay(self.delay.estimate_s)
 
     def _refresh_diagnostics(self):
+        for k, v in self._loop_counts.items():
+            self.diag.set(k, v)
         for k, v in self.loop_timer.summary().items():
             self.diag.set(k, v)
         for k, v in self.latency.summary('latency', 1e3, '_ms').items():

@@ -497,6 +497,12 @@ def observer_pose(obs, x):
 
 
 @njit
+def _joints(obs):
+    """The observer's joint positions ``A`` (base) and ``B`` (platform), (6, 3) m views."""
+    return obs[O_A:O_A + 3].reshape((6, 3)), obs[O_B:O_B + 3].reshape((6, 3))
+
+
+@njit
 def _lu_of(J, transpose, LU, piv):
     """``LU``, ``piv`` := :func:`hexapod_kinematics.kernels.lu_factor` of ``J`` (or
     ``J^T``) (6, 6); False if ``J`` is singular (a zero or NaN pivot ratio)."""
@@ -510,8 +516,7 @@ def _lu_of(J, transpose, LU, piv):
 def _observer_twist(obs, X, qd, J, LU, piv, Xd):
     """``J`` at ``X`` and its factorization ``LU``, ``piv``, and ``X' = J^-1 q'``; False if
     ``J`` is singular."""
-    A = obs[O_A:O_A + 3].reshape((6, 3))
-    B = obs[O_B:O_B + 3].reshape((6, 3))
+    A, B = _joints(obs)
     tmp = obs[O_TMP]
     kk.leg_kinematics(A, B, X, obs[O_ZERO], obs[O_TQ], tmp, J, tmp)
     if not _lu_of(J, False, LU, piv):
@@ -524,8 +529,7 @@ def _observer_twist(obs, X, qd, J, LU, piv, Xd):
 def observer_estimate(obs, X, Xd, Xdd, F):
     """Eq. (3): fill ``F`` (6,) N with ``J^-T (M X'' + V X' + G)`` at pose ``X``; False
     if ``J`` is singular."""
-    A = obs[O_A:O_A + 3].reshape((6, 3))
-    B = obs[O_B:O_B + 3].reshape((6, 3))
+    A, B = _joints(obs)
     I = obs[O_PRM, 2:5]
     J = np.empty((6, 6))
     q = np.empty(6)
@@ -558,8 +562,8 @@ def observer_from_legs(obs, X, qd, qdd, F):
     jdxd = np.empty(6)
     if not _observer_twist(obs, X, qd, J, LU, piv, Xd):
         return False
-    kk.leg_kinematics(obs[O_A:O_A + 3].reshape((6, 3)), obs[O_B:O_B + 3].reshape((6, 3)), X, Xd, obs[O_TQ],
-                      obs[O_TMP], J, jdxd)
+    A, B = _joints(obs)
+    kk.leg_kinematics(A, B, X, Xd, obs[O_TQ], obs[O_TMP], J, jdxd)
     r = np.empty(6)
     for i in range(6):
         r[i] = qdd[i] - jdxd[i]
@@ -590,8 +594,9 @@ def observer_from_pressures(obs, hp, X, qd, P1, P2, F, acc):
     H = obs[O_H:O_H + 6]
     b = obs[O_BIAS]
     # J' X', M (into H) and V X' + G at (X, X') in one call (the trigonometry shared)
-    kk.platform_terms(obs[O_A:O_A + 3].reshape((6, 3)), obs[O_B:O_B + 3].reshape((6, 3)), obs[O_PRM, 0],
-                      obs[O_PRM, 1], obs[O_PRM, 2:5], X, Xd, obs[O_TQ], obs[O_TMP], J, jdxd, H, b)
+    A, B = _joints(obs)
+    kk.platform_terms(A, B, obs[O_PRM, 0], obs[O_PRM, 1], obs[O_PRM, 2:5], X, Xd, obs[O_TQ], obs[O_TMP], J,
+                      jdxd, H, b)
     f = obs[O_R]
     for i in range(6):
         f[i] = hp[0] * P1[i] - hp[1] * P2[i]     # m a_p: the hydraulic force on the piston
