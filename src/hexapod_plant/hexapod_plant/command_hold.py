@@ -22,6 +22,17 @@ import numpy as np
 HOLDS = ("arrival", "tick")
 
 
+def validate_command(u, u_max: float) -> tuple[np.ndarray, str, str]:
+    """``(u, kind, reason)``: the valve input (6,) V as given, or zeros with the kind of
+    refusal (``nonfinite``, ``out_of_range``) and why; ``|u| <= u_max`` V is accepted."""
+    u = np.asarray(u, dtype=float)
+    if not np.all(np.isfinite(u)):
+        return np.zeros(6), "nonfinite", f"non-finite valve input {u.tolist()}"
+    if np.any(np.abs(u) > u_max * (1.0 + 1e-9)):
+        return np.zeros(6), "out_of_range", f"valve input {np.round(u, 3).tolist()} outside +-{u_max} V"
+    return u, "", ""
+
+
 @dataclass
 class PeriodInputs:
     """The inputs for one period.

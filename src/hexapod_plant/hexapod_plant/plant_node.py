@@ -69,7 +69,8 @@ from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
-from .command_hold import HOLDS, CommandHold
+from .command_hold import HOLDS, CommandHold, validate_command
+from .realtime_clock import RealtimeClock
 from .scenario import plant_from_scenario
 from .warmup import warm_up
 
@@ -103,10 +104,10 @@ class PlantNode(Node):
         self.command_hold = declare(self, 'realtime.command_hold', 'arrival',
                                     'Realtime: a command holds from its arrival (arrival) or from the '
                                     'next timer tick (tick).', read_only=True, choices=HOLDS)
-        self.max_catch_up = declare(self, 'realtime.max_catch_up_periods', 10,
-                                    'Realtime: after a late tick integrate up to this many due periods '
-                                    'at once (0: one period per tick, simulated time falls behind).',
-                                    read_only=True, min_value=0, max_value=1000)
+        max_catch_up = declare(self, 'realtime.max_catch_up_periods', 10,
+                               'Realtime: after a late tick integrate up to this many due periods '
+                               'at once (0: one period per tick, simulated time falls behind).',
+                               read_only=True, min_value=0, max_value=1000)
         self.publish_truth = declare(self, 'publish_truth', True, 'Publish /hexapod/plant/truth.',
                                      read_only=True)
         self.requirements = list(parse_counts(declare(
@@ -168,7 +169,7 @@ class PlantNode(Node):
                                                 step_input_qos(lockstep))
         self._refusal_loggers = {}
         self.hold = CommandHold(self.period_s, self.timeout_periods, self.command_hold)
-        self._origin_s = None            # realtime: steady time of t = 0 of the simulated clock
+        self.realtime_clock = RealtimeClock(self.period_s, max_catch_up)
         self._offsets_s: list[float] = []
         self._publish_ns: dict[int, int] = {}
         self._latency_s: list[float] = []
@@ -186,16 +187,11 @@ class PlantNode(Node):
 
     # --- validation --------------------------------------------------------------
     def _valid_input(self, msg: ValveCommand):
-        """(u, kind, reason): u is the command, or zeros with why it was refused."""
-        u = np.asarray(msg.input, dtype=float)
-        if not np.all(np.isfinite(u)):
-            self.diag.increment('rejected_nonfinite')
-            return np.zeros(6), 'nonfinite', f'non-finite valve input {u.tolist()}'
-        if np.any(np.abs(u) > self.u_max * (1.0 + 1e-9)):
-            self.diag.increment('rejected_out_of_range')
-            return (np.zeros(6), 'out_of_range',
-                    f'valve input {np.round(u, 3).tolist()} outside +-{self.u_max} V')
-        return u, '', ''
+        """(u, kind, reason) of :func:`.command_hold.validate_command`, a refusal counted."""
+        u, kind, reason = validate_command(msg.input, self.u_max)
+        if kind:
+            self.diag.increment(f'rejected_{kind}')
+        return u, kind, reason
 
     def _refuse(self, kind: str, what: str) -> None:
         """Log a refusal, throttled per kind so one kind cannot hide another."""
@@ -369,26 +365,18 @@ class PlantNode(Node):
         if self.k >= self.last_k:
             return
         now_s = 1e-9 * self.steady.now().nanoseconds
-        # Simulated time keeps to the wall clock, as the rig's physics does: after a late
-        # tick (a loaded machine) the periods that are due are integrated at once, with
-        # the newest command held, and only the last state is published (the controller
-        # sees a sample gap). Beyond max_catch_up_periods the run falls behind instead.
-        if self._origin_s is None:
-            self._origin_s = now_s - self.period_s * (self.k + 1)
-        behind = int((now_s - self._origin_s) / self.period_s + 1e-6) - (self.k + 1)
-        extra = min(max(behind, 0), self.max_catch_up)
-        if behind > self.max_catch_up:
-            self._origin_s += (behind - self.max_catch_up) * self.period_s
-            self.diag.increment('lost_periods', behind - self.max_catch_up)
-        if extra:
-            self.diag.increment('caught_up_periods', extra)
+        tick = self.realtime_clock.tick(now_s, self.k)     # (realtime_clock: late ticks caught up)
+        if tick.lost:
+            self.diag.increment('lost_periods', tick.lost)
+        if tick.caught_up:
+            self.diag.increment('caught_up_periods', tick.caught_up)
             self.get_logger().warning(
-                f'tick {1e3 * (now_s - self._origin_s - self.period_s * (self.k + 1)):.1f} ms late '
-                f'at step {self.k}: {extra} period(s) caught up', throttle_duration_sec=1.0)
-        for i in range(1 + extra):
+                f'tick {1e3 * tick.late_s:.1f} ms late at step {self.k}: {tick.caught_up} period(s) '
+                'caught up', throttle_duration_sec=1.0)
+        for i in range(tick.periods):
             if i and self.k >= self.last_k:
                 break
-            self._advance(None, self._period_schedule(now_s), publish=i == extra)
+            self._advance(None, self._period_schedule(now_s), publish=i == tick.periods - 1)
 
     def _period_schedule(self, now_s: float) -> list:
         """The realtime inputs of the period that closes at ``now_s``; a stale one is
