@@ -346,7 +346,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     if shared_memory:
         env = ros_localhost_env(env)
     # This listener joins the domain before the graph starts: a participant joining a
-    # running graph can still cost it a few-ms gap (README; --joiners measures that on
+    # running graph can still cost it a few-ms gap (docs/REALTIME.md; --joiners measures that on
     # purpose), which would put the listener's own discovery into the measurement.
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)

@@ -30,7 +30,7 @@ pytestmark = [pytest.mark.dds, pytest.mark.system]
 # sliding-mode law is checked over DDS by tests/test_controller_node.py.
 START, SWITCH_TO = 'ncfs', 'pid'
 # paper_sim without the adaptation test: the switch comes ~45 s into the run, and from 40 s
-# on paper_sim's adaptation test drives NCFS into saturation (README), which would be the
+# on paper_sim's adaptation test drives NCFS into saturation (docs/FINDINGS.md), which would be the
 # "before" of the switch.
 SCENARIO = 'paper_sim_nominal'
 

@@ -87,7 +87,7 @@ def test_run_scenario_is_deterministic_for_a_seed():
 def test_ncfs_tracks_a_short_undisturbed_run():
     rec, wall = run_scenario(load_scenario("paper_sim_nominal"), "ncfs", duration_s=3.0)
     assert wall > 0
-    assert _leg_err(rec) < 1.0e-3           # observed ~0.1 mm; PID/NCFS comparison is the README's
+    assert _leg_err(rec) < 1.0e-3           # observed ~0.1 mm; PID/NCFS comparison is docs/FINDINGS.md's
     assert not np.any(np.abs(rec.valve_input) >= 10.0)
 
 
@@ -105,7 +105,7 @@ def test_ncfs_beats_ncfo_under_a_short_disturbance():
     assert ncfs.disturbance_onset_s == 1.0
     assert np.max(np.abs(ncfs.disturbance_n)) > 1000.0
     e_s, e_o = _leg_err(ncfs, 1.0), _leg_err(ncfo, 1.0)
-    # Loose on purpose (the full comparison is the README's).  Under the paper's 2500 N
+    # Loose on purpose (the full comparison is docs/FINDINGS.md's).  Under the paper's 2500 N
     # tension the cap chambers cavitate (P1 = 0) ~0.3 s after the onset at P_s = 2 MPa;
     # with cavitation_clamp_pa NCFS stays at ~0.4 mm (without it, 0.11 m).
     assert e_s < e_o / 3.0, (e_s, e_o)

@@ -1,4 +1,4 @@
-"""Topic names of the hexapod graph (types and rates: docs/DESIGN.md, README)."""
+"""Topic names of the hexapod graph (types and rates: docs/DESIGN.md)."""
 
 SETPOINT = '/hexapod/setpoint'
 LEG_REFERENCE = '/hexapod/leg_reference'
