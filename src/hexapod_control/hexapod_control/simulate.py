@@ -249,28 +249,6 @@ def build_controller(law: str, cfg, geometry=None):
     raise ValueError(f"law must be one of {LAWS}, got {law!r}")
 
 
-class _Progress:
-    def __init__(self, n: int, label: str, enabled: bool) -> None:
-        self.n, self.label, self.enabled = n, label, enabled
-        self.t0 = time.perf_counter()
-        self.last = -1
-
-    def update(self, k: int) -> None:
-        if not self.enabled:
-            return
-        pct = int(100 * (k + 1) / self.n)
-        if pct == self.last:
-            return
-        self.last = pct
-        el = time.perf_counter() - self.t0
-        eta = el / max(k + 1, 1) * (self.n - k - 1)
-        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-        sys.stderr.write(f"\r{self.label} [{bar}] {pct:3d}% {el:6.1f}s eta {eta:6.1f}s")
-        if k + 1 >= self.n:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 # Steps whose references and sensor blocks are prepared at once (bounded memory).
 _CHUNK = 2048
 
@@ -310,7 +288,8 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         A variant name of ``scenario['controllers']`` (``ncfs``, ``ncfo``, ``pid``, ...).
     duration_s, seed : optional overrides of the scenario's.
     progress : bool
-        A one-line progress bar on stderr.
+        Progress on stderr (:class:`.progress.Progress`: a live bar on a terminal, else a
+        line per 10 %).
     sensors_fn : callable, optional
         ``sensors_fn(sensors, plant) -> LegSensors``: replaces what the controller sees
         (diagnostics only, e.g. ideal velocity from ``plant.truth()``).
@@ -339,6 +318,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     from hexapod_plant.scenario import plant_from_scenario
 
     from .kernels import IN_F, IN_ROWS, IN_X
+    from .progress import Progress
     from .results import RunRecord
 
     sc = scenario if "_controller_configs" in scenario else validate_scenario(scenario)
@@ -381,7 +361,8 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     u_rec, s_rec, xm_rec = rec["valve_input"], rec["sliding_variable"], rec["stroke_measured_m"]
     tp = tc = tk = tr = 0.0
     pc = time.perf_counter
-    bar = _Progress(n, f"{sc.get('name', '?')}/{controller}", progress)
+    bar = Progress(n * dt, f"{sc.get('name', '?')}/{controller}", quiet=not progress)
+    every = max(n // 100, 1)               # progress checked each 1 %, not each step
     u_prev = np.zeros(6)
     wall0 = pc()
     for k0 in range(0, n, _CHUNK):
@@ -430,14 +411,15 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
             tk += c - b
             tc += d - c
             tr += e - d
-            if progress:
-                bar.update(k)
+            if (k + 1) % every == 0 or k + 1 == n:
+                bar.update((k + 1) * dt)
         a = pc()
         if sensors_fn is None:
             xm_rec[k0:k1] = S_c[:, IN_X]
         rec["load_force_n"][k0:k1] = S_c[:, IN_F]    # meas.load_force_n, copied into the block
         tr += pc() - a
     wall = pc() - wall0
+    bar.close()
     if timing is not None:
         timing.update(plant_s=tp, controller_s=tc, kinematics_s=tk, record_s=tr, steps=n)
     sm = cfg.ncfo if law == "ncfo" else cfg.ncfs
@@ -491,7 +473,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=None, help="override the seed")
     ap.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, else a line per 10 %%)")
     ap.add_argument("--command-delay-ms", type=float, default=0.0,
                     help="sample-to-command delay, as in the realtime graph (ms, below the period)")
     ap.add_argument("--compensate-delay", action="store_true",

@@ -150,6 +150,26 @@ def test_simulate_cli_writes_metrics_npz_and_figures(tmp_path, capsys):
     assert "pid" in capsys.readouterr().out
 
 
+def test_simulate_without_a_terminal_shows_a_line_per_10_percent(tmp_path):
+    """The CLI as a script or CI runs it: stderr not a terminal, so one progress line at
+    each 10 % of the simulated time, none with --quiet."""
+    import subprocess
+    import sys
+
+    def run(*extra):
+        return subprocess.run([sys.executable, "-m", "hexapod_control.simulate", "paper_sim", "--controller",
+                               "pid", "--duration", "1.0", "--out", str(tmp_path / "o"), "--no-figures", *extra],
+                              capture_output=True, text=True, timeout=300)
+
+    r = run()
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("paper_sim/pid: ")]
+    assert [int(ln.split()[1]) for ln in lines] == list(range(10, 101, 10)), r.stderr
+    assert "1.0 of 1.0 sim s" in lines[-1] and "sim s per wall s" in lines[-1] and "\r" not in r.stderr
+    q = run("--quiet")
+    assert q.returncode == 0 and "paper_sim/pid: " not in q.stderr
+
+
 def test_simulate_cli_all_writes_report(tmp_path):
     raw = _raw("paper_sim")
     raw["controllers"] = {"pid": {"law": "pid"}, "ncfs": {"law": "ncfs"}}
