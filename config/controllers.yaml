@@ -16,7 +16,7 @@ hydraulics:
   piston_mass_kg: 20.0          # m
 
 # Estimators (the rig has no velocity sensor). All bandwidths < Nyquist = 0.5/sample_time_s.
-# Chosen in the closed loop (hexapod_control.simulate, paper_sim, paper plant), see the
+# Chosen in the closed loop (hexapod_tools.simulate, paper_sim, paper plant), see the
 # ncfs section: the law cancels theta1 phi1 x2 with theta1 phi1 ~ 7e5 1/s^2, so every
 # mm/s of velocity error is ~700 m/s^3 of jerk mismatch; the acceleration-aided tracker
 # ((A1 P1 - A2 P2 - F_d)/m drives it, no lag) cut the measured mismatch from ~2700 to
@@ -117,7 +117,7 @@ ncfo:
     adaptation_gain_is_inverse: true
 
 # Per-leg PID on e = x_Ld - x_L, tuned in closed loop by scripts/tune_pid.py
-# (hexapod_control.tuning); the same gains in every scenario.
+# (hexapod_tools.tuning); the same gains in every scenario.
 # [tune_pid] tuned by `python scripts/tune_pid.py --scenario paper_sim --window 8 --max-evals 45` on 2026-12-14 17:06 UTC
 # [tune_pid] Nelder-Mead, 45 evaluations, window [0, 8] s of paper_sim (undisturbed)
 # [tune_pid] cost 0.0301 mm = max leg error x (1 + 10 x saturation fraction); max leg error 0.0301 mm, rms 0.0064 mm, saturation 0.000

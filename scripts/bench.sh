@@ -14,8 +14,8 @@ run_one() {
   case "$name" in
     kinematics) python -m hexapod_kinematics.bench ;;
     plant) python -m hexapod_plant.bench ;;
-    controller) python -m hexapod_control.bench_controller "$@" ;;
-    closed_loop) python -m hexapod_control.bench ;;
+    controller) python -m hexapod_tools.bench_controller "$@" ;;
+    closed_loop) python -m hexapod_tools.bench ;;
     graph) python "$ROOT/scripts/bench_graph.py" "$@" ;;   # e.g. --realtime-controller pid
     recorder) python "$ROOT/scripts/bench_recorder.py" "$@" ;;   # e.g. --seconds 20
     startup) python "$ROOT/scripts/bench_startup.py" ;;

@@ -285,7 +285,7 @@ def offline(duration_s: float, controller: str = 'ncfs') -> dict:
     max leg error over the window the realtime run measures, [WARMUP_S, WARMUP_S + s]."""
     import yaml
 
-    from hexapod_control.simulate import run_scenario
+    from hexapod_tools.simulate import run_scenario
 
     scenario = yaml.safe_load((ROOT / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
     record, wall = run_scenario(scenario, controller, duration_s=duration_s + WARMUP_S)

@@ -3,7 +3,7 @@
 
     python scripts/tune_pid.py [--scenario paper_sim] [--window 8] [--max-evals 60] [--dry-run]
 
-Method: hexapod_control.tuning (Nelder-Mead over log10 kp, ki, kd, tau and k_ff; cost =
+Method: hexapod_tools.tuning (Nelder-Mead over log10 kp, ki, kd, tau and k_ff; cost =
 max leg error over [0, window] of the scenario times (1 + 10 * saturation fraction)).
 Runs from source (no colcon build needed).
 """
@@ -16,8 +16,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 for pkg in ("hexapod_kinematics", "hexapod_plant", "hexapod_control"):
     sys.path.append(str(ROOT / "src" / pkg))  # after PYTHONPATH, so an installed/other copy can take precedence
 
-from hexapod_control.simulate import load_scenario  # noqa: E402
-from hexapod_control.tuning import now_utc, tune_pid, write_pid_section  # noqa: E402
+from hexapod_tools.simulate import load_scenario  # noqa: E402
+from hexapod_tools.tuning import now_utc, tune_pid, write_pid_section  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -21,7 +21,7 @@ DURATION_S = 3.0
 def test_lockstep_graph_equals_offline_simulation(controller, ros_env, tmp_path):
     import yaml
 
-    from hexapod_control.simulate import run_scenario
+    from hexapod_tools.simulate import run_scenario
     from hexapod_tools.report import record_from_bag
 
     bag = tmp_path / 'bag'

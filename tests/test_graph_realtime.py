@@ -108,7 +108,7 @@ class _Listener:
 def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp_path):
     import yaml
 
-    from hexapod_control.simulate import run_scenario
+    from hexapod_tools.simulate import run_scenario
 
     logs = tmp_path / 'logs'
     graph = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',

@@ -10,14 +10,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>hexapod_msgs</exec_depend>
   <exec_depend>hexapod_ros</exec_depend>
   <exec_depend>hexapod_kinematics</exec_depend>
-  <exec_depend>hexapod_plant</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -20,12 +20,11 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='NCFS, NCFO and PID leg controllers with adaptation (numba-compiled kernels), the offline closed-loop simulator and the 500 Hz controller node.',
+    description='NCFS, NCFO and PID leg controllers with adaptation (numba-compiled kernels) and the 500 Hz controller node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'controller_node = hexapod_control.controller_node:main',
-            'simulate = hexapod_control.simulate:main',
         ],
     },
 )

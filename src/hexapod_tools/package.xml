@@ -3,13 +3,15 @@
 <package format="3">
   <name>hexapod_tools</name>
   <version>0.1.0</version>
-  <description>Recording and reporting tools of the hexapod graph: a rosbag2 (MCAP) recorder node and a report that turns bags into metrics and figures.</description>
+  <description>Analysis of the hexapod: the offline simulator, run records, metrics, figures, tuning and benchmarks; a rosbag2 (MCAP) recorder node and a report that turns bags into metrics and figures.</description>
   <maintainer email="hexapod@example.com">Hexapod maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -17,6 +19,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>hexapod_msgs</exec_depend>
+  <exec_depend>hexapod_kinematics</exec_depend>
+  <exec_depend>hexapod_plant</exec_depend>
   <exec_depend>hexapod_control</exec_depend>
   <exec_depend>hexapod_ros</exec_depend>
 

@@ -14,12 +14,13 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='Recording and reporting tools of the hexapod graph: a rosbag2 (MCAP) recorder node and a report that turns bags into metrics and figures.',
+    description='Analysis of the hexapod: offline simulator, run records, metrics, figures, tuning, benchmarks; a rosbag2 (MCAP) recorder node and the report.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'recorder_node = hexapod_tools.recorder_node:main',
             'report = hexapod_tools.report:main',
+            'simulate = hexapod_tools.simulate:main',
         ],
     },
 )

@@ -85,7 +85,7 @@ Parameters (``ros2 param describe /controller_node <name>`` gives units and rang
 ``/hexapod/controller/ready`` once DDS matched those readers and writers).
 The defaults of the controller sections come from ``controllers_file``, or, when
 ``scenario_file`` is set, from the scenario's ``controllers`` variants exactly as
-``hexapod_control.simulate`` builds them (so a lockstep graph reproduces the offline
+``hexapod_tools.simulate`` builds them (so a lockstep graph reproduces the offline
 run); a params file or ``-p`` overrides them.  ``/hexapod/run_info`` (latched JSON:
 scenario, controller, control_period_s, disturbance_onset_s, theta_min/max, clock_mode) is
 published at start and again after a mode switch.
@@ -308,7 +308,7 @@ class ControllerNode(Node):
     def _scenario_config(self, scenario_file: str, variant: str, mode: str):
         """ControllerConfig of a scenario as the offline simulator builds it: the variant's
         sections for the start mode, the other modes' own sections from their variants."""
-        from .simulate import load_scenario
+        from hexapod_tools.simulate import load_scenario
 
         sc = load_scenario(scenario_file)            # ScenarioError is a ValueError
         dt = float(sc.get('control_period_s', self.period_s))

@@ -1,4 +1,9 @@
-"""Recording (rosbag2/MCAP) and reporting tools of the hexapod ROS 2 graph.
+"""Analysis of the hexapod: the offline simulator, run records, metrics, figures, tuning,
+benchmarks, and the recording (rosbag2/MCAP) and reporting tools of the ROS 2 graph.
+
+* ``simulate``     console script ``simulate``: plant + kinematics + controller in one process
+* ``results``      ``RunRecord`` and its metrics (ROS-free); ``figures``: its plots
+* ``tuning``, ``bench``, ``bench_controller``: gain search and benchmarks (ROS-free)
 
 * ``typestore``    rosbags typestore: ROS2_JAZZY + hexapod_msgs from the .msg files (ROS-free)
 * ``bag_writer``   ``BagWriter``: CDR bytes -> rosbag2 v9 MCAP bag with embedded definitions (ROS-free)

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin
 
-from hexapod_control.results import RunRecord
+from hexapod_tools.results import RunRecord
 
 from .bag_writer import BagWriter, make_qos
 from .report import RUN_INFO_TOPIC, STEP_TOPICS

@@ -11,7 +11,7 @@ Each BAG (a rosbag2 directory: our recorder's MCAP bags or ``ros2 bag record`` b
 MCAP or sqlite3) is read with ``rosbags.highlevel.AnyReader``; hexapod_msgs types are
 registered from the .msg files when the bag carries no definitions for them.  The six
 per-step topics (``STEP_TOPICS``) are joined (see below) into a
-:class:`hexapod_control.results.RunRecord`:
+:class:`hexapod_tools.results.RunRecord`:
 
 ==========================  ===================  =====================================
 RunRecord field             topic                field
@@ -93,7 +93,7 @@ from typing import Any
 
 import numpy as np
 
-from hexapod_control.results import RunRecord, compute_metrics, save_npz
+from hexapod_tools.results import RunRecord, compute_metrics, save_npz
 
 __all__ = ['STEP_TOPICS', 'RUN_INFO_TOPIC', 'ReportError', 'read_bag', 'record_from_bag', 'main']
 
@@ -511,7 +511,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides = {k: getattr(args, k) for k in ('scenario', 'controller', 'control_period_s',
                                                 'disturbance_onset_s', 'theta_min', 'theta_max',
                                                 'wall_time_s', 'join')}
-    from hexapod_control.figures import write_comparison_markdown, write_figures
+    from hexapod_tools.figures import write_comparison_markdown, write_figures
 
     out: pathlib.Path = args.out
     names = _unique_names(args.bags)

@@ -32,7 +32,7 @@ rclpy_context = _system.rclpy_context
 def make_record(n: int = 1000, *, controller: str = 'ncfs', scenario: str = 'test',
                 onset: float | None = 1.0, seed: int = 0, dt: float = 0.002):
     """A RunRecord with random but finite signals (fixed seed), t_s = k * dt."""
-    from hexapod_control.results import RunRecord
+    from hexapod_tools.results import RunRecord
 
     rng = np.random.default_rng(seed)
     t = np.arange(n) * dt

@@ -1,8 +1,8 @@
 """Figures are written as non-empty PNGs; the comparison markdown has a row per run."""
 from __future__ import annotations
 
-from hexapod_control.figures import FIGURE_NAMES, write_comparison_markdown, write_figures
-from hexapod_control.results import compute_metrics
+from hexapod_tools.figures import FIGURE_NAMES, write_comparison_markdown, write_figures
+from hexapod_tools.results import compute_metrics
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 

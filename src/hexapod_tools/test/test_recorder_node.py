@@ -261,7 +261,7 @@ def test_recorded_graph_run_reports_same_metrics(tmp_path, ros_env, rclpy_contex
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from hexapod_control.results import compute_metrics
+    from hexapod_tools.results import compute_metrics
     from hexapod_tools.report import RUN_INFO_TOPIC, STEP_TOPICS, main
     from hexapod_tools.record_bag import step_messages
     from hexapod_tools.typestore import hexapod_typestore

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from hexapod_control.figures import FIGURE_NAMES
-from hexapod_control.results import compute_metrics, load_npz
+from hexapod_tools.figures import FIGURE_NAMES
+from hexapod_tools.results import compute_metrics, load_npz
 from hexapod_tools.record_bag import write_record_bag
 from hexapod_tools.report import main
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hexapod_control.results import RunRecord, compute_metrics, load_npz, save_npz
+from hexapod_tools.results import RunRecord, compute_metrics, load_npz, save_npz
 
 DT = 0.002
 N = 5000                     # 10 s

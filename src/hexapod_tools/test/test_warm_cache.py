@@ -22,7 +22,7 @@ from hexapod_tools.warm_cache import warm_all
 warm_all()
 before = jit.compiled_signatures()
 import hexapod_kinematics as hk
-from hexapod_control.simulate import load_scenario, run_scenario
+from hexapod_tools.simulate import load_scenario, run_scenario
 from hexapod_kinematics.reference import LegReferenceGenerator, PoseEstimator
 sc = load_scenario("paper_sim")
 for ctl in ("ncfs", "ncfo", "pid"):

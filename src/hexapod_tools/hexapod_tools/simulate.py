@@ -140,7 +140,7 @@ def validate_scenario(sc: Mapping) -> dict:
     import hexapod_kinematics as hk
     from hexapod_plant import load_profile, make_disturbance
 
-    from .params import ControllerConfig
+    from hexapod_control.params import ControllerConfig
 
     sc = dict(sc)
     unknown = sorted(k for k in sc if k not in _TOP_KEYS and not k.startswith("_"))
@@ -234,9 +234,9 @@ def _geometry():
 
 def build_controller(law: str, cfg, geometry=None):
     """A LegController for ``law`` from a ControllerConfig."""
-    from .force_observer import ForceObserver
-    from .pid import PIDController
-    from .sliding_mode import NCFOController, NCFSController
+    from hexapod_control.force_observer import ForceObserver
+    from hexapod_control.pid import PIDController
+    from hexapod_control.sliding_mode import NCFOController, NCFSController
     if law == "ncfs":
         return NCFSController(cfg.ncfs, cfg.hydraulics, cfg.estimators)
     if law == "ncfo":
@@ -260,8 +260,8 @@ def _sample_builders():
     ``LegSensors(meas.leg_length_m - q0, meas.cap_pressure_pa, meas.rod_pressure_pa,
     meas.load_force_n, meas.supply_pressure_pa)`` build, without their second copy, on
     blocks the loop owns and never writes again."""
-    from .interface import LegReference, LegSensors
-    from .kernels import IN_F, IN_MISC, IN_P1, IN_P2, IN_X
+    from hexapod_control.interface import LegReference, LegSensors
+    from hexapod_control.kernels import IN_F, IN_MISC, IN_P1, IN_P2, IN_X
 
     def sensors(buf, meas, q0):
         np.subtract(meas.leg_length_m, q0, out=buf[IN_X])
@@ -317,7 +317,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     from hexapod_plant.disturbance import onset_s
     from hexapod_plant.scenario import plant_from_scenario
 
-    from .kernels import IN_F, IN_ROWS, IN_X
+    from hexapod_control.kernels import IN_F, IN_ROWS, IN_X
     from .progress import Progress
     from .results import RunRecord
 

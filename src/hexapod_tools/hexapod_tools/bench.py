@@ -1,8 +1,8 @@
-"""Closed-loop benchmark: ``python -m hexapod_control.bench [--scenario paper_sim]
+"""Closed-loop benchmark: ``python -m hexapod_tools.bench [--scenario paper_sim]
 [--controller ncfs] [--duration S]``.
 
 Prints ONE JSON line: wall time and real-time factor (simulated / wall seconds) of the
-scenario with the controller through :func:`hexapod_control.simulate.run_scenario`,
+scenario with the controller through :func:`hexapod_tools.simulate.run_scenario`,
 plus the per-step time split (plant = ``measure`` + ``step``; kinematics = trajectory
 and leg references; controller = ``LegController.step``; record = truth and row copy),
 in microseconds per step and as fractions.  Target: RTF >= 50 for paper_sim + NCFS (100 s).
@@ -40,7 +40,7 @@ def run(scenario: str = "paper_sim", controller: str = "ncfs", duration_s: float
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hexapod_control.bench", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m hexapod_tools.bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="paper_sim")
     ap.add_argument("--controller", default="ncfs")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")

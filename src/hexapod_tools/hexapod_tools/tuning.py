@@ -2,7 +2,7 @@
 
 Method (documented, reproducible):
 
-* Plant and loop: :func:`hexapod_control.simulate.run_scenario` on a scenario
+* Plant and loop: :func:`hexapod_tools.simulate.run_scenario` on a scenario
   (default ``paper_sim``), i.e. the same plant, sensors, references and 2 ms ZOH loop
   as every comparison run.
 * Window: the undisturbed start of the run, ``[0, window_s]`` (default 8 s: half a

@@ -7,7 +7,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from hexapod_control.simulate import ScenarioError, load_scenario, main, run_scenario, validate_scenario
+from hexapod_tools.simulate import ScenarioError, load_scenario, main, run_scenario, validate_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 
@@ -157,7 +157,7 @@ def test_simulate_without_a_terminal_shows_a_line_per_10_percent(tmp_path):
     import sys
 
     def run(*extra):
-        return subprocess.run([sys.executable, "-m", "hexapod_control.simulate", "paper_sim", "--controller",
+        return subprocess.run([sys.executable, "-m", "hexapod_tools.simulate", "paper_sim", "--controller",
                                "pid", "--duration", "1.0", "--out", str(tmp_path / "o"), "--no-figures", *extra],
                               capture_output=True, text=True, timeout=300)
 
@@ -235,7 +235,7 @@ def test_adaptation_switches_on_from_theta_hat0_at_start_time():
 
 
 def test_bench_reports_rtf_and_split():
-    from hexapod_control import bench
+    from hexapod_tools import bench
     r = bench.run("paper_sim", "ncfs", 0.1)
     assert r["steps"] == 50 and r["real_time_factor"] > 0
     assert set(r["per_step_us"]) == {"plant", "controller", "kinematics", "record"}
@@ -271,7 +271,7 @@ def test_sample_builders_build_what_the_constructors_build():
     import numba
     from hexapod_control import kernels
     from hexapod_control.interface import LegReference, LegSensors
-    from hexapod_control.simulate import _sample_builders
+    from hexapod_tools.simulate import _sample_builders
     from hexapod_plant.scenario import plant_from_scenario
     reference, sensors = _sample_builders()
     g = hk.Geometry()
@@ -303,7 +303,7 @@ def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
     # references computed a chunk at a time equal LegReferenceGenerator.update per step
     # (what the lockstep graph's kinematics node does); any chunk length gives one record
     import hexapod_kinematics as hk
-    import hexapod_control.simulate as sim
+    import hexapod_tools.simulate as sim
     from hexapod_kinematics.reference import LegReferenceGenerator
     sc = load_scenario("paper_circle")
     traj = hk.make_trajectory(dict(sc["trajectory"]))

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from hexapod_control.simulate import load_scenario, run_scenario
+from hexapod_tools.simulate import load_scenario, run_scenario
 
 DURATION_S = 0.2
 LAWS = ("ncfs", "ncfo", "pid")
@@ -23,7 +23,7 @@ _CHILD = """
 import json, sys
 import numba
 assert numba.config.DISABLE_JIT
-from hexapod_control.simulate import load_scenario, run_scenario
+from hexapod_tools.simulate import load_scenario, run_scenario
 out = {}
 for law in sys.argv[2].split(","):
     rec, _ = run_scenario(load_scenario("paper_sim"), law, duration_s=float(sys.argv[1]))

@@ -1,10 +1,10 @@
-"""Controller benchmark: ``python -m hexapod_control.bench_controller [--scenario paper_sim]
+"""Controller benchmark: ``python -m hexapod_tools.bench_controller [--scenario paper_sim]
 [--duration S]``.
 
 Prints ONE JSON line: per law (NCFS, NCFO, PID) the median wall time of one control
 step through the public ``LegController.step`` (input checks, estimators, law,
 adaptation, NCFO's forward kinematics and observer, the ControlOutput) over a closed
-loop of the scenario (:func:`hexapod_control.simulate.run_scenario`), beside, measured
+loop of the scenario (:func:`hexapod_tools.simulate.run_scenario`), beside, measured
 over a second run of the same loop (so that its timer is not inside the timed step),
 the bare compiled kernel call inside the step and (NCFO) the forward
 kinematics that kernel runs (:func:`hexapod_control.kernels.observer_pose`, timed from
@@ -44,8 +44,9 @@ def _median_us(ns) -> float:
 
 def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
     """Median step / kernel / FK times (us) of ``law`` over one closed loop of ``scenario``."""
-    from . import kernels, simulate
-    from .force_observer import ForceObserver
+    from hexapod_control import kernels
+    from . import simulate
+    from hexapod_control.force_observer import ForceObserver
 
     sc = simulate.load_scenario(scenario)
     _, cfg = sc["_controller_configs"][law]
@@ -120,7 +121,7 @@ def run(scenario: str = "paper_sim", duration_s: float | None = None, repeats: i
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hexapod_control.bench_controller",
+    ap = argparse.ArgumentParser(prog="python -m hexapod_tools.bench_controller",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="paper_sim")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")

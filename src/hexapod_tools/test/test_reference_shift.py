@@ -6,7 +6,7 @@ import pytest
 
 import hexapod_kinematics as hk
 from hexapod_control import LegReference
-from hexapod_control.simulate import load_scenario
+from hexapod_tools.simulate import load_scenario
 from hexapod_kinematics.reference import LegReferenceGenerator
 
 

@@ -4,7 +4,7 @@ A :class:`RunRecord` holds one run of the closed loop, sampled once per control 
 the offline simulator fills it directly, ``hexapod_tools``' ``report`` builds it from a
 bag by joining the per-step topics on ``sequence``.  Both then call
 :func:`compute_metrics` (the ``metrics.json`` dict) and
-:func:`hexapod_control.figures.write_figures`, so a simulated run and a recorded run of
+:func:`hexapod_tools.figures.write_figures`, so a simulated run and a recorded run of
 the ROS graph are reported identically.
 
 Units are SI as in ``docs/DESIGN.md``; pose angles are radians in the record

@@ -1,9 +1,9 @@
-"""hexapod_control.progress: a line per 10 % without a terminal, tqdm's bar on one, nothing quiet."""
+"""hexapod_tools.progress: a line per 10 % without a terminal, tqdm's bar on one, nothing quiet."""
 from __future__ import annotations
 
 import io
 
-from hexapod_control.progress import Progress
+from hexapod_tools.progress import Progress
 
 
 class _Tty(io.StringIO):

@@ -14,7 +14,7 @@ import pytest
 from hexapod_control.loop_timing import CommandDelayEstimator
 from hexapod_control.mode_switch import Supervisor, build_controllers
 from hexapod_control.params import load_controller_config
-from hexapod_control.simulate import build_controller, config_dir, load_scenario, run_scenario, validate_scenario
+from hexapod_tools.simulate import build_controller, config_dir, load_scenario, run_scenario, validate_scenario
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from control_testutils import reference, sensors  # noqa: E402

@@ -1,0 +1,86 @@
+"""The supervisor's switches on the simulated plant (paper profile): the blend into a
+sliding-mode law bounded, the switch into the PID exact."""
+import numpy as np
+import pytest
+
+from hexapod_control import ControllerConfig, LegReference, LegSensors
+from hexapod_control.mode_switch import Supervisor, build_controllers
+
+DT = 0.002
+#: Documented bound of the blend (mode_switch docstring): max |u_k - u_{k-1}| from the
+#: switch to 10 steps after the blend <= BLEND_FACTOR x the largest step-to-step change
+#: in the 0.2 s before it.  Measured on this scenario with the library's default gains
+#: (paper values, placeholder PID): 6.6 (pid -> ncfs) and 7.8 (pid -> ncfo); an
+#: unblended switch gives > 100.
+BLEND_FACTOR = 10.0
+
+
+
+
+@pytest.fixture(scope='module')
+def cfg():
+    """The library defaults, not controllers.yaml: the tuning changes those gains, the
+    bound above was measured with these."""
+    return ControllerConfig()
+
+
+def _reference(geom, t):
+    import hexapod_kinematics as hk
+    w, ph = 2 * np.pi * 0.5, np.arange(6)
+    A = np.array([0.02, 0.02, 0.03, 0.02, 0.02, 0.02])
+    X = geom.neutral_pose + A * np.sin(w * t + ph)
+    q, qd, qdd, qddd = hk.leg_derivatives(geom, X, A * w * np.cos(w * t + ph),
+                                          -A * w * w * np.sin(w * t + ph), -A * w ** 3 * np.cos(w * t + ph))
+    return LegReference(q - geom.q0_m, qd, qdd, qddd)
+
+
+def _closed_loop(cfg, schedule, n, blend_s, first='pid'):
+    """Plant (paper profile) + supervisor; schedule {step: mode}; returns u (n, 6), names."""
+    import hexapod_kinematics as hk
+    from hexapod_plant import HexapodPlant, load_profile
+
+    geom, inertia = hk.Geometry(), hk.PlatformInertia()
+    plant = HexapodPlant(geom, inertia, load_profile('paper'), None, seed=0)
+    plant.reset()
+    sup = Supervisor(build_controllers(cfg, geom, inertia), first, DT, blend_s)
+    us, names = [], []
+    for k in range(n):
+        if k in schedule:
+            sup.request_mode(schedule[k])
+        m = plant.measure()
+        s = LegSensors(m.leg_length_m - geom.q0_m, m.cap_pressure_pa, m.rod_pressure_pa, m.load_force_n,
+                       m.supply_pressure_pa)
+        o = sup.step(k * DT, DT, s, _reference(geom, k * DT))
+        us.append(o.u)
+        names.append(o.controller)
+        plant.step(o.u, DT)
+    return np.array(us), names
+
+
+def switch_ratio(u, k0, blend_steps):
+    """max |du| from the switch step to 10 steps after the blend / max |du| in 0.2 s before."""
+    du = np.abs(np.diff(u, axis=0)).max(axis=1)   # du[j] = |u[j+1] - u[j]|
+    before = du[k0 - 101:k0 - 1].max()
+    around = du[k0 - 1:k0 + blend_steps + 10].max()
+    return around / before
+
+
+@pytest.mark.parametrize('target', ['ncfs', 'ncfo'])
+def test_blend_into_sliding_mode_bounded(cfg, target):
+    k0 = 600
+    u, names = _closed_loop(cfg, {k0: target}, k0 + 60, 0.05)
+    assert names[k0 - 1] == 'pid' and names[k0] == target
+    ratio = switch_ratio(u, k0, 25)
+    assert ratio <= BLEND_FACTOR, f'pid -> {target}: max |du| around the switch is {ratio:.1f} x the max before'
+    # Without the blend the same switch jumps: the bound above is not vacuous.
+    u0, _ = _closed_loop(cfg, {k0: target}, k0 + 5, 0.0)
+    assert switch_ratio(u0, k0, 0) > 5 * BLEND_FACTOR
+
+
+def test_switch_into_pid_exact(cfg):
+    k0, k1 = 600, 900
+    u, names = _closed_loop(cfg, {k0: 'ncfs', k1: 'pid'}, k1 + 50, 0.05)
+    assert names[k1] == 'pid'
+    # the PID's first output is the last applied input, to rounding
+    np.testing.assert_allclose(u[k1], u[k1 - 1], rtol=0, atol=1e-12)
+    # afterwards the PID's own dynamics act on the state it was handed (not bounded here)
