@@ -41,5 +41,5 @@ if [[ -z "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" ]]; then
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
   fi
 fi
-export HEXAPOD_ROOT="$_hexapod_root"
+export HEXAPOD_CONFIG_DIR="$_hexapod_root/config"   # hexapod_kinematics.config: the one config locator
 unset _hexapod_root

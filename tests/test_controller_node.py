@@ -694,7 +694,7 @@ def test_scenario_gains_and_run_info(controller):
     h.wait(lambda: infos, what='run_info (latched)')
     info = infos[-1]
     assert info['scenario'] == 'paper_sim' and info['controller'] == 'ncfs_paper_gains'
-    assert info['control_period_s'] == DT and info['disturbance_onset_s'] == 60.0
+    assert info['control_period_s'] == DT and 'disturbance_onset_s' not in info   # the plant's part
     assert len(info['theta_min']) == 4 and len(info['theta_max']) == 4
     assert h.get_param('ncfs.switching_gain_m_s3') == 1.2 and h.get_param('ncfs.boundary_layer_m_s2') == 0.1
     assert h.set_param('mode', 'pid').successful

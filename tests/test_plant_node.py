@@ -26,7 +26,12 @@ class _Rig:
         self.node = rclpy.create_node('plant_node_test', context=ctx)
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
-        self.states, self.clocks, self.truths, self.diags = [], [], [], []
+        from std_msgs.msg import String
+
+        from hexapod_ros.qos import LATCHED_QOS
+
+        self.states, self.clocks, self.truths, self.diags, self.infos = [], [], [], [], []
+        self.node.create_subscription(String, topics.RUN_INFO, self.infos.append, LATCHED_QOS)
         # volatile, as the realtime writers are: LegState's match is waited for (matched)
         self.state_sub = self.node.create_subscription(LegState, topics.LEG_STATE, self.states.append,
                                                        VOLATILE_STEP_QOS)
@@ -71,8 +76,11 @@ def rig(rclpy_context):
 
 
 def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
+    import json
+
     from hexapod_kinematics import Geometry
-    from hexapod_plant.scenario import plant_from_scenario
+    from hexapod_kinematics.scenario import DisturbanceSection, PlantSection
+    from hexapod_plant.scenario import build_plant
 
     proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
                           '--ros-args', '-p', 'clock_mode:=lockstep', '-p', 'disturbance:=paper',
@@ -103,8 +111,7 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
         t = [c.clock.sec + 1e-9 * c.clock.nanosec for c in rig.clocks]
         np.testing.assert_allclose(t, 0.002 * np.arange(n_cmd + 1), atol=1e-9)
         # The same plant stepped offline with the inputs as the node must apply them.
-        ref = plant_from_scenario({'plant': {'profile': 'paper'}, 'disturbance': 'paper', 'seed': 0},
-                                  geometry=Geometry())
+        ref = build_plant(PlantSection('paper'), DisturbanceSection('paper'), 0, geometry=Geometry())
         applied = [np.zeros(6) if k in (10, 20) else us[k] for k in range(n_cmd)]
         for k, msg in enumerate(rig.states):
             if k:
@@ -115,6 +122,8 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
         c = rig.counters()
         assert c['rejected_nonfinite'] == '1' and c['rejected_out_of_range'] == '1'
         assert c['steps'] == str(n_cmd)
+        # the rig's part of the run metadata: the paper disturbance starts at 60 s
+        assert [json.loads(m.data) for m in rig.infos] == [{'plant_profile': 'paper', 'disturbance_onset_s': 60.0}]
         assert proc.poll() is None
     finally:
         stop_process(proc)
@@ -256,13 +265,19 @@ def test_realtime_start_gate_waits_for_every_announcement(rig, ros_env, tmp_path
 def test_bad_scenario_refused_with_reason(ros_env, tmp_path):
     import subprocess
 
+    import yaml
+
+    from hexapod_testing import REPO
+
+    scenario = yaml.safe_load((REPO / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
+    scenario['plant']['overrides'] = {'warp_drive': 1}
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('plant: {profile: paper, overrides: {warp_drive: 1}}\n')
+    bad.write_text(yaml.safe_dump(scenario))
     out = subprocess.run([str(installed_executable('hexapod_plant', 'plant_node')),
                           '--ros-args', '-p', f'scenario_file:={bad}'],
                          env=ros_env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 1
-    assert 'warp_drive' in out.stderr
+    assert f'{bad}: plant.overrides.warp_drive: unknown plant parameter' in out.stderr
 
 
 def test_bad_ready_topic_refused(ros_env):

@@ -48,8 +48,14 @@ def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
     from hexapod_kinematics import make_trajectory
 
     node, ex, got, info, clock_pub = harness
+    import yaml
+
+    from hexapod_testing import REPO
+
+    data = yaml.safe_load((REPO / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
+    data.update(name='test_circle', trajectory={'type': 'circle', 'ramp_s': 1.0})
     scenario = tmp_path / 'scn.yaml'
-    scenario.write_text('name: test_circle\ntrajectory: {type: circle, ramp_s: 1.0}\n')
+    scenario.write_text(yaml.safe_dump(data))
     proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
                           '--ros-args', '-p', 'clock_mode:=lockstep', '-p', 'use_sim_time:=true',
                           '-p', 'preview_steps:=5', '-p', f'scenario_file:={scenario}'],

@@ -1,5 +1,3 @@
-import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'hexapod_control'
@@ -11,10 +9,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        # The repo's config/ is the single source; install copies so an installed
-        # workspace finds them under share/hexapod_control/config.
-        ('share/' + package_name + '/config', sorted(glob.glob('../../config/*.yaml'))),
-        ('share/' + package_name + '/config/scenarios', sorted(glob.glob('../../config/scenarios/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -11,9 +11,11 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        # The repo's config/ is the single source; install copies so an installed
-        # workspace finds them under share/hexapod_kinematics/config.
-        ('share/' + package_name + '/config', ['../../config/geometry.yaml']),
+        # The repo's config/ is the single source; installed under this base package's
+        # share/ for an installed workspace (hexapod_kinematics.config.config_dir).
+        ('share/' + package_name + '/config', sorted(glob.glob('../../config/*.yaml'))
+         + ['../../config/fastdds_localhost.xml']),
+        ('share/' + package_name + '/config/scenarios', sorted(glob.glob('../../config/scenarios/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

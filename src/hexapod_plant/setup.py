@@ -1,5 +1,3 @@
-import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'hexapod_plant'
@@ -11,9 +9,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        # The repo's config/ is the single source; install copies so an installed
-        # workspace finds them under share/hexapod_plant/config.
-        ('share/' + package_name + '/config', ['../../config/plant.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

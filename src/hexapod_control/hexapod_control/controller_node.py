@@ -87,8 +87,8 @@ The defaults of the controller sections come from ``controllers_file``, or, when
 ``scenario_file`` is set, from the scenario's ``controllers`` variants exactly as
 ``hexapod_tools.simulate`` builds them (so a lockstep graph reproduces the offline
 run); a params file or ``-p`` overrides them.  ``/hexapod/run_info`` (latched JSON:
-scenario, controller, control_period_s, disturbance_onset_s, theta_min/max, clock_mode) is
-published at start and again after a mode switch.
+scenario, controller, control_period_s, theta_min/max, clock_mode) is published at start
+and again after a mode switch; the plant node publishes the rig's part on the same topic.
 
 Executor: ``hexapod_ros.spin.run`` with the EventsExecutor (measured: tighter 500 Hz
 periods than SingleThreadedExecutor); the environment variable ``HEXAPOD_EXECUTOR``
@@ -100,7 +100,6 @@ import json
 import math
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 from rclpy.exceptions import ParameterException
@@ -108,6 +107,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
+from hexapod_kinematics.config import config_dir
+from hexapod_kinematics.scenario import load_scenario
 from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, LegState, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import gate_from_parameters
@@ -122,6 +123,7 @@ from .mode_switch import MODES, Supervisor, build_controllers
 from .node_config import DYNAMIC_SECTIONS, SECTIONS, build_section, choices, flatten, parameter_range
 from .params import ControllerConfig, load_controller_config
 from .sampling import LockstepSequencer, RealtimeSampler, SamplerConfig
+from .scenario import node_config
 from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
@@ -135,23 +137,13 @@ _NOTE_LOG = {'restart': ('info', 0.0), 'duplicate': ('warning', 1.0), 'reference
 
 
 def default_controllers_file() -> str:
-    """``config/controllers.yaml`` of the workspace (``$HEXAPOD_ROOT``, then the first
-    ancestor directory of this file that has one: source tree or ``install/`` inside
-    the workspace), else the package share directory; '' if none exists."""
-    candidates = []
-    root = os.environ.get('HEXAPOD_ROOT')
-    if root:
-        candidates.append(Path(root) / 'config' / 'controllers.yaml')
-    candidates += [p / 'config' / 'controllers.yaml' for p in Path(__file__).resolve().parents]
+    """``controllers.yaml`` of the configuration directory
+    (:func:`hexapod_kinematics.config.config_dir`); '' if there is none."""
     try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory('hexapod_control')) / 'config' / 'controllers.yaml')
-    except Exception:  # noqa: BLE001  (not installed / no ament index)
-        pass
-    for c in candidates:
-        if c.is_file():
-            return str(c)
-    return ''
+        path = config_dir() / 'controllers.yaml'
+    except ValueError:
+        return ''
+    return str(path) if path.is_file() else ''
 
 
 class _Diagnostics(diagnostics.DiagnosticsReporter):
@@ -306,28 +298,12 @@ class ControllerNode(Node):
             f'{mode} at {1.0 / self.period_s:.0f} Hz, {self.clock_mode}, gains from {path}')
 
     def _scenario_config(self, scenario_file: str, variant: str, mode: str):
-        """ControllerConfig of a scenario as the offline simulator builds it: the variant's
-        sections for the start mode, the other modes' own sections from their variants."""
-        from hexapod_tools.simulate import load_scenario
-
+        """ControllerConfig of a scenario as the offline simulator builds it
+        (:func:`hexapod_control.scenario.node_config`), and the file it came from."""
         sc = load_scenario(scenario_file)            # ScenarioError is a ValueError
-        dt = float(sc.get('control_period_s', self.period_s))
-        if not math.isclose(dt, self.period_s, rel_tol=1e-12):
-            raise ValueError(f'scenario control_period_s = {dt} != control_period_s = {self.period_s}')
-        configs = sc['_controller_configs']
-        if variant not in configs:
-            raise ValueError(f'scenario_variant {variant!r}: not among the scenario controllers {sorted(configs)}')
-        law, base = configs[variant]
-        if law != mode:
-            raise ValueError(f'scenario_variant {variant!r} is a {law} law, but mode is {mode}')
-        sections = {sec: getattr(base, sec) for sec in SECTIONS}
-        for m in MODES:
-            if m != mode and m in configs and configs[m][0] == m:
-                sections[m] = getattr(configs[m][1], m)
-        from hexapod_plant.scenario import disturbance_onset_s
-        onset = disturbance_onset_s(sc)
-        self._run_info.update(scenario=str(sc.get('name', '')), controller=variant, disturbance_onset_s=onset)
-        return ControllerConfig(**sections), sc.get('_path', scenario_file)
+        config = node_config(sc, variant, mode, self.period_s)
+        self._run_info.update(scenario=sc.name, controller=variant)
+        return config, str(sc.path)
 
     def _publish_run_info(self, controller: str) -> None:
         """/hexapod/run_info (latched JSON, hexapod_tools.report's contract); again on a switch."""

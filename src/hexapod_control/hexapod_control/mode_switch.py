@@ -54,26 +54,30 @@ MODES = ('ncfs', 'ncfo', 'pid')
 SAFE = 'safe'
 
 
-def build_controllers(config: ControllerConfig, geometry=None, inertia=None) -> dict:
-    """One controller per mode from ``config``; NCFO's observer needs the geometry.
-
-    ``geometry`` defaults to ``hexapod_kinematics.Geometry()``, ``inertia`` to
-    ``hexapod_kinematics.PlatformInertia()`` (paper Table 1).
-    """
+def build_controller(law: str, config: ControllerConfig, geometry=None, inertia=None):
+    """The controller of ``law`` (ncfs, ncfo, pid) from ``config``; NCFO's observer needs
+    the geometry and inertia (default: ``hexapod_kinematics.Geometry()`` and
+    ``PlatformInertia()``, paper Table 1)."""
     from .force_observer import ForceObserver
     from .pid import PIDController
     from .sliding_mode import NCFOController, NCFSController
 
-    if geometry is None or inertia is None:
+    if law == 'ncfs':
+        return NCFSController(config.ncfs, config.hydraulics, config.estimators)
+    if law == 'ncfo':
         import hexapod_kinematics as hk
-        geometry = hk.Geometry() if geometry is None else geometry
-        inertia = hk.PlatformInertia() if inertia is None else inertia
-    return {
-        'ncfs': NCFSController(config.ncfs, config.hydraulics, config.estimators),
-        'ncfo': NCFOController(config.ncfo, config.hydraulics, config.estimators,
-                               ForceObserver(geometry, inertia, config.hydraulics)),
-        'pid': PIDController(config.pid),
-    }
+        return NCFOController(config.ncfo, config.hydraulics, config.estimators,
+                              ForceObserver(geometry if geometry is not None else hk.Geometry(),
+                                            inertia if inertia is not None else hk.PlatformInertia(),
+                                            config.hydraulics))
+    if law == 'pid':
+        return PIDController(config.pid)
+    raise ValueError(f'law must be one of {", ".join(MODES)}, got {law!r}')
+
+
+def build_controllers(config: ControllerConfig, geometry=None, inertia=None) -> dict:
+    """One controller per mode from ``config`` (:func:`build_controller`)."""
+    return {mode: build_controller(mode, config, geometry, inertia) for mode in MODES}
 
 
 @dataclass(frozen=True)

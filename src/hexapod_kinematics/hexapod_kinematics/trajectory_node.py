@@ -40,11 +40,12 @@ from rosgraph_msgs.msg import Clock
 from hexapod_msgs.msg import CartesianSetpoint, LegState
 from hexapod_ros import topics
 from hexapod_ros.gate import gate_from_parameters
-from hexapod_ros.params import declare, read_scenario_file
+from hexapod_ros.params import declare
 from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
+from .scenario import load_scenario
 from .trajectories import make_trajectory
 from .warmup import warm_up
 
@@ -52,12 +53,10 @@ CLOCK_MODES = ('realtime', 'lockstep')
 
 
 def load_trajectory_spec(scenario_file: str, spec_yaml: str, traj_type: str, ramp_s: float):
-    """The trajectory spec dict and the scenario dict it came from (or None)."""
+    """The trajectory spec dict and the :class:`Scenario` it came from (or None)."""
     if scenario_file:
-        scenario = read_scenario_file(scenario_file)
-        if 'trajectory' not in scenario:
-            raise ValueError(f'scenario_file {scenario_file!r} has no trajectory: section')
-        return dict(scenario['trajectory']), scenario
+        scenario = load_scenario(scenario_file)
+        return scenario.trajectory.as_dict(), scenario
     if spec_yaml:
         spec = yaml.safe_load(spec_yaml)
         if not isinstance(spec, dict):

@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from typing import Mapping
+
 import numpy as np
 
 from . import kernels as _k
@@ -125,7 +127,7 @@ def make_disturbance(spec) -> Disturbance:
         return Disturbance(spec)
     if isinstance(spec, str):
         return Disturbance(load_disturbance_spec(spec))
-    if isinstance(spec, dict):
+    if isinstance(spec, Mapping):
         return Disturbance(DisturbanceSpec(**spec))
     raise ValueError(f"cannot make a disturbance from {type(spec).__name__}")
 

@@ -207,20 +207,9 @@ class PlantParams:
 
 
 def default_config_path() -> str:
-    """``config/plant.yaml`` of the repository (or $HEXAPOD_PLANT_CONFIG)."""
-    env = os.environ.get("HEXAPOD_PLANT_CONFIG")
-    if env:
-        return env
-    here = os.path.dirname(os.path.abspath(__file__))
-    for up in (os.path.join(here, "..", "..", "..", "config"), os.path.join(here, "..", "config")):
-        p = os.path.normpath(os.path.join(up, "plant.yaml"))
-        if os.path.exists(p):
-            return p
-    try:  # installed via ament: share/hexapod_plant/config/plant.yaml
-        from ament_index_python.packages import get_package_share_directory  # type: ignore
-        return os.path.join(get_package_share_directory("hexapod_plant"), "config", "plant.yaml")
-    except Exception:  # pragma: no cover
-        return os.path.normpath(os.path.join(here, "..", "..", "..", "config", "plant.yaml"))
+    """``plant.yaml`` of the configuration directory (:func:`hexapod_kinematics.config.config_dir`)."""
+    from hexapod_kinematics.config import config_dir
+    return str(config_dir() / "plant.yaml")
 
 
 def load_config(path: str | None = None) -> dict:

@@ -50,6 +50,7 @@ logged (throttled) with its reason and counted in ``/diagnostics``.
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -61,17 +62,18 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from hexapod_kinematics import DEFAULT_PARAMS, Geometry
+from hexapod_kinematics.scenario import DisturbanceSection, PlantSection, load_scenario
 from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import gate_from_parameters, parse_counts
-from hexapod_ros.params import declare, declare_group, read_scenario_file
+from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
 from .command_hold import HOLDS, CommandHold, validate_command
 from .realtime_clock import RealtimeClock
-from .scenario import plant_from_scenario
+from .scenario import build_plant, disturbance_onset_s, plant_from_scenario
 from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
@@ -144,10 +146,15 @@ class PlantNode(Node):
         geom = Geometry.from_params(declare_group(self, 'geometry', DEFAULT_PARAMS,
                                                   'Joint geometry (read-only)', read_only=True))
         if scenario_file:
-            scenario = read_scenario_file(scenario_file)
+            scenario = load_scenario(scenario_file)
+            self.plant = plant_from_scenario(scenario, geometry=geom)
+            section = scenario.disturbance
         else:
-            scenario = {'plant': {'profile': profile}, 'disturbance': disturbance, 'seed': seed}
-        self.plant = plant_from_scenario(scenario, geometry=geom)
+            section = DisturbanceSection(disturbance)
+            self.plant = build_plant(PlantSection(profile), section, seed, geometry=geom, where='parameters')
+        # The rig's part of the run metadata (the controller publishes its own part).
+        self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS).publish(String(data=json.dumps(
+            {'plant_profile': self.plant.params.name, 'disturbance_onset_s': disturbance_onset_s(section)})))
         self.u_max = float(self.plant.params.u_max)
         self.q0 = float(geom.q0_m)
         self.last_k = (math.inf if self.duration_s <= 0.0

@@ -1,69 +1,80 @@
-"""Build the plant of a scenario (config/scenarios/*.yaml), the same way everywhere.
+"""The plant of a scenario (:class:`hexapod_kinematics.scenario.Scenario`), built the same
+way everywhere.
 
 The offline simulator and the plant node both call :func:`plant_from_scenario`, so a
-lockstep graph run and a ``simulate`` run of one scenario start from the same plant,
-bit for bit. Scenario keys used here (others belong to the trajectory and controllers):
-
-``plant: {profile: paper|realistic, overrides: {...}}``
-    the profile of config/plant.yaml, optionally with parameter overrides;
-``disturbance: {kind: ..., ...}`` or a name from config/plant.yaml's ``disturbances``;
-``seed``: sensor-noise seed (the ``random`` disturbance has its own ``seed`` field);
-``initial_pose``: optional (6,) start pose, m and rad (default: the scenario
-trajectory's pose at t = 0, or the neutral pose without a trajectory).
+lockstep graph run and a ``simulate`` run of one scenario start from the same plant, bit
+for bit. This module checks the sections the plant owns (``plant``, ``disturbance``,
+``seed``) and names the file and key in each error.
 """
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Mapping
 
 import numpy as np
 
-from .disturbance import make_disturbance, onset_s
-from .params import load_profile
+from hexapod_kinematics.scenario import DisturbanceSection, PlantSection, Scenario, ScenarioError
+
+from .disturbance import Disturbance, make_disturbance, onset_s
+from .params import PlantParams, load_profile
 from .plant import HexapodPlant
 
 
-def plant_from_scenario(scenario: Mapping[str, Any], geometry=None, inertia=None) -> HexapodPlant:
-    """A reset :class:`HexapodPlant` for ``scenario``; ValueError names a bad field."""
+def plant_params(section: PlantSection, where: str = "scenario") -> PlantParams:
+    """The :class:`PlantParams` of a ``plant:`` section (profile, then overrides)."""
+    try:
+        params = load_profile(section.profile)
+    except (ValueError, KeyError) as exc:
+        raise ScenarioError(f"{where}: plant.profile: {exc}") from None
+    if not section.overrides:
+        return params
+    names = {f.name for f in dataclasses.fields(params)}
+    bad = sorted(set(section.overrides) - names)
+    if bad:
+        raise ScenarioError(f"{where}: plant.overrides.{bad[0]}: unknown plant parameter")
+    try:
+        return dataclasses.replace(params, **dict(section.overrides))
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: plant.overrides: {exc}") from None
+
+
+def disturbance(section: DisturbanceSection, where: str = "scenario") -> Disturbance:
+    """The :class:`Disturbance` of a ``disturbance:`` section."""
+    try:
+        return make_disturbance(section.spec)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: disturbance: {exc}") from None
+
+
+def build_plant(plant: PlantSection, dist: DisturbanceSection, seed: int, start_pose=None, *,
+                geometry=None, inertia=None, where: str = "scenario") -> HexapodPlant:
+    """A :class:`HexapodPlant` reset at rest at ``start_pose`` ((6,), m and rad; None: the
+    neutral pose)."""
     from hexapod_kinematics import Geometry, PlatformInertia
 
-    geometry = geometry if geometry is not None else Geometry()
-    inertia = inertia if inertia is not None else PlatformInertia()
-    plant_cfg = scenario.get('plant') or {}
-    if not isinstance(plant_cfg, Mapping):
-        raise ValueError('scenario.plant must be a mapping like {profile: paper}')
-    unknown = set(plant_cfg) - {'profile', 'overrides'}
-    if unknown:
-        raise ValueError(f'scenario.plant: unknown key(s) {sorted(unknown)}')
-    params = load_profile(str(plant_cfg.get('profile', 'paper')))
-    overrides = dict(plant_cfg.get('overrides') or {})
-    if overrides:
-        names = {f.name for f in dataclasses.fields(params)}
-        bad = set(overrides) - names
-        if bad:
-            raise ValueError(f'scenario.plant.overrides: unknown plant parameter(s) {sorted(bad)}')
-        params = dataclasses.replace(params, **overrides)
-    seed = scenario.get('seed', 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f'scenario.seed must be a non-negative integer, got {seed!r}')
-    try:
-        disturbance = make_disturbance(scenario.get('disturbance'))
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'scenario.disturbance: {exc}') from None
-    plant = HexapodPlant(geometry, inertia, params, disturbance, seed=seed)
-    X0 = scenario.get('initial_pose')
-    if X0 is None and scenario.get('trajectory') is not None:
-        from hexapod_kinematics import make_trajectory
-        X0 = make_trajectory(dict(scenario['trajectory'])).evaluate(0.0)[0]
-    if X0 is not None:
-        X0 = np.asarray(X0, dtype=float)
-        if X0.shape != (6,) or not np.all(np.isfinite(X0)):
-            raise ValueError(f'scenario.initial_pose must be 6 finite numbers (m, rad), got {X0!r}')
-    plant.reset(X0)
-    return plant
+        raise ScenarioError(f"{where}: seed: must be an integer >= 0, got {seed!r}")
+    result = HexapodPlant(geometry if geometry is not None else Geometry(),
+                          inertia if inertia is not None else PlatformInertia(),
+                          plant_params(plant, where), disturbance(dist, where), seed=seed)
+    result.reset(None if start_pose is None else np.asarray(start_pose, dtype=float))
+    return result
 
 
+def plant_from_scenario(scenario: Scenario, geometry=None, inertia=None) -> HexapodPlant:
+    """The scenario's plant, at rest at ``initial_pose`` or else the trajectory's pose at
+    t = 0."""
+    start = (scenario.initial_pose if scenario.initial_pose is not None
+             else scenario.trajectory.build().evaluate(0.0)[0])
+    return build_plant(scenario.plant, scenario.disturbance, scenario.seed, start,
+                       geometry=geometry, inertia=inertia, where=scenario.where())
 
-def disturbance_onset_s(scenario: Mapping[str, Any]) -> float | None:
-    """Time the scenario's disturbance starts (s), or None when there is none."""
-    return onset_s(make_disturbance(scenario.get('disturbance')).spec)
+
+def check_plant(scenario: Scenario) -> None:
+    """Check the plant's sections of ``scenario`` (ScenarioError naming file and key)."""
+    plant_params(scenario.plant, scenario.where())
+    disturbance(scenario.disturbance, scenario.where())
+
+
+def disturbance_onset_s(section: DisturbanceSection) -> float | None:
+    """Time the disturbance starts (s), or None when there is none."""
+    return onset_s(make_disturbance(section.spec).spec)

@@ -67,26 +67,3 @@ def declare_group(node, prefix: str, defaults: dict, description: str, *,
     return {key: declare(node, f'{prefix}.{key}', default, f'{description}: {key}.',
                          read_only=read_only)
             for key, default in defaults.items()}
-
-
-def read_scenario_file(scenario_file: str) -> dict:
-    """The mapping in a scenario YAML file (``name`` defaults to the file's stem).
-
-    ValueError, naming the parameter, when the file is missing, is not YAML or does not
-    hold a mapping: nodes report it as a start-up error instead of a traceback.
-    """
-    import pathlib
-
-    import yaml
-
-    path = pathlib.Path(scenario_file)
-    if not path.is_file():
-        raise ValueError(f'scenario_file {scenario_file!r} does not exist')
-    try:
-        scenario = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ValueError(f'scenario_file {scenario_file!r} is not valid YAML: {exc}') from None
-    if not isinstance(scenario, dict):
-        raise ValueError(f'scenario_file {scenario_file!r} must hold a mapping')
-    scenario.setdefault('name', path.stem)
-    return scenario

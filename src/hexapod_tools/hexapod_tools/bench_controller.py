@@ -45,11 +45,12 @@ def _median_us(ns) -> float:
 def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = None) -> dict:
     """Median step / kernel / FK times (us) of ``law`` over one closed loop of ``scenario``."""
     from hexapod_control import kernels
+    from hexapod_control.scenario import controller_configs
     from . import simulate
     from hexapod_control.force_observer import ForceObserver
 
     sc = simulate.load_scenario(scenario)
-    _, cfg = sc["_controller_configs"][law]
+    _, cfg = controller_configs(sc)[law]
     # run 1: the public step alone timed (no timer inside it)
     ctl = simulate.build_controller(law, cfg)          # compiled/loaded (warm-up) here, not in the loop
     steps, kern, strokes = [], [], []

@@ -57,9 +57,10 @@ each sequence (the answer to that sample) is kept.  A missing topic, a gap or a
 duplicate is reported per topic with counts and the report fails (exit status 1)
 instead of producing a record with holes.
 
-Run metadata contract (``/hexapod/run_info``): a ``std_msgs/String`` whose ``data`` is a
-JSON object, published once by the graph with reliable, transient-local QoS (depth 1),
-so a recorder started later still receives it::
+Run metadata contract (``/hexapod/run_info``): ``std_msgs/String`` messages whose
+``data`` is a JSON object, published by the controller and the plant nodes with
+reliable, transient-local QoS (depth 1), so a recorder started later still receives
+them; the report merges them, the first value of each key winning::
 
     {"scenario": str, "controller": str, "control_period_s": float,
      "disturbance_onset_s": float | null, "theta_min": [4 floats], "theta_max": [4 floats],
@@ -199,14 +200,15 @@ def read_bag(path: str | pathlib.Path) -> BagData:
         for conn, t_ns, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == RUN_INFO_TOPIC:
-                if data.run_info is None:
-                    try:
-                        info = json.loads(msg.data)
-                    except json.JSONDecodeError as exc:
-                        raise ReportError(f'{path}: {RUN_INFO_TOPIC} is not JSON: {exc}') from None
-                    if not isinstance(info, dict):
-                        raise ReportError(f'{path}: {RUN_INFO_TOPIC} must be a JSON object')
-                    data.run_info = info
+                try:
+                    info = json.loads(msg.data)
+                except json.JSONDecodeError as exc:
+                    raise ReportError(f'{path}: {RUN_INFO_TOPIC} is not JSON: {exc}') from None
+                if not isinstance(info, dict):
+                    raise ReportError(f'{path}: {RUN_INFO_TOPIC} must be a JSON object')
+                # Several writers (controller, plant) and repeats after a mode switch:
+                # the first value of each key wins.
+                data.run_info = {**info, **(data.run_info or {})}
                 continue
             if conn.topic in _SAFE_REPEAT:
                 if int(msg.sequence) in seen[conn.topic] and _SAFE_REPEAT[conn.topic](msg):

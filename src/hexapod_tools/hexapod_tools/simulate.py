@@ -18,33 +18,14 @@ graph executes, so that it can reproduce a run bit for bit:
 Before step 0: ``plant.reset(X_0)`` (at rest at the reference pose of ``t = 0``) and
 ``controller.reset(x_L measured at t = 0)``.
 
-Scenario files (``config/scenarios/NAME.yaml``)::
-
-    name: paper_sim                  # optional, default the file stem
-    description: free text           # optional
-    duration_s: 100.0                # > 0
-    seed: 0                          # int, plant sensor noise
-    control_period_s: 0.002          # optional, default 0.002
-    plant: {profile: paper}          # config/plant.yaml profile
-    disturbance: paper               # name in config/plant.yaml, or a mapping {kind: ..., ...}
-    trajectory: {type: paper_sim}    # hexapod_kinematics.make_trajectory spec
-    controllers_config: controllers.yaml   # optional, relative to the config dir; a list
-                                           # merges its files in order (later ones override)
-    controllers:                     # variant name -> {law, section overrides}
-      ncfs: {law: ncfs}
-      ncfs_paper_gains: {law: ncfs, ncfs: {switching_gain_m_s3: 1.2}}
-      pid: {law: pid}
-
-A variant's keys other than ``law`` name sections of ``controllers.yaml``
-(``hydraulics``, ``estimators``, ``ncfs``, ``ncfo``, ``pid``) whose entries they
-override (nested mappings merged).  ``law`` is ``ncfs | ncfo | pid``.
+Scenario files (``config/scenarios/NAME.yaml``): :mod:`hexapod_kinematics.scenario`. The
+whole scenario is checked before a run starts (:func:`load_scenario`).
 """
 from __future__ import annotations
 
 import argparse
-import copy
+import dataclasses
 import json
-import math
 import os
 import pathlib
 import sys
@@ -53,200 +34,47 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from hexapod_kinematics.config import config_dir
+from hexapod_kinematics.scenario import Scenario, ScenarioError, parse_scenario
+
 __all__ = ["run_scenario", "load_scenario", "validate_scenario", "build_controller", "config_dir",
            "ScenarioError", "main"]
 
-LAWS = ("ncfs", "ncfo", "pid")
-_SECTIONS = ("hydraulics", "estimators", "ncfs", "ncfo", "pid")
-_TOP_KEYS = {"name", "description", "duration_s", "seed", "control_period_s", "plant", "disturbance",
-             "trajectory", "controllers_config", "controllers"}
 
+def validate_scenario(data: Mapping | Scenario, path=None) -> Scenario:
+    """The :class:`Scenario` of a scenario mapping (or a parsed one), every section checked
+    by the package that owns it: ScenarioError names the file and the key."""
+    from hexapod_control.scenario import controller_configs
+    from hexapod_plant.scenario import check_plant
 
-class ScenarioError(ValueError):
-    """A scenario file is invalid; the message names the field."""
-
-
-# --------------------------------------------------------------------------- config
-def config_dir() -> pathlib.Path:
-    """The repository's ``config/`` (or ``$HEXAPOD_CONFIG_DIR``, or the installed share)."""
-    env = os.environ.get("HEXAPOD_CONFIG_DIR")
-    if env:
-        return pathlib.Path(env)
-    here = pathlib.Path(__file__).resolve().parent
-    for up in (here.parents[2] / "config" if len(here.parents) > 2 else None, here.parent / "config"):
-        if up is not None and (up / "controllers.yaml").exists():
-            return up
-    try:  # pragma: no cover - installed layout
-        from ament_index_python.packages import get_package_share_directory
-        return pathlib.Path(get_package_share_directory("hexapod_control")) / "config"
-    except Exception:  # pragma: no cover
-        return pathlib.Path.cwd() / "config"
-
-
-def _yaml_load(path: pathlib.Path) -> Any:
-    import yaml
-    with open(path, "r", encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
-
-
-def load_scenario(arg: str | os.PathLike) -> dict:
-    """Read a scenario from a path or a name in ``config/scenarios/``; validated."""
-    p = pathlib.Path(arg)
-    if not p.exists() and not str(arg).endswith((".yaml", ".yml")):
-        p = config_dir() / "scenarios" / f"{arg}.yaml"
-    if not p.exists():
-        raise ScenarioError(f"scenario {str(arg)!r}: no such file ({p})")
-    try:
-        data = _yaml_load(p)
-    except Exception as exc:
-        raise ScenarioError(f"scenario {p}: not valid YAML ({exc})") from None
-    if not isinstance(data, Mapping):
-        raise ScenarioError(f"scenario {p}: top level must be a mapping")
-    data = dict(data)
-    data.setdefault("name", p.stem)
-    data["_path"] = str(p)
-    return validate_scenario(data)
-
-
-def _num(sc, key, *, positive=False, default=None):
-    if key not in sc:
-        if default is None:
-            raise ScenarioError(f"{key}: missing required field")
-        return default
-    v = sc[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise ScenarioError(f"{key}: must be a finite number, got {v!r}")
-    if positive and not float(v) > 0.0:
-        raise ScenarioError(f"{key}: must be > 0, got {v!r}")
-    return float(v)
-
-
-def _merge(base: Mapping, over: Mapping) -> dict:
-    out = copy.deepcopy(dict(base))
-    for k, v in dict(over).items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
-def validate_scenario(sc: Mapping) -> dict:
-    """Check every field (ScenarioError naming it) and build the parts once to be sure.
-
-    Returns the scenario dict with ``_controller_configs`` (variant -> (law,
-    ControllerConfig)) added.
-    """
-    import hexapod_kinematics as hk
-    from hexapod_plant import load_profile, make_disturbance
-
-    from hexapod_control.params import ControllerConfig
-
-    sc = dict(sc)
-    unknown = sorted(k for k in sc if k not in _TOP_KEYS and not k.startswith("_"))
-    if unknown:
-        raise ScenarioError(f"{unknown[0]}: unknown scenario field (known: {sorted(_TOP_KEYS)})")
-    if not isinstance(sc.get("name", ""), str):
-        raise ScenarioError("name: must be a string")
-    _num(sc, "duration_s", positive=True)
-    _num(sc, "control_period_s", positive=True, default=0.002)
-    seed = sc.get("seed", None)
-    if seed is None:
-        raise ScenarioError("seed: missing required field")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(f"seed: must be an integer >= 0, got {seed!r}")
-    plant = sc.get("plant")
-    if not isinstance(plant, Mapping) or "profile" not in plant:
-        raise ScenarioError("plant: must be a mapping with 'profile'")
-    if set(plant) - {"profile"}:
-        raise ScenarioError(f"plant.{sorted(set(plant) - {'profile'})[0]}: unknown field")
-    try:
-        load_profile(str(plant["profile"]))
-    except (ValueError, KeyError) as exc:
-        raise ScenarioError(f"plant.profile: {exc}") from None
-    dist = sc.get("disturbance", "none")
-    try:
-        make_disturbance(dict(dist) if isinstance(dist, Mapping) else str(dist))
-    except (ValueError, TypeError) as exc:
-        raise ScenarioError(f"disturbance: {exc}") from None
-    traj = sc.get("trajectory")
-    if not isinstance(traj, Mapping):
-        raise ScenarioError("trajectory: missing or not a mapping")
-    try:
-        hk.make_trajectory(dict(traj))
-    except (ValueError, TypeError, KeyError) as exc:
-        raise ScenarioError(f"trajectory: {exc}") from None
-    cfg_names = sc.get("controllers_config", "controllers.yaml")
-    if isinstance(cfg_names, str):
-        cfg_names = [cfg_names]
-    if not isinstance(cfg_names, (list, tuple)) or not cfg_names or not all(isinstance(n, str) for n in cfg_names):
-        raise ScenarioError(f"controllers_config: must be a file name or a non-empty list of them, got {cfg_names!r}")
-    raw_cfg: dict = {}
-    for cfg_name in cfg_names:   # later files override earlier ones, section by section
-        cfg_path = pathlib.Path(cfg_name)
-        if not cfg_path.is_absolute():
-            cfg_path = config_dir() / cfg_path
-        if not cfg_path.exists():
-            raise ScenarioError(f"controllers_config: no such file {cfg_path}")
-        layer = _yaml_load(cfg_path) or {}
-        if not isinstance(layer, Mapping):
-            raise ScenarioError(f"controllers_config: {cfg_path} must hold a mapping of sections")
-        raw_cfg = _merge(raw_cfg, layer)
-    ctls = sc.get("controllers")
-    if not isinstance(ctls, Mapping) or not ctls:
-        raise ScenarioError("controllers: must be a non-empty mapping of variant name -> {law, overrides}")
-    built = {}
-    for name, var in ctls.items():
-        where = f"controllers.{name}"
-        if not isinstance(var, Mapping):
-            raise ScenarioError(f"{where}: must be a mapping")
-        law = var.get("law", name if name in LAWS else None)
-        if law not in LAWS:
-            raise ScenarioError(f"{where}.law: must be one of {LAWS}, got {law!r}")
-        merged = dict(raw_cfg)
-        for key, over in var.items():
-            if key == "law":
-                continue
-            if key not in _SECTIONS:
-                raise ScenarioError(f"{where}.{key}: unknown field (law or a controllers.yaml section {_SECTIONS})")
-            if not isinstance(over, Mapping):
-                raise ScenarioError(f"{where}.{key}: must be a mapping of overrides")
-            merged[key] = _merge(raw_cfg.get(key, {}) or {}, over)
-        try:
-            cfg = ControllerConfig.from_params(merged)
-        except ValueError as exc:
-            raise ScenarioError(f"{where}.{exc}") from None
-        built[str(name)] = (law, cfg)
-    sc["_controller_configs"] = built
+    sc = data if isinstance(data, Scenario) else parse_scenario(data, path)
+    check_plant(sc)
+    controller_configs(sc)
     return sc
+
+
+def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
+    """Read a scenario (a path, or a name in ``config/scenarios/``) and check all of it."""
+    from hexapod_kinematics.scenario import load_scenario as parse_file
+    return validate_scenario(parse_file(name_or_path))
 
 
 # --------------------------------------------------------------------------- parts
 def _geometry():
     import hexapod_kinematics as hk
+    from hexapod_kinematics.config import read_yaml
     p = config_dir() / "geometry.yaml"
     params = None
     if p.exists():
-        data = _yaml_load(p) or {}
+        data = read_yaml(p) or {}
         params = data.get("/**", {}).get("ros__parameters", {}).get("geometry")
     return hk.Geometry.from_params(params)
 
 
 def build_controller(law: str, cfg, geometry=None):
-    """A LegController for ``law`` from a ControllerConfig."""
-    from hexapod_control.force_observer import ForceObserver
-    from hexapod_control.pid import PIDController
-    from hexapod_control.sliding_mode import NCFOController, NCFSController
-    if law == "ncfs":
-        return NCFSController(cfg.ncfs, cfg.hydraulics, cfg.estimators)
-    if law == "ncfo":
-        import hexapod_kinematics as hk
-        geometry = geometry or _geometry()
-        return NCFOController(cfg.ncfo, cfg.hydraulics, cfg.estimators,
-                              ForceObserver(geometry, hk.PlatformInertia(), cfg.hydraulics))
-    if law == "pid":
-        return PIDController(cfg.pid)
-    raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+    """A LegController for ``law`` from a ControllerConfig, on the workspace's geometry."""
+    from hexapod_control.mode_switch import build_controller as build
+    return build(law, cfg, geometry if geometry is not None else _geometry())
 
 
 # Steps whose references and sensor blocks are prepared at once (bounded memory).
@@ -321,16 +149,16 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     from .progress import Progress
     from .results import RunRecord
 
-    sc = scenario if "_controller_configs" in scenario else validate_scenario(scenario)
-    if controller not in sc["_controller_configs"]:
-        raise ScenarioError(f"controller {controller!r} not in the scenario's controllers "
-                            f"{sorted(sc['_controller_configs'])}")
-    law, cfg = sc["_controller_configs"][controller]
-    dt = float(sc.get("control_period_s", 0.002))
-    T = float(sc["duration_s"] if duration_s is None else duration_s)
+    from hexapod_control.scenario import controller_configs
+
+    sc = validate_scenario(scenario)
+    sc.variant(controller)
+    law, cfg = controller_configs(sc)[controller]
+    dt = sc.control_period_s
+    T = float(sc.duration_s if duration_s is None else duration_s)
     if not T > 0:
         raise ValueError(f"duration_s must be > 0, got {duration_s!r}")
-    seed = int(sc["seed"] if seed is None else seed)
+    seed = int(sc.seed if seed is None else seed)
     n = int(round(T / dt))
     delay = float(command_delay_s)
     if not 0.0 <= delay < dt:
@@ -339,8 +167,8 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     inertia = hk.PlatformInertia()
     # The plant node builds its plant with the same function: a lockstep graph run
     # starts from this very plant (same profile, disturbance, seed and initial pose).
-    plant = plant_from_scenario({**sc, "seed": seed}, geometry=geom, inertia=inertia)
-    traj = hk.make_trajectory(dict(sc["trajectory"]))
+    plant = plant_from_scenario(dataclasses.replace(sc, seed=seed), geometry=geom, inertia=inertia)
+    traj = sc.trajectory.build()
     refgen = LegReferenceGenerator(geom, stroke_margin_m=0.0)
     ctl = build_controller(law, cfg, geom) if controller_obj is None else controller_obj
     if compensate_delay and hasattr(ctl, "set_command_delay"):
@@ -361,7 +189,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     u_rec, s_rec, xm_rec = rec["valve_input"], rec["sliding_variable"], rec["stroke_measured_m"]
     tp = tc = tk = tr = 0.0
     pc = time.perf_counter
-    bar = Progress(n * dt, f"{sc.get('name', '?')}/{controller}", quiet=not progress)
+    bar = Progress(n * dt, f"{sc.name}/{controller}", quiet=not progress)
     every = max(n // 100, 1)               # progress checked each 1 %, not each step
     u_prev = np.zeros(6)
     wall0 = pc()
@@ -423,7 +251,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     if timing is not None:
         timing.update(plant_s=tp, controller_s=tc, kinematics_s=tk, record_s=tr, steps=n)
     sm = cfg.ncfo if law == "ncfo" else cfg.ncfs
-    record = RunRecord(t_s=t_rec, theta_hat=th_rec, scenario=str(sc.get("name", "")), controller=controller,
+    record = RunRecord(t_s=t_rec, theta_hat=th_rec, scenario=sc.name, controller=controller,
                        control_period_s=dt, disturbance_onset_s=onset_s(plant.disturbance.spec),
                        theta_min=sm.adaptation.theta_min, theta_max=sm.adaptation.theta_max, **rec)
     return record, wall
@@ -488,17 +316,17 @@ def main(argv=None) -> int:
     if args.duration is not None and not args.duration > 0:
         print("simulate: --duration must be > 0", file=sys.stderr)
         return 2
-    period_ms = 1e3 * float(sc.get("control_period_s", 0.002))
+    period_ms = 1e3 * sc.control_period_s
     if not 0.0 <= args.command_delay_ms < period_ms:
         print(f"simulate: --command-delay-ms must be in [0, {period_ms:g})", file=sys.stderr)
         return 2
-    names = list(sc["_controller_configs"]) if args.controller == "all" else [args.controller]
+    names = list(sc.controllers) if args.controller == "all" else [args.controller]
     for nm in names:
-        if nm not in sc["_controller_configs"]:
-            print(f"simulate: controller {nm!r} not in scenario (have {sorted(sc['_controller_configs'])})",
+        if nm not in sc.controllers:
+            print(f"simulate: controller {nm!r} not in scenario (have {sorted(sc.controllers)})",
                   file=sys.stderr)
             return 2
-    out = pathlib.Path(args.out) if args.out else pathlib.Path("results") / sc["name"]
+    out = pathlib.Path(args.out) if args.out else pathlib.Path("results") / sc.name
     if len(names) == 1 and args.controller != "all":
         metrics, _ = _run_one(sc, names[0], args, out)
         print(_table([metrics]))

@@ -61,7 +61,7 @@ def pid_cost(gains: Mapping[str, float], scenario: Mapping, window_s: float = 8.
     ``saturation_fraction``.
     """
     from .simulate import run_scenario, validate_scenario
-    raw = {k: v for k, v in scenario.items() if not str(k).startswith("_")}
+    raw = scenario.to_dict() if hasattr(scenario, "to_dict") else dict(scenario)
     base = dict(raw.get("controllers", {}).get("pid", {"law": "pid"}))
     base["law"] = "pid"
     base["pid"] = dict(base.get("pid", {}), **{k: float(v) for k, v in gains.items()})

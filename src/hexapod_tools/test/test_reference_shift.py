@@ -19,7 +19,7 @@ def _ref(traj, gen, t):
 def test_shifted_matches_the_reference_later(dt):
     """Against paper_sim's leg references evaluated at t + dt (the realtime controller
     shifts by at most realtime.max_reference_shift_s = 30 ms)."""
-    traj = hk.make_trajectory(dict(load_scenario("paper_sim")["trajectory"]))
+    traj = load_scenario("paper_sim").trajectory.build()
     gen = LegReferenceGenerator(hk.Geometry(), stroke_margin_m=0.0)
     for t in (3.1, 5.3, 11.0):
         exact = _ref(traj, gen, t + dt)

@@ -1,5 +1,4 @@
 """Closed-loop simulator, scenarios, tuned PID and bench (short runs, fixed seeds)."""
-import copy
 import json
 import math
 import pathlib
@@ -7,14 +6,14 @@ import pathlib
 import numpy as np
 import pytest
 
+from hexapod_control.scenario import controller_configs
 from hexapod_tools.simulate import ScenarioError, load_scenario, main, run_scenario, validate_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 
 
 def _raw(name):
-    sc = load_scenario(name)
-    return {k: copy.deepcopy(v) for k, v in sc.items() if not k.startswith("_")}
+    return load_scenario(name).to_dict()
 
 
 def _leg_err(rec, t0=0.0):
@@ -25,8 +24,8 @@ def _leg_err(rec, t0=0.0):
 @pytest.mark.parametrize("name", ["paper_sim", "paper_sim_nominal", "paper_circle", "paper_rot", "guo_rot"])
 def test_every_scenario_file_is_valid(name):
     sc = load_scenario(name)
-    assert {"ncfs", "ncfo", "pid", "ncfs_paper_gains"} <= set(sc["_controller_configs"])
-    assert sc["duration_s"] > 0 and isinstance(sc["seed"], int)
+    assert {"ncfs", "ncfo", "pid", "ncfs_paper_gains"} <= set(controller_configs(sc))
+    assert sc.duration_s > 0 and isinstance(sc.seed, int)
 
 
 @pytest.mark.parametrize("name", ["paper_circle", "paper_rot", "guo_rot"])
@@ -39,10 +38,11 @@ def test_rig_scenarios_layer_the_rig_file_over_the_defaults(name):
     base = ControllerConfig.from_params(yaml.safe_load((ROOT / "config" / "controllers.yaml").read_text()))
     rig = yaml.safe_load((ROOT / "config" / "controllers_rig.yaml").read_text())
     sc = load_scenario(name)
-    _, cfg = sc["_controller_configs"]["ncfs"]
-    assert cfg.pid == base.pid and sc["_controller_configs"]["pid"][1].pid == base.pid
+    configs = controller_configs(sc)
+    _, cfg = configs["ncfs"]
+    assert cfg.pid == base.pid and configs["pid"][1].pid == base.pid
     for law in ("ncfs", "ncfo"):
-        _, c = sc["_controller_configs"][law]
+        _, c = configs[law]
         sm = getattr(c, law)
         for key, value in rig[law].items():
             if key != "adaptation":
@@ -53,23 +53,23 @@ def test_rig_scenarios_layer_the_rig_file_over_the_defaults(name):
     for key, value in rig["estimators"].items():
         assert getattr(cfg.estimators, key) == pytest.approx(value if isinstance(value, bool) else float(value)), key
     # a variant's own overrides come last
-    paper = sc["_controller_configs"]["ncfs_paper_gains"][1].ncfs
+    paper = controller_configs(sc)["ncfs_paper_gains"][1].ncfs
     assert (paper.switching_gain_m_s3, paper.boundary_layer_m_s2, paper.velocity_lead_s) == (3.0, 0.1, 0.0)
 
 
 def test_paper_sim_scenario_is_the_papers_setup():
     sc = load_scenario("paper_sim")
-    assert sc["duration_s"] >= 100.0
-    assert sc["plant"]["profile"] == "paper"
-    assert sc["disturbance"]["onset_s"] == 60.0 and sc["disturbance"]["amplitude_n"] == 2500.0
-    law, cfg = sc["_controller_configs"]["ncfs"]
+    assert sc.duration_s >= 100.0
+    assert sc.plant.profile == "paper"
+    assert sc.disturbance.spec["onset_s"] == 60.0 and sc.disturbance.spec["amplitude_n"] == 2500.0
+    law, cfg = controller_configs(sc)["ncfs"]
     ad = cfg.ncfs.adaptation
     assert ad.enabled and ad.start_time_s == 40.0
     np.testing.assert_allclose(ad.theta_hat0, [3e7, 0.0, 0.05, 3.0])
     # NCFS and NCFO: the same law and gains (they differ only in where F_d comes from)
     for f in ("lambda_1_s", "boundary_layer_m_s2", "switching_gain_m_s3", "velocity_lead_s"):
         assert getattr(cfg.ncfs, f) == getattr(cfg.ncfo, f)
-    paper = sc["_controller_configs"]["ncfs_paper_gains"][1].ncfs
+    paper = controller_configs(sc)["ncfs_paper_gains"][1].ncfs
     assert (paper.switching_gain_m_s3, paper.boundary_layer_m_s2, paper.lambda_1_s) == (1.2, 0.1, 20.0)
 
 
@@ -127,7 +127,7 @@ def test_ncfo_is_bounded_under_the_load_only_with_the_bias_state(bias_state):
     ncfo = raw["controllers"]["ncfo"]
     ncfo["estimators"] = {"acceleration_bias_estimation": bias_state}
     sc = validate_scenario(raw)
-    assert sc["_controller_configs"]["ncfo"][1].estimators.acceleration_bias_estimation is bias_state
+    assert controller_configs(sc)["ncfo"][1].estimators.acceleration_bias_estimation is bias_state
     rec, _ = run_scenario(sc, "ncfo", duration_s=2.0)
     before = float(np.max(np.abs(rec.stroke_true_m - rec.stroke_desired_m)[rec.t_s < 1.0]))
     after = _leg_err(rec, 1.0)
@@ -306,7 +306,7 @@ def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
     import hexapod_tools.simulate as sim
     from hexapod_kinematics.reference import LegReferenceGenerator
     sc = load_scenario("paper_circle")
-    traj = hk.make_trajectory(dict(sc["trajectory"]))
+    traj = sc.trajectory.build()
     gen = LegReferenceGenerator(sim._geometry(), stroke_margin_m=0.0)
     seen = []
 

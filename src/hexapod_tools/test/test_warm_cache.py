@@ -30,7 +30,7 @@ for ctl in ("ncfs", "ncfo", "pid"):
     run_scenario(sc, ctl, duration_s=0.05, command_delay_s=0.0007, compensate_delay=True)
 for profile in ("paper", "realistic"):
     for dist in ("none", "paper", "payload_step", "random"):
-        s = dict(sc, plant={"profile": profile}, disturbance={"kind": dist, "onset_s": 0.0, "t0_s": 0.0,
+        s = dict(sc.to_dict(), plant={"profile": profile}, disturbance={"kind": dist, "onset_s": 0.0, "t0_s": 0.0,
                                                               "mass_kg": 50.0, "std_n": 100.0})
         run_scenario(s, "ncfs", duration_s=0.02)
 g = hk.Geometry()

@@ -3,7 +3,6 @@
 A realtime loop applies the command of sample t_k from t_k + d (transport and compute),
 so the ZOH mid-point the cancelled theta1 phi1 x2 is evaluated at moves by d.
 """
-import copy
 import math
 import pathlib
 import sys
@@ -12,19 +11,21 @@ import numpy as np
 import pytest
 
 from hexapod_control.loop_timing import CommandDelayEstimator
-from hexapod_control.mode_switch import Supervisor, build_controllers
+from hexapod_control.mode_switch import Supervisor, build_controller, build_controllers
 from hexapod_control.params import load_controller_config
-from hexapod_tools.simulate import build_controller, config_dir, load_scenario, run_scenario, validate_scenario
+from hexapod_control.scenario import controller_configs
+from hexapod_kinematics.config import config_dir
+from hexapod_kinematics.scenario import load_scenario, parse_scenario
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from control_testutils import reference, sensors  # noqa: E402
 
 
 def _variant(law, **gains):
-    sc = {k: copy.deepcopy(v) for k, v in load_scenario("paper_sim_nominal").items() if not k.startswith("_")}
+    sc = load_scenario("paper_sim_nominal").to_dict()
     sc["controllers"][law].setdefault(law, {}).update(gains)
-    sc = validate_scenario(sc)
-    return sc, sc["_controller_configs"][law][1]
+    sc = parse_scenario(sc)
+    return sc, controller_configs(sc)[law][1]
 
 
 def _drive(ctl, n=40):
@@ -73,31 +74,6 @@ def test_supervisor_sets_the_delay_on_the_sliding_mode_laws_only():
     with pytest.raises(ValueError, match="command_delay_s"):
         sup.set_command_delay(math.nan)
     assert sup.controllers["ncfs"].command_delay_s == 4e-4
-
-
-def _leg_err(rec, t0=0.5):
-    m = rec.t_s >= t0
-    return float(np.max(np.abs(rec.stroke_true_m[m] - rec.stroke_desired_m[m])))
-
-
-def test_compensation_recovers_the_lockstep_accuracy_in_closed_loop():
-    """paper_sim (nominal theta), 4 s, NCFS, the realtime graph's delay of 0.65 ms:
-    uncompensated the cancelled stiffness is evaluated 0.65 ms early and the error grows;
-    told the delay, the law is back to (here: better than) its zero-delay accuracy.
-    Measured when written: 0 ms 0.199 mm; 0.65 ms 0.546 mm, compensated 0.082 mm."""
-    sc = load_scenario("paper_sim_nominal")
-    zero, _ = run_scenario(sc, "ncfs", duration_s=4.0)
-    late, _ = run_scenario(sc, "ncfs", duration_s=4.0, command_delay_s=0.65e-3)
-    comp, _ = run_scenario(sc, "ncfs", duration_s=4.0, command_delay_s=0.65e-3, compensate_delay=True)
-    e0, e1, e2 = _leg_err(zero), _leg_err(late), _leg_err(comp)
-    print(f"max leg error after 0.5 s: no delay {1e3 * e0:.4f} mm, 0.65 ms {1e3 * e1:.4f} mm, "
-          f"compensated {1e3 * e2:.4f} mm")
-    assert e1 > 1.5 * e0, (e0, e1)
-    assert e2 < 0.5 * e1 and e2 < 1.2 * e0, (e0, e1, e2)
-    # the PID has nothing to compensate: the flag changes nothing
-    p1, _ = run_scenario(sc, "pid", duration_s=0.5, command_delay_s=0.65e-3)
-    p2, _ = run_scenario(sc, "pid", duration_s=0.5, command_delay_s=0.65e-3, compensate_delay=True)
-    np.testing.assert_array_equal(p1.valve_input, p2.valve_input)
 
 
 # --- the estimator ------------------------------------------------------------------

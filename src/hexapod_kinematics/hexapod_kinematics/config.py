@@ -1,0 +1,64 @@
+"""The one locator of the workspace's ``config/`` directory, and its YAML reader.
+
+Every package finds its files (geometry.yaml, plant.yaml, controllers*.yaml,
+scenarios/) here, in this order:
+
+1. ``$HEXAPOD_CONFIG_DIR`` when set (scripts/env.sh sets it to the repository's config/);
+2. the first ancestor directory of this module holding ``config/geometry.yaml``: the
+   source tree, or a workspace whose ``install/`` holds this package;
+3. the installed share directory ``share/hexapod_kinematics/config`` (this package
+   installs the repository's config/ there: it is the base every other package uses).
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+from typing import Any
+
+#: The one environment variable that moves the configuration.
+CONFIG_DIR_ENV = "HEXAPOD_CONFIG_DIR"
+
+
+class ConfigError(ValueError):
+    """A configuration file is missing or unreadable; the message names the file."""
+
+
+def config_dir() -> pathlib.Path:
+    """The configuration directory (see the module docstring for the search order)."""
+    env = os.environ.get(CONFIG_DIR_ENV)
+    if env:
+        path = pathlib.Path(env)
+        if not path.is_dir():
+            raise ConfigError(f"${CONFIG_DIR_ENV} = {env!r} is not a directory")
+        return path
+    for parent in pathlib.Path(__file__).resolve().parents:
+        if (parent / "config" / "geometry.yaml").is_file():
+            return parent / "config"
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = pathlib.Path(get_package_share_directory("hexapod_kinematics")) / "config"
+    except Exception as exc:  # noqa: BLE001  (no ament index: not installed)
+        raise ConfigError(f"no config/ directory found (set ${CONFIG_DIR_ENV}): {exc}") from None
+    if not share.is_dir():
+        raise ConfigError(f"no config/ directory found (set ${CONFIG_DIR_ENV}; not in {share})")
+    return share
+
+
+def config_file(name: str | os.PathLike) -> pathlib.Path:
+    """``name`` as given when absolute, else inside :func:`config_dir`."""
+    path = pathlib.Path(name)
+    return path if path.is_absolute() else config_dir() / path
+
+
+def read_yaml(path: str | os.PathLike) -> Any:
+    """The YAML document of ``path``; ConfigError naming the file when it is missing or
+    not YAML."""
+    import yaml
+
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such file")
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
