@@ -3,17 +3,8 @@
 # any invalid or unknown entry raises ValueError naming "section.parameter".
 # SI units throughout (m, s, Pa, N, V). Equation numbers: Pi & Wang (2011).
 
-# The controller's model of the cylinder. Table 1 values; V10/V20 must match the
-# plant's cap_dead_volume_m3/rod_dead_volume_m3 (hexapod_plant PlantParams, 2.0e-4 m^3).
-hydraulics:
-  cap_area_m2: 4.03e-3          # A1
-  rod_area_m2: 2.03e-3          # A2
-  cap_dead_volume_m3: 2.0e-4    # V10, V1 = V10 + A1 x_L (7)
-  rod_dead_volume_m3: 2.0e-4    # V20, V2 = V20 + A2 (L - x_L) (8)
-  stroke_m: 0.5                 # L
-  supply_pressure_pa: 2.0e6     # nominal P_s (the measured P_s is used when available)
-  return_pressure_pa: 0.0       # P_r
-  piston_mass_kg: 20.0          # m
+# hydraulics: the controller's model of the cylinder (A1, A2, V10, V20, L, P_s, P_r, m)
+# is config/table1.yaml's nominal cylinder; a section here would override it.
 
 # Estimators (the rig has no velocity sensor). All bandwidths < Nyquist = 0.5/sample_time_s.
 # Chosen in the closed loop (hexapod_tools.simulate, paper_sim, paper plant), see the

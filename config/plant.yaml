@@ -1,25 +1,17 @@
 # Hydraulic plant profiles and disturbance scenarios (hexapod_plant).
 # One file on purpose: the plant node and the library load both sections from here.
 # SI units; pressures are gauge pressures relative to the tank (paper: P_r = 0).
-# Values marked [T1] are from Pi & Wang (2011) Table 1; everything else is a
-# documented choice (reason/source in the comment).  See hexapod_plant/params.py.
+# Every profile starts from the nominal cylinder of config/table1.yaml (Pi & Wang (2011)
+# Table 1); the values here are documented choices (reason/source in the comment).
+# See hexapod_plant/params.py.
 profiles:
   paper:
-    # "the equations as written": b = 0, C_t = 0, no valve dynamics, no noise.
-    cap_area_m2: 4.03e-3            # [T1] A1
-    rod_area_m2: 2.03e-3            # [T1] A2
-    stroke_m: 0.5                   # [T1] L
-    area_gradient_m: 0.008          # [T1] w
-    bulk_modulus_pa: 690.0e+6        # [T1] beta_e
-    supply_pressure_pa: 2.0e+6       # [T1] P_s, 2 MPa as printed
-    piston_mass_kg: 20.0            # [T1] m
+    # "the equations as written": b = 0, C_t = 0, no valve dynamics, no noise; the
+    # cylinder of table1.yaml.
     discharge_coefficient: 0.62     # sharp-edged orifice, turbulent (Merritt 1967)
     oil_density_kg_m3: 850.0        # ISO VG 32/46 mineral oil near 40 C
     spool_gain_m_per_v: null        # null -> k_a = 7.1014e-8 / k_q = 2.952e-4 m/V, so theta4 = 2.45 (paper Sec. 4)
-    tank_pressure_pa: 0.0           # paper: P_r = 0
     leakage_m3_s_pa: 0.0            # C_t = 0 (paper: theta2 = 0)
-    cap_dead_volume_m3: 2.0e-4      # V10: end-of-stroke chamber + ports/manifold + ~0.5 m of 3/4" hose (0.14 L)
-    rod_dead_volume_m3: 2.0e-4      # V20: same reasoning
     dp_reg_pa: 1.0e+4                # orifice-law regularization band (0.5 % of P_s); effect < sensor LSB (test)
     min_pressure_pa: 0.0            # cavitation floor: anti-cavitation check valves to tank
     relief_pressure_pa: 3.0e+6       # cross-port relief at 1.5 P_s

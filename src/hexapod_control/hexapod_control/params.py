@@ -391,6 +391,24 @@ class ControllerConfig:
         return cls(**kwargs)
 
 
+def nominal_hydraulics() -> dict[str, float]:
+    """The controller's default model of the cylinder: ``table1.yaml``'s nominal cylinder
+    (:func:`hexapod_kinematics.config.nominal_cylinder`) in the ``hydraulics`` section's
+    names."""
+    from hexapod_kinematics.config import nominal_cylinder
+
+    cyl = nominal_cylinder()
+    names = {f.name for f in fields(HydraulicConstants)}
+    out = {k: v for k, v in cyl.items() if k in names}
+    out["return_pressure_pa"] = cyl["tank_pressure_pa"]
+    return out
+
+
+def with_nominal_hydraulics(sections: Mapping[str, Any]) -> dict:
+    """``sections`` whose ``hydraulics`` entries override :func:`nominal_hydraulics`."""
+    return {**sections, "hydraulics": {**nominal_hydraulics(), **(sections.get("hydraulics") or {})}}
+
+
 def load_controller_config(path: str | Path) -> ControllerConfig:
     """Read ``config/controllers.yaml`` into a :class:`ControllerConfig`.
 
@@ -405,4 +423,4 @@ def load_controller_config(path: str | Path) -> ControllerConfig:
         data = yaml.safe_load(fh) or {}
     if not isinstance(data, Mapping):
         raise ValueError(f"{path}: top level must be a mapping")
-    return ControllerConfig.from_params(data)
+    return ControllerConfig.from_params(with_nominal_hydraulics(data))

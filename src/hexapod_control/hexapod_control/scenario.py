@@ -14,7 +14,7 @@ from hexapod_kinematics.config import ConfigError, read_yaml
 from hexapod_kinematics.scenario import Scenario, ScenarioError
 
 from .mode_switch import MODES
-from .params import ControllerConfig
+from .params import ControllerConfig, with_nominal_hydraulics
 
 #: The controllers.yaml sections a variant may override.
 SECTIONS = ("hydraulics", "estimators", "ncfs", "ncfo", "pid")
@@ -32,8 +32,9 @@ def merge(base: Mapping, over: Mapping) -> dict:
 
 
 def _layers(scenario: Scenario) -> dict:
-    """The merged sections of the scenario's controllers_config files (later files win)."""
-    merged: dict = {}
+    """The merged sections of the scenario's controllers_config files (later files win)
+    over the nominal cylinder model."""
+    merged: dict = with_nominal_hydraulics({})
     for path in scenario.controllers_config:
         try:
             layer = read_yaml(path) or {}

@@ -62,3 +62,19 @@ def read_yaml(path: str | os.PathLike) -> Any:
         return yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+
+
+def nominal_cylinder() -> dict[str, float]:
+    """The rig's nominal cylinder, ``cylinder`` of ``table1.yaml`` (paper Table 1, SI,
+    keyed by the plant's parameter names): the plant profiles and the controller's model
+    both start from it."""
+    path = config_file("table1.yaml")
+    section = (read_yaml(path) or {}).get("cylinder")
+    if not isinstance(section, dict) or not section:
+        raise ConfigError(f"{path}: cylinder: must be a mapping of parameter values")
+    out = {}
+    for key, value in section.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{path}: cylinder.{key}: must be a number, got {value!r}")
+        out[str(key)] = float(value)
+    return out

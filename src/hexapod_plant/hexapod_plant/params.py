@@ -245,8 +245,11 @@ def params_from_dict(d: Mapping[str, Any], name: str = "custom") -> PlantParams:
 def load_profile(profile: str = "paper", path: str | None = None) -> PlantParams:
     """Plant parameters of a named profile (``paper`` or ``realistic``) from the YAML file.
 
-    A profile may name a ``base`` profile whose values it overrides.
+    A profile may name a ``base`` profile whose values it overrides; the base-most
+    profile overrides the nominal cylinder of ``table1.yaml``.
     """
+    from hexapod_kinematics.config import nominal_cylinder
+
     cfg = load_config(path)
     profiles = cfg["profiles"]
     if profile not in profiles:
@@ -256,7 +259,7 @@ def load_profile(profile: str = "paper", path: str | None = None) -> PlantParams
         p = dict(profiles[n])
         base = p.pop("base", None)
         if base is None:
-            return p
+            return {**nominal_cylinder(), **p}
         if base in seen:
             raise ValueError(f"cyclic profile base {base!r}")
         out = resolve(base, seen + (n,))

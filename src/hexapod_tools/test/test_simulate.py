@@ -335,3 +335,35 @@ def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
         np.testing.assert_array_equal(getattr(chunked, name), getattr(plain, name), err_msg=name)
         np.testing.assert_array_equal(getattr(chunked_fn, name), getattr(whole, name), err_msg=name)
     assert not np.array_equal(whole.valve_input, plain.valve_input)
+
+
+def test_plant_and_controller_start_from_the_one_nominal_cylinder(tmp_path, monkeypatch):
+    """config/table1.yaml is read by both sides (no copies in plant.yaml or
+    controllers.yaml), the library defaults agree with it, and a change there reaches both."""
+    import shutil
+
+    from hexapod_control.hydraulics import HydraulicConstants
+    from hexapod_control.params import load_controller_config
+    from hexapod_kinematics.config import nominal_cylinder
+    from hexapod_plant.params import PlantParams, load_profile
+
+    cyl = nominal_cylinder()
+    plant, model = load_profile("paper"), load_controller_config(ROOT / "config" / "controllers.yaml").hydraulics
+    for key, value in cyl.items():
+        assert getattr(plant, key) == value == getattr(PlantParams(), key), key
+    for key in ("cap_area_m2", "rod_area_m2", "cap_dead_volume_m3", "rod_dead_volume_m3", "stroke_m",
+                "supply_pressure_pa", "piston_mass_kg"):
+        assert getattr(model, key) == cyl[key] == getattr(HydraulicConstants(), key), key
+    assert model.return_pressure_pa == cyl["tank_pressure_pa"]
+    for name in ("plant.yaml", "controllers.yaml"):
+        assert "cap_dead_volume_m3:" not in (ROOT / "config" / name).read_text(), name
+    conf = tmp_path / "config"
+    shutil.copytree(ROOT / "config", conf)
+    (conf / "table1.yaml").write_text((conf / "table1.yaml").read_text().replace(
+        "cap_dead_volume_m3: 2.0e-4", "cap_dead_volume_m3: 3.0e-4"))
+    monkeypatch.setenv("HEXAPOD_CONFIG_DIR", str(conf))
+    sc = load_scenario("paper_sim")
+    from hexapod_control.scenario import controller_configs
+    from hexapod_plant.scenario import plant_from_scenario
+    assert controller_configs(sc)["ncfs"][1].hydraulics.cap_dead_volume_m3 == 3.0e-4
+    assert plant_from_scenario(sc).params.cap_dead_volume_m3 == 3.0e-4
