@@ -3,9 +3,24 @@
 # baseline it is compared to, measured in the same run.
 #   scripts/bench.sh kinematics|plant|controller|closed_loop|graph|recorder|startup|all
 #   scripts/bench.sh graph --realtime-controller pid    (extra arguments go to bench_graph.py)
+#   scripts/bench.sh --save NAME... [ARGS]   also writes each line, with its provenance
+#       (commit, time, CPUs, load, command), to docs/bench/NAME.json; ARGS (from the first
+#       argument starting with '-') go to the benchmark and need a single NAME.
+#       Then `python -m hexapod_tools.bench_page` renders docs/BENCHMARKS.md.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
+ALL=(kinematics plant controller closed_loop graph recorder startup)
+USAGE="usage: scripts/bench.sh [--save] kinematics|plant|controller|closed_loop|graph|recorder|startup|all"
+COMMAND="scripts/bench.sh $*"
+SAVE=0
+if [[ "${1:-}" == --save ]]; then
+  SAVE=1; shift
+fi
+if [[ $# -eq 0 ]]; then
+  echo "$USAGE" >&2
+  exit 2
+fi
 scripts/setup.sh >&2
 # shellcheck source=env.sh
 source scripts/env.sh
@@ -22,12 +37,38 @@ run_one() {
     *) echo "unknown benchmark '$name': kinematics, plant, controller, closed_loop, graph, recorder, startup or all" >&2; return 2 ;;
   esac
 }
-if [[ $# -eq 0 ]]; then
-  echo "usage: scripts/bench.sh kinematics|plant|controller|closed_loop|graph|recorder|startup|all" >&2
+if [[ $SAVE == 0 ]]; then
+  if [[ "$1" == all ]]; then
+    for b in "${ALL[@]}"; do run_one "$b"; done
+  else
+    run_one "$@"
+  fi
+  exit 0
+fi
+
+# --save: the names up to the first option; the options go to that one benchmark.
+NAMES=()
+while [[ $# -gt 0 && "$1" != -* ]]; do
+  if [[ "$1" == all ]]; then NAMES+=("${ALL[@]}"); else NAMES+=("$1"); fi
+  shift
+done
+if [[ $# -gt 0 && ${#NAMES[@]} -ne 1 ]]; then
+  echo "scripts/bench.sh --save: benchmark arguments ($*) need exactly one benchmark name" >&2
   exit 2
 fi
-if [[ "$1" == all ]]; then
-  for b in kinematics plant controller closed_loop graph recorder startup; do run_one "$b"; done
-else
-  run_one "$@"
-fi
+for b in "${NAMES[@]}"; do
+  [[ " ${ALL[*]} " == *" $b "* ]] || { run_one "$b"; exit 2; }
+done
+# The commit, once for the whole command: "-dirty" when tracked files differ from it
+# (the benchmarks' own outputs, docs/bench/ and the page, left out of that test).
+COMMIT="$(git rev-parse --short HEAD)"
+git diff --quiet HEAD -- . ':(exclude)docs/bench' ':(exclude)docs/BENCHMARKS.md' || COMMIT="$COMMIT-dirty"
+mkdir -p docs/bench
+for b in "${NAMES[@]}"; do
+  load0="$(cut -d' ' -f1 /proc/loadavg)"
+  t0="$(date -u +%Y-%m-%dT%H:%M:%SZ)"
+  out="$(run_one "$b" "$@")"
+  printf '%s\n' "$out"
+  printf '%s\n' "$out" | python -m hexapod_tools.bench_page --record "$b" --commit "$COMMIT" \
+    --started-utc "$t0" --loadavg-start "$load0" --command "$COMMAND" --bench-dir docs/bench
+done
