@@ -47,3 +47,35 @@ def test_a_terminal_gets_the_live_bar():
     p.close()
     text = out.getvalue()
     assert '\r' in text and 'run: 100%' in text and '10.0/10.0 sim s' in text and 'left]' in text
+
+
+def test_another_unit_and_a_new_label():
+    out = io.StringIO()
+    p = Progress(200, 'read a', stream=out, unit='messages', decimals=0)
+    p.update(100)
+    p.set_label('read b')
+    p.update(200)
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith('read a:  50 % (100 of 200 messages, ') and 'messages per wall s' in lines[0]
+    assert lines[-1].startswith('read b: 100 % (200 of 200 messages, ')
+
+
+def test_write_keeps_the_live_bar_whole():
+    out = _Tty()
+    p = Progress(10.0, 'run', stream=out)
+    p.update(5.0)
+    p.write('a note')
+    p.update(10.0)
+    p.close()
+    text = out.getvalue()
+    # the bar's line is blanked, the note takes it whole, the bar is drawn again below it
+    assert '\ra note\n\rrun: ' in text
+    assert text.index('a note') < text.index('run: 100%')
+
+
+def test_write_prints_when_quiet_or_without_a_terminal():
+    for quiet in (False, True):
+        out = io.StringIO()
+        p = Progress(10.0, 'run', quiet=quiet, stream=out)
+        p.write('a note')
+        assert out.getvalue() == 'a note\n'
