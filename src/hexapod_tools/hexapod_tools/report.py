@@ -5,7 +5,7 @@ Usage::
     report BAG [BAG ...] --out DIR [--scenario NAME] [--controller NAME]
            [--control-period S] [--disturbance-onset S|none]
            [--theta-min A,B,C,D] [--theta-max A,B,C,D] [--wall-time S]
-           [--join auto|sequence|stamp]
+           [--join auto|sequence|stamp] [--quiet]
 
 Each BAG (a rosbag2 directory: our recorder's MCAP bags or ``ros2 bag record`` bags,
 MCAP or sqlite3) is read with ``rosbags.highlevel.AnyReader``; hexapod_msgs types are
@@ -80,6 +80,11 @@ Outputs in DIR: ``metrics.json`` (``compute_metrics``, as the offline simulator 
 ``record.npz`` (``save_npz``), the figures of ``write_figures``, and ``report.md``
 (``write_comparison_markdown``).  With several bags each gets a subdirectory named after
 the bag and ``report.md`` in DIR compares them.
+
+Progress of the reading on stderr (:class:`hexapod_tools.progress.Progress`), over the
+messages of all the bags (their counts from the bags' metadata) with the bag being read
+in its label: a live bar on a terminal, one line per 10 % otherwise, none with
+``--quiet``.
 """
 from __future__ import annotations
 
@@ -88,14 +93,15 @@ import json
 import math
 import pathlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from hexapod_tools.results import RunRecord, compute_metrics, save_npz
 
-__all__ = ['STEP_TOPICS', 'RUN_INFO_TOPIC', 'ReportError', 'read_bag', 'record_from_bag', 'main']
+__all__ = ['STEP_TOPICS', 'RUN_INFO_TOPIC', 'ReportError', 'read_bag', 'bag_message_count',
+           'record_from_bag', 'main']
 
 RUN_INFO_TOPIC = '/hexapod/run_info'
 STEP_TOPICS: dict[str, str] = {
@@ -172,8 +178,35 @@ def _open_reader(path: pathlib.Path):
     return reader
 
 
-def read_bag(path: str | pathlib.Path) -> BagData:
-    """Read the per-step topics and run_info of one bag (no joining yet)."""
+def bag_message_count(path: str | pathlib.Path) -> int:
+    """Messages of the topics :func:`read_bag` reads, from the bag's metadata; 0 when the
+    bag cannot be opened (:func:`read_bag` then says why)."""
+    try:
+        reader = _open_reader(pathlib.Path(path))
+    except ReportError:
+        return 0
+    try:
+        return sum(int(c.msgcount) for c in reader.connections
+                   if c.topic in STEP_TOPICS or c.topic == RUN_INFO_TOPIC)
+    finally:
+        reader.close()
+
+
+def read_bag(path: str | pathlib.Path, progress: Callable[[int], None] | None = None) -> BagData:
+    """Read the per-step topics and run_info of one bag (no joining yet).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The rosbag2 directory.
+    progress : callable, optional
+        Called with the number of messages read so far, every 1 % of the bag's messages
+        and once at the end.
+
+    Returns
+    -------
+    BagData
+    """
     path = pathlib.Path(path)
     if not path.exists():
         raise ReportError(f'{path}: no such bag')
@@ -196,7 +229,14 @@ def read_bag(path: str | pathlib.Path) -> BagData:
         headers: dict[str, list[int]] = {t: [] for t in STEP_TOPICS}
         vals: dict[str, list[np.ndarray]] = {f: [] for fl in _FIELDS.values() for f, _, _ in fl}
         seen: dict[str, set[int]] = {t: set() for t in _SAFE_REPEAT}
+        # progress every 1 % of the messages, not every message (the loop is the report's hot path)
+        every = max(sum(int(c.msgcount) for c in conns) // 100, 1) if progress else 0
+        n_read = 0
         for conn, t_ns, raw in reader.messages(connections=conns):
+            if every:
+                n_read += 1
+                if n_read % every == 0:
+                    progress(n_read)
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == RUN_INFO_TOPIC:
                 if data.run_info is None:
@@ -221,6 +261,8 @@ def read_bag(path: str | pathlib.Path) -> BagData:
                 vals[field].append(np.asarray(getattr(msg, attr), dtype=float).reshape(shape))
             if conn.topic == '/hexapod/controller/status' and len(data.modes) < 1:
                 data.modes.append(str(msg.mode))
+        if every:
+            progress(n_read)
     finally:
         reader.close()
     for topic in STEP_TOPICS:
@@ -379,13 +421,15 @@ def _vec4(name: str, value: Any) -> np.ndarray:
 
 def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None = None,
                     notes: list[str] | None = None,
-                    max_missing_fraction: float = MAX_MISSING_FRACTION) -> tuple[RunRecord, float]:
+                    max_missing_fraction: float = MAX_MISSING_FRACTION,
+                    progress: Callable[[int], None] | None = None) -> tuple[RunRecord, float]:
     """Build the RunRecord of a bag; returns ``(record, wall_time_s)``.
 
     ``overrides`` (from the CLI) take precedence over ``/hexapod/run_info``; keys are
     those of the run_info contract plus ``wall_time_s`` and ``join`` (``JOINS``).
     ``notes`` collects remarks (trimmed messages, inferred metadata, the join).
     ``max_missing_fraction``: a stamp join leaving out more of the plant's steps fails.
+    ``progress``: passed to :func:`read_bag` (messages read so far).
     """
     path = pathlib.Path(path)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
@@ -393,7 +437,7 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
     join = overrides.pop('join', 'auto')
     if join not in JOINS:
         raise ReportError(f'join {join!r}: must be one of {", ".join(JOINS)}')
-    data = read_bag(path)
+    data = read_bag(path, progress)
     info = dict(data.run_info or {})
     if data.run_info is None:
         notes.append(f'no {RUN_INFO_TOPIC} message in the bag; metadata from flags/defaults')
@@ -501,6 +545,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--join', choices=JOINS, default='auto',
                    help='join the topics on sequence (lockstep) or the reference on the '
                         'LegState stamps (realtime); auto: from run_info clock_mode')
+    p.add_argument('--quiet', action='store_true',
+                   help='no progress (a bar on a terminal, else a line per 10 %% of the messages)')
     return p
 
 
@@ -512,21 +558,28 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                 'disturbance_onset_s', 'theta_min', 'theta_max',
                                                 'wall_time_s', 'join')}
     from hexapod_tools.figures import write_comparison_markdown, write_figures
+    from hexapod_tools.progress import Progress
 
     out: pathlib.Path = args.out
     names = _unique_names(args.bags)
+    counts = [] if args.quiet else [bag_message_count(b) for b in args.bags]
+    bar = Progress(sum(counts), 'report', quiet=args.quiet, unit='messages', decimals=0)
     metrics_list, figure_lists = [], []
     failed = 0
-    for bag, name in zip(args.bags, names):
+    for i, (bag, name) in enumerate(zip(args.bags, names)):
         notes: list[str] = []
+        before = sum(counts[:i])      # the earlier bags' messages, read or not
+        bar.set_label(f'report bag {i + 1} of {len(args.bags)} ({name})' if len(args.bags) > 1
+                      else f'report {name}')
         try:
-            record, wall = record_from_bag(bag, overrides, notes)
+            record, wall = record_from_bag(bag, overrides, notes,
+                                           progress=None if args.quiet else (lambda n: bar.update(before + n)))
         except ReportError as exc:
-            print(f'report: error: {exc}', file=sys.stderr)
+            bar.write(f'report: error: {exc}', file=sys.stderr)
             failed += 1
             continue
         for n in notes:
-            print(f'report: {bag}: {n}', file=sys.stderr)
+            bar.write(f'report: {bag}: {n}', file=sys.stderr)
         d = out if len(args.bags) == 1 else out / name
         d.mkdir(parents=True, exist_ok=True)
         metrics = compute_metrics(record, wall)
@@ -535,8 +588,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         figs = write_figures(record, d)
         metrics_list.append(metrics)
         figure_lists.append(figs)
-        print(f'report: {bag}: {record.n_steps} steps, {record.controller}/{record.scenario} '
-              f'-> {d / "metrics.json"}')
+        bar.write(f'report: {bag}: {record.n_steps} steps, {record.controller}/{record.scenario} '
+                  f'-> {d / "metrics.json"}', file=sys.stdout)
+    bar.close()
     if metrics_list:
         path = write_comparison_markdown(metrics_list, figure_lists, out / 'report.md')
         print(f'report: wrote {path}')

@@ -226,3 +226,68 @@ def test_report_refuses_a_bad_control_period(tmp_path, record_factory, capsys, p
     assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), f'--control-period={period}']) == 1
     assert 'control_period_s must be a positive number of seconds' in capsys.readouterr().err
     assert not (tmp_path / 'out' / 'metrics.json').exists()
+
+
+def _progress_lines(text: str, label: str) -> list[str]:
+    return [ln for ln in text.splitlines() if ln.startswith(label + ':')]
+
+
+def test_report_without_a_terminal_shows_a_line_per_10_percent(tmp_path, record_factory):
+    """The CLI as a script or CI runs it (stderr a pipe, not a terminal): one progress line
+    at each 10 % of the bag's messages, counted from its metadata; none with --quiet."""
+    import os
+    import pathlib
+    import subprocess
+    import sys
+
+    import hexapod_tools
+    from hexapod_tools.report import bag_message_count
+
+    rec = record_factory(n=200, seed=4)
+    write_record_bag(rec, tmp_path / 'bag')
+    total = bag_message_count(tmp_path / 'bag')
+    assert total == 6 * 200 + 1                       # the six step topics and run_info
+    # the subprocess imports the hexapod_tools this test imports (source or install)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(pathlib.Path(hexapod_tools.__file__).parents[1]), os.environ.get('PYTHONPATH', '')]))
+
+    def run(*extra):
+        return subprocess.run([sys.executable, '-m', 'hexapod_tools.report', str(tmp_path / 'bag'),
+                               '--out', str(tmp_path / 'out'), '--wall-time', '1', *extra],
+                              capture_output=True, text=True, timeout=300, env=env)
+
+    r = run()
+    assert r.returncode == 0, r.stderr
+    lines = _progress_lines(r.stderr, 'report bag')
+    assert [int(ln.split()[2]) for ln in lines] == list(range(10, 101, 10)), r.stderr
+    assert f'({total} of {total} messages, ' in lines[-1] and 'messages per wall s' in lines[-1]
+    assert '\r' not in r.stderr
+    assert 'report: wrote' in r.stdout
+    q = run('--quiet')
+    assert q.returncode == 0, q.stderr
+    assert _progress_lines(q.stderr, 'report bag') == [] and ' % (' not in q.stderr
+    assert 'report: wrote' in q.stdout and (tmp_path / 'out' / 'metrics.json').exists()
+
+
+def test_report_progress_runs_over_the_bags(tmp_path, record_factory, capsys):
+    """Two bags: the percentages are of both bags' messages, the label names the bag read;
+    a bag that cannot be opened counts no messages and is reported as before."""
+    write_record_bag(record_factory(n=100, seed=1), tmp_path / 'x' / 'run')
+    write_record_bag(record_factory(n=300, seed=2), tmp_path / 'y' / 'run')
+    assert main([str(tmp_path / 'x' / 'run'), str(tmp_path / 'y' / 'run'),
+                 '--out', str(tmp_path / 'out'), '--wall-time', '1']) == 0
+    err = capsys.readouterr().err
+    first = _progress_lines(err, 'report bag 1 of 2 (x)')
+    second = _progress_lines(err, 'report bag 2 of 2 (y)')
+    # x holds 601 of the 2402 messages: it reaches 20 %, y takes it from there to 100 %
+    assert [int(ln.split()[6]) for ln in first] == [10, 20], err
+    assert [int(ln.split()[6]) for ln in second] == list(range(30, 101, 10)), err
+    assert '(2402 of 2402 messages, ' in second[-1]
+    bags = [str(tmp_path / 'x' / 'run'), str(tmp_path / 'x' / 'none')]
+    assert main(bags + ['--out', str(tmp_path / 'out2'), '--wall-time', '1']) == 1
+    err = capsys.readouterr().err
+    assert 'no such bag' in err                       # a bag without messages to count: 0 of them
+    assert '(601 of 601 messages, ' in _progress_lines(err, 'report bag 1 of 2 (run)')[-1]
+    assert main(bags + ['--out', str(tmp_path / 'out3'), '--wall-time', '1', '--quiet']) == 1
+    err = capsys.readouterr().err
+    assert 'no such bag' in err and ' % (' not in err
