@@ -21,6 +21,25 @@ if [[ $# -eq 0 ]]; then
   echo "$USAGE" >&2
   exit 2
 fi
+# --save: the names up to the first option; the options go to that one benchmark (the
+# names are checked here, before the set-up).
+NAMES=()
+if [[ $SAVE == 1 ]]; then
+  while [[ $# -gt 0 && "$1" != -* ]]; do
+    if [[ "$1" == all ]]; then NAMES+=("${ALL[@]}"); else NAMES+=("$1"); fi
+    shift
+  done
+  if [[ $# -gt 0 && ${#NAMES[@]} -ne 1 ]]; then
+    echo "scripts/bench.sh --save: benchmark arguments ($*) need exactly one benchmark name" >&2
+    exit 2
+  fi
+  for b in "${NAMES[@]}"; do
+    if [[ " ${ALL[*]} " != *" $b "* ]]; then
+      echo "unknown benchmark '$b': kinematics, plant, controller, closed_loop, graph, recorder, startup or all" >&2
+      exit 2
+    fi
+  done
+fi
 scripts/setup.sh >&2
 # shellcheck source=env.sh
 source scripts/env.sh
@@ -46,19 +65,6 @@ if [[ $SAVE == 0 ]]; then
   exit 0
 fi
 
-# --save: the names up to the first option; the options go to that one benchmark.
-NAMES=()
-while [[ $# -gt 0 && "$1" != -* ]]; do
-  if [[ "$1" == all ]]; then NAMES+=("${ALL[@]}"); else NAMES+=("$1"); fi
-  shift
-done
-if [[ $# -gt 0 && ${#NAMES[@]} -ne 1 ]]; then
-  echo "scripts/bench.sh --save: benchmark arguments ($*) need exactly one benchmark name" >&2
-  exit 2
-fi
-for b in "${NAMES[@]}"; do
-  [[ " ${ALL[*]} " == *" $b "* ]] || { run_one "$b"; exit 2; }
-done
 # The commit, once for the whole command: "-dirty" when tracked files differ from it
 # (the benchmarks' own outputs, docs/bench/ and the page, left out of that test).
 COMMIT="$(git rev-parse --short HEAD)"
