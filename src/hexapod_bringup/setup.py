@@ -1,0 +1,19 @@
+from setuptools import find_packages, setup
+
+package_name = 'hexapod_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Hexapod maintainers',
+    maintainer_email='hexapod@example.com',
+    description='Bring-up of the hexapod node graph: the node set, their arguments and start gates as data.',
+    license='Apache-2.0',
+)

@@ -1,0 +1,240 @@
+"""hexapod_bringup.plan: the node set, arguments and start gates of each role and mode
+(the values scripts/graph.sh computed by shell arithmetic, as literals), and the
+validation of the options. No ROS."""
+from __future__ import annotations
+
+import pathlib
+
+import pytest
+
+from hexapod_bringup.plan import GraphOptions, plan, requested_rt_priority
+
+ROOT = pathlib.Path('/ws')                        # plan only joins paths below it
+SCENARIO = pathlib.Path('/ws/config/scenarios/paper_sim.yaml')
+
+
+def _plan(tmp_path=None, rt_priority=0, **kw):
+    root = ROOT if tmp_path is None else tmp_path
+    return plan(GraphOptions(SCENARIO, **kw), root=root, rt_priority=rt_priority)
+
+
+def _names(p):
+    return [n.executable for n in p.nodes]
+
+
+def _gate_params(p):
+    """executable -> {parameter: value} of its gates, as passed on the command line."""
+    return {n.executable: dict(n.gates.parameters()) for n in p.nodes}
+
+
+@pytest.mark.parametrize('role, bag, names', [
+    ('all', None, ['plant_node', 'kinematics_node', 'controller_node', 'trajectory_node']),
+    ('all', '/nonexistent/bag', ['plant_node', 'kinematics_node', 'controller_node', 'trajectory_node',
+                                 'recorder_node']),
+    ('target', None, ['plant_node', 'kinematics_node', 'controller_node']),
+    ('host', None, ['trajectory_node']),
+    ('host', '/nonexistent/bag', ['trajectory_node', 'recorder_node']),
+])
+def test_node_set_per_role(role, bag, names):
+    p = _plan(role=role, bag=bag)
+    assert _names(p) == names
+    assert [n.package for n in p.nodes] == [
+        {'plant_node': 'hexapod_plant', 'kinematics_node': 'hexapod_kinematics',
+         'controller_node': 'hexapod_control', 'trajectory_node': 'hexapod_kinematics',
+         'recorder_node': 'hexapod_tools'}[x] for x in names]
+    # only the recorder is ended after the others
+    assert [n.executable for n in p.nodes if n.stop_last] == (['recorder_node'] if bag else [])
+
+
+def test_lockstep_gates_without_recorder():
+    assert _gate_params(_plan(mode='lockstep')) == {
+        'plant_node': {
+            'lockstep.required_subscribers':
+                "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
+            'lockstep.expected_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/clock:3']"},
+        'kinematics_node': {
+            'lockstep.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']"},
+        'controller_node': {
+            'lockstep.expected_subscribers': "['/hexapod/valve_command:1','/hexapod/controller/status:0']"},
+        'trajectory_node': {'lockstep.expected_subscribers': "['/hexapod/setpoint:1']"},
+    }
+
+
+def test_lockstep_gates_with_recorder():
+    assert _gate_params(_plan(mode='lockstep', bag='/nonexistent/bag')) == {
+        'plant_node': {
+            'lockstep.required_subscribers':
+                "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
+            'lockstep.expected_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/clock:4']"},
+        'kinematics_node': {
+            'lockstep.expected_subscribers': "['/hexapod/leg_reference:2','/hexapod/pose_estimate:1']"},
+        'controller_node': {
+            'lockstep.expected_subscribers': "['/hexapod/valve_command:2','/hexapod/controller/status:1']"},
+        'trajectory_node': {'lockstep.expected_subscribers': "['/hexapod/setpoint:2']"},
+        'recorder_node': {
+            'transient_local_topics': "['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference',"
+                                      "'/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command',"
+                                      "'/hexapod/controller/status','/hexapod/pose_estimate','/clock']"},
+    }
+
+
+def test_realtime_gates_without_recorder():
+    assert _gate_params(_plan(mode='realtime')) == {
+        'plant_node': {
+            'lockstep.required_subscribers':
+                "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
+            'realtime.wait_for_ready': "['/hexapod/controller/ready','/hexapod/kinematics/ready']"},
+        'kinematics_node': {
+            'realtime.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']",
+            'realtime.expected_publishers': "['/hexapod/setpoint:1','/hexapod/leg_state:1']"},
+        'controller_node': {
+            'realtime.expected_subscribers': "['/hexapod/valve_command:1','/hexapod/controller/status:0']",
+            'realtime.expected_publishers': "['/hexapod/leg_state:1','/hexapod/leg_reference:1']"},
+        'trajectory_node': {'wait_for_subscribers': '1'},
+    }
+
+
+def test_realtime_gates_with_recorder():
+    rec = _gate_params(_plan(mode='realtime', bag='/nonexistent/bag'))
+    assert rec == {
+        'plant_node': {
+            'lockstep.required_subscribers':
+                "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
+            'realtime.wait_for_ready':
+                "['/hexapod/controller/ready','/hexapod/kinematics/ready','/hexapod/recorder/ready']"},
+        'kinematics_node': {
+            'realtime.expected_subscribers': "['/hexapod/leg_reference:2','/hexapod/pose_estimate:1']",
+            'realtime.expected_publishers': "['/hexapod/setpoint:1','/hexapod/leg_state:1']"},
+        'controller_node': {
+            'realtime.expected_subscribers': "['/hexapod/valve_command:2','/hexapod/controller/status:1']",
+            'realtime.expected_publishers': "['/hexapod/leg_state:1','/hexapod/leg_reference:1']"},
+        'trajectory_node': {'wait_for_subscribers': '2'},
+        'recorder_node': {
+            'transient_local_topics': "['/hexapod/run_info']",
+            'ready_publishers': "['/hexapod/setpoint:1','/hexapod/leg_reference:1','/hexapod/leg_state:1',"
+                                "'/hexapod/plant/truth:1','/hexapod/valve_command:1',"
+                                "'/hexapod/controller/status:1','/hexapod/pose_estimate:1']"},
+    }
+    # a target whose host records: the same target gates, no recorder here
+    target = _gate_params(_plan(mode='realtime', role='target', expect_recorder=True))
+    assert target == {k: v for k, v in rec.items() if k in ('plant_node', 'kinematics_node', 'controller_node')}
+
+
+def test_gates_as_data():
+    p = _plan(mode='lockstep', bag='/nonexistent/bag')
+    plant = p.node('plant_node').gates
+    assert plant.lockstep_required_subscribers == {'/hexapod/leg_state': 3, '/hexapod/leg_reference': 2,
+                                                   '/hexapod/setpoint': 2, '/clock': 4}
+    assert plant.wait_for_ready is None
+    assert p.node('trajectory_node').gates.wait_for_subscribers is None
+
+
+def test_full_arguments_lockstep(tmp_path):
+    (tmp_path / 'config').mkdir()
+    (tmp_path / 'config' / 'controller_node.yaml').write_text('controller_node: {}\n')
+    geometry = f'{tmp_path}/config/geometry.yaml'
+    p = _plan(tmp_path, mode='lockstep', controller='pid', duration_s=3, bag='/nonexistent/bag')
+    args = {n.executable: n.arguments for n in p.nodes}
+    assert args['plant_node'] == (
+        '--ros-args', '--params-file', geometry, '-p', 'clock_mode:=lockstep',
+        '-p', f'scenario_file:={SCENARIO}', '-p', 'duration_s:=3.000000',
+        '-p', "lockstep.required_subscribers:=['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
+        '-p', "realtime.required_subscribers:=['/hexapod/leg_state:3','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
+        '-p', "lockstep.expected_subscribers:=['/hexapod/leg_state:3','/hexapod/plant/truth:1','/clock:4']")
+    assert args['kinematics_node'] == (
+        '--ros-args', '--params-file', geometry, '-p', 'use_sim_time:=true',
+        '-p', "lockstep.expected_subscribers:=['/hexapod/leg_reference:2','/hexapod/pose_estimate:1']")
+    assert args['controller_node'] == (
+        '--ros-args', '--params-file', geometry, '--params-file', f'{tmp_path}/config/controller_node.yaml',
+        '-p', 'use_sim_time:=true', '-p', 'clock_mode:=lockstep', '-p', 'mode:=pid',
+        '-p', f'scenario_file:={SCENARIO}',
+        '-p', "lockstep.expected_subscribers:=['/hexapod/valve_command:2','/hexapod/controller/status:1']")
+    assert args['trajectory_node'] == (
+        '--ros-args', '-p', 'use_sim_time:=true', '-p', 'clock_mode:=lockstep', '-p', f'scenario_file:={SCENARIO}',
+        '-p', 'duration_s:=3.000000', '-p', "lockstep.expected_subscribers:=['/hexapod/setpoint:2']")
+    assert args['recorder_node'][:5] == ('--ros-args', '-p', 'use_sim_time:=false', '-p', 'bag_path:=/nonexistent/bag')
+
+
+def test_realtime_arguments_keep_the_reference_running():
+    p = _plan(mode='realtime', duration_s=2.5)
+    # the plant's clock ends a realtime run: only the plant gets the duration
+    assert '-p' in p.node('plant_node').ros_args and 'duration_s:=2.500000' in p.node('plant_node').ros_args
+    assert not any(a.startswith('duration_s') for a in p.node('trajectory_node').ros_args)
+    assert 'use_sim_time:=false' in p.node('kinematics_node').ros_args
+    # without config/controller_node.yaml (ROOT does not exist) a single params file
+    assert p.node('controller_node').ros_args.count('--params-file') == 1
+
+
+@pytest.mark.parametrize('role, bag, expected', [
+    ('all', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48, 'trajectory_node': 47}),
+    ('all', '/nonexistent/bag', {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48,
+                                 'trajectory_node': 47, 'recorder_node': 0}),
+    ('host', '/nonexistent/bag', {'trajectory_node': 0, 'recorder_node': 0}),
+    ('target', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48}),
+])
+def test_fifo_priorities(role, bag, expected):
+    p = _plan(rt_priority=50, mode='realtime', role=role, bag=bag)
+    assert {n.executable: n.priority for n in p.nodes} == expected
+    assert all(n.priority == 0 for n in _plan(mode='realtime', role=role, bag=bag).nodes)
+    # the lowest priority: the reference source at 3 - 3 = 0, the normal policy
+    assert _plan(rt_priority=3, mode='realtime').node('trajectory_node').priority == 0
+
+
+@pytest.mark.parametrize('kw, n', [
+    ({'mode': 'lockstep'}, 0), ({'mode': 'lockstep', 'rt_priority': 60}, 0),
+    ({'mode': 'realtime'}, 50), ({'mode': 'realtime', 'rt_priority': 'off'}, 0),
+    ({'mode': 'realtime', 'rt_priority': '7'}, 7), ({'mode': 'realtime', 'rt_priority': 99}, 99),
+])
+def test_requested_rt_priority(kw, n):
+    assert requested_rt_priority(GraphOptions(SCENARIO, **kw)) == n
+
+
+@pytest.mark.parametrize('kw, ends_when', [
+    ({'mode': 'lockstep', 'duration_s': 3.0}, 'plant'),
+    ({'mode': 'realtime', 'duration_s': 3.0}, 'plant'),
+    ({'mode': 'realtime', 'duration_s': 3.0, 'role': 'target'}, 'plant'),
+    ({'mode': 'realtime', 'duration_s': 3.0, 'role': 'host'}, 'duration'),
+    ({'mode': 'lockstep', 'duration_s': 3.0, 'role': 'host'}, 'interrupt'),
+    ({'mode': 'lockstep'}, 'interrupt'),
+    ({'mode': 'realtime'}, 'interrupt'),
+])
+def test_how_a_run_ends(kw, ends_when):
+    assert _plan(**kw).ends_when == ends_when
+
+
+@pytest.mark.parametrize('kw, message', [
+    ({'controller': 'lqr'}, "--controller must be ncfs, ncfo or pid, got 'lqr'"),
+    ({'mode': 'fast'}, "--mode must be lockstep or realtime, got 'fast'"),
+    ({'role': 'both'}, "--role must be all, target or host, got 'both'"),
+    ({'rt_priority': 2}, '--rt-priority must be auto, off or 3..99, got 2'),
+    ({'rt_priority': 100}, '--rt-priority must be auto, off or 3..99, got 100'),
+    ({'rt_priority': 'high'}, "--rt-priority must be auto, off or 3..99, got 'high'"),
+    ({'duration_s': -1.0}, '--duration must be a number of seconds > 0, got -1.0'),
+    ({'duration_s': 0.0}, '--duration must be a number of seconds > 0, got 0.0'),
+    ({'duration_s': float('nan')}, '--duration must be a number of seconds > 0, got nan'),
+    ({'bag': '/nonexistent/bag', 'role': 'target'}, '--bag records on the host side: use --role host or all'),
+    ({'keep_going': 'yes'}, "--keep-going is a flag (bool), got 'yes'"),
+])
+def test_invalid_options_name_the_option(kw, message):
+    with pytest.raises(ValueError) as err:
+        GraphOptions(SCENARIO, **kw)
+    assert str(err.value) == message
+
+
+def test_an_existing_bag_directory_is_refused(tmp_path):
+    with pytest.raises(ValueError, match=f'--bag: bag directory {tmp_path} already exists'):
+        GraphOptions(SCENARIO, bag=tmp_path)
+
+
+def test_options_are_frozen_and_normalised():
+    o = GraphOptions(str(SCENARIO), duration_s=3, rt_priority='42', bag='/nonexistent/bag', log_dir='/tmp/x')
+    assert o.scenario == SCENARIO and o.duration_s == 3.0 and isinstance(o.duration_s, float)
+    assert o.rt_priority == 42 and o.bag == pathlib.Path('/nonexistent/bag') and o.log_dir == pathlib.Path('/tmp/x')
+    assert o.recording and GraphOptions(SCENARIO, expect_recorder=True).recording
+    assert not GraphOptions(SCENARIO).recording
+    with pytest.raises(AttributeError):
+        o.mode = 'realtime'
