@@ -152,6 +152,8 @@ class PlantNode(Node):
         self.q0 = float(geom.q0_m)
         self.last_k = (math.inf if self.duration_s <= 0.0
                        else int(math.floor(self.duration_s / self.period_s + 1e-9)))
+        # lockstep with a duration: a progress line every 1 % of the steps (hexapod_bringup shows it)
+        self._progress_steps = max(1, self.last_k // 100) if self.mode == 'lockstep' and self.duration_s > 0 else 0
         self.k = 0
         self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
 
@@ -253,6 +255,8 @@ class PlantNode(Node):
             self.diag.increment('step_overruns')
         self.k += 1
         self.diag.increment('steps')
+        if self._progress_steps and self.k % self._progress_steps == 0:
+            self.get_logger().info(f'progress: t = {self.k * self.period_s:.3f} s')
         if publish or self.k >= self.last_k:
             self._publish_step()
         if self.k >= self.last_k:
