@@ -14,6 +14,11 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='Bring-up of the hexapod node graph: the node set, their arguments and start gates as data.',
+    description='Bring-up of the hexapod node graph: the node set, their arguments and start gates as data, and the process runner (graph).',
     license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'graph = hexapod_bringup.graph:main',
+        ],
+    },
 )
