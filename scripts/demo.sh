@@ -4,7 +4,9 @@
 # node graph in lockstep, once per controller (NCFS, NCFO, PID), each recorded to a
 # rosbag2 bag, and write the comparison report from the bags alone.
 #
-#   scripts/demo.sh [--duration S] [--scenario NAME] [--out DIR]
+#   scripts/demo.sh [--duration S] [--scenario NAME] [--out DIR] [--quiet]
+#
+# Each run shows its progress (simulated time, real-time factor, time left); --quiet: none.
 #
 # Results: DIR/<controller>/bag (rosbag2, MCAP), DIR/<controller>/metrics.json and
 # figures, DIR/report.md (the comparison table). DIR defaults to results/demo.
@@ -14,12 +16,14 @@ cd "$ROOT"
 DURATION=""
 SCENARIO=paper_sim
 OUT="$ROOT/results/demo"
+QUIET=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --duration) DURATION="${2:?}"; shift 2 ;;
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
     --out) OUT="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --quiet) QUIET=(--quiet); shift ;;
+    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -37,7 +41,7 @@ for controller in ncfs ncfo pid; do
   echo "[demo] $SCENARIO with $controller: ${DURATION} s simulated, lockstep graph, bag $OUT/$controller/bag" >&2
   start=$(date +%s)
   scripts/graph.sh --mode lockstep --scenario "$SCENARIO" --controller "$controller" \
-    --duration "$DURATION" --bag "$OUT/$controller/bag" --log-dir "$OUT/$controller/logs"
+    --duration "$DURATION" --bag "$OUT/$controller/bag" --log-dir "$OUT/$controller/logs" "${QUIET[@]}"
   echo "[demo] $controller done in $(( $(date +%s) - start )) s" >&2
   BAGS+=("$OUT/$controller/bag")
 done

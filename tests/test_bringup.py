@@ -1,0 +1,165 @@
+"""System tests of the graph's bring-up (hexapod_bringup.graph through scripts/graph.sh).
+
+A malformed scenario or option stops it before any node starts (exit status 2, the file
+and the field named); a node that dies early is named with its exit status and the end
+of its log, and the others are ended (or, with --keep-going, left running until the
+runner is stopped); a short lockstep run ends with status 0 and, without a terminal,
+one progress line per 10 %.
+"""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+from hexapod_testing import REPO
+
+pytestmark = [pytest.mark.dds, pytest.mark.system]
+
+GRAPH = ['bash', str(REPO / 'scripts' / 'graph.sh')]
+NODES = ('plant_node', 'kinematics_node', 'controller_node', 'trajectory_node')
+
+
+def _scenario(tmp_path, edit):
+    """paper_sim.yaml with ``edit(dict)`` applied, written to tmp_path/bad.yaml."""
+    import yaml
+
+    sc = yaml.safe_load((REPO / 'config' / 'scenarios' / 'paper_sim.yaml').read_text())
+    edit(sc)
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(sc))
+    return path
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+def _pids(out: str) -> dict[str, int]:
+    """executable -> pid from the runner's '[graph] NAME (pid N): ...' lines."""
+    return {m[1]: int(m[2]) for m in re.finditer(r'^\[graph\] (\w+) \(pid (\d+)\):', out, re.M)}
+
+
+def _wait_for(cond, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        time.sleep(0.2)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+@pytest.mark.parametrize('case, edit, needle', [
+    ('unknown key', lambda sc: sc.update(warp_drive=1), 'warp_drive: unknown scenario field'),
+    ('wrong type', lambda sc: sc.update(seed='zero'), "seed: must be an integer >= 0, got 'zero'"),
+    ('negative duration', lambda sc: sc.update(duration_s=-5.0), 'duration_s: must be > 0, got -5.0'),
+    ('unknown controller', lambda sc: sc['controllers'].update(lqr={'law': 'lqr'}),
+     "controllers.lqr.law: must be one of ('ncfs', 'ncfo', 'pid'), got 'lqr'"),
+])
+def test_malformed_scenario_fails_before_any_node(case, edit, needle, ros_env, tmp_path):
+    path = _scenario(tmp_path, edit)
+    logs = tmp_path / 'logs'
+    run = subprocess.run([*GRAPH, '--scenario', str(path), '--duration', '1', '--log-dir', str(logs)],
+                         env=ros_env, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, run.stderr
+    assert f'[graph] ERROR: {path}: {needle}' in run.stderr, run.stderr
+    assert not logs.exists() and _pids(run.stderr) == {}, f'a node was started ({case}):\n{run.stderr}'
+
+
+@pytest.mark.parametrize('args, needle', [
+    (['--scenario', '/nonexistent/missing.yaml'], "no scenario '/nonexistent/missing.yaml' (a file, or one of: "),
+    (['--rt-priority', '2'], '--rt-priority must be auto, off or 3..99, got 2'),
+])
+def test_missing_scenario_or_bad_option_fails_before_any_node(args, needle, ros_env, tmp_path):
+    logs = tmp_path / 'logs'
+    run = subprocess.run([*GRAPH, *args, '--log-dir', str(logs)], env=ros_env, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 2 and f'[graph] ERROR: {needle}' in run.stderr, run.stderr
+    assert not logs.exists() and _pids(run.stderr) == {}
+
+
+def _start_graph(args, env, tmp_path):
+    out = tmp_path / 'graph.out'
+    proc = subprocess.Popen([*GRAPH, *args], env=env, stdout=open(out, 'w'), stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    return proc, out
+
+
+def _end(proc) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+@pytest.mark.parametrize('keep_going', [False, True], ids=['ends_the_rest', 'keep_going'])
+def test_a_killed_node_is_reported(keep_going, ros_env, tmp_path):
+    logs = tmp_path / 'logs'
+    proc, out = _start_graph(['--mode', 'lockstep', '--log-dir', str(logs)]
+                             + (['--keep-going'] if keep_going else []), ros_env, tmp_path)
+    try:
+        # the lockstep loop running: every node up and matched
+        _wait_for(lambda: (logs / 'plant_node.log').exists()
+                  and 'publishing step 0' in (logs / 'plant_node.log').read_text(), 120, 'step 0')
+        pids = _pids(out.read_text())
+        assert set(pids) == set(NODES), out.read_text()
+        os.kill(pids['kinematics_node'], signal.SIGKILL)
+        if keep_going:
+            _wait_for(lambda: 'the other nodes keep running' in out.read_text(), 30, 'the report')
+            time.sleep(1.0)
+            assert proc.poll() is None, out.read_text()
+            assert all(_alive(pids[n]) for n in NODES if n != 'kinematics_node'), out.read_text()
+            os.killpg(proc.pid, signal.SIGINT)           # as a terminal's Ctrl-C
+        proc.wait(timeout=60)
+    finally:
+        _end(proc)
+    text = out.read_text()
+    assert proc.returncode == 1, text
+    assert '[graph] ERROR: kinematics_node exited early with status -9 (killed by SIGKILL)' in text, text
+    tail = [ln for ln in text.splitlines() if ln.startswith('[graph]   | ')]
+    assert tail and all('[kinematics_node]' in ln for ln in tail if '] [' in ln), text
+    assert 'ready' in '\n'.join(tail), text      # the log's last lines, its start-up among them
+    left = [n for n in NODES if _alive(pids[n])]
+    assert left == [], f'still running after the runner ended: {left}\n{text}'
+
+
+def test_a_node_exiting_with_a_reason_is_reported(ros_env, tmp_path):
+    # valid for the scenario check, but the controller has no 'pid' variant to start with
+    path = _scenario(tmp_path, lambda sc: sc.update(controllers={'ncfs': {'law': 'ncfs'}}))
+    proc, out = _start_graph(['--mode', 'lockstep', '--scenario', str(path), '--controller', 'pid',
+                              '--duration', '1', '--log-dir', str(tmp_path / 'logs')], ros_env, tmp_path)
+    try:
+        proc.wait(timeout=120)
+    finally:
+        _end(proc)
+    text = out.read_text()
+    pids = _pids(text)
+    assert proc.returncode == 1, text
+    assert '[graph] ERROR: controller_node exited early with status 1; the last ' in text, text
+    assert re.search(r"^\[graph\]   \| .*scenario_variant 'pid': not among the scenario controllers", text, re.M), text
+    assert [n for n in NODES if _alive(pids[n])] == [], text
+
+
+@pytest.mark.parametrize('quiet', [False, True], ids=['progress', 'quiet'])
+def test_short_lockstep_run_shows_progress(quiet, ros_env, tmp_path):
+    # no --log-dir: the nodes' lines come on the runner's stderr, the plant's progress lines as progress
+    run = subprocess.run([*GRAPH, '--mode', 'lockstep', '--role', 'all', '--duration', '1']
+                         + (['--quiet'] if quiet else []), env=ros_env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-4000:]
+    assert '[graph] run finished' in run.stderr
+    assert '[plant_node]: lockstep: all participants present, publishing step 0' in run.stderr
+    assert 'progress: t =' not in run.stderr
+    lines = [ln for ln in run.stderr.splitlines() if ln.startswith('paper_sim/ncfs: ')]
+    if quiet:
+        assert lines == [], run.stderr[-4000:]
+        return
+    assert [int(ln.split()[1]) for ln in lines] == list(range(10, 101, 10)), run.stderr[-4000:]
+    assert lines[-1].startswith('paper_sim/ncfs: 100 % (1.0 of 1.0 sim s, ') and 'sim s per wall s' in lines[-1]
