@@ -447,7 +447,11 @@ def main(argv=None) -> int:
                     progress_label=f'{options.scenario.stem}/{options.controller}' if progress else None)
     previous = {s: signal.signal(s, runner.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        runner.start()
+        try:
+            runner.start()
+        except OSError as exc:                 # e.g. chrt or ros2 not executable
+            runner.say(f'[graph] ERROR: cannot start a node: {exc}')
+            return 1
         runner.say(f'[graph] scenario {options.scenario.stem}, controller {options.controller}, {options.mode}, '
                    f'role {options.role}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}')
         status = runner.watch()
