@@ -59,11 +59,11 @@ def _wait_for(cond, timeout_s: float, what: str) -> None:
 
 
 @pytest.mark.parametrize('case, edit, needle', [
-    ('unknown key', lambda sc: sc.update(warp_drive=1), 'warp_drive: unknown scenario field'),
+    ('unknown key', lambda sc: sc.update(warp_drive=1), 'warp_drive: unknown key'),
     ('wrong type', lambda sc: sc.update(seed='zero'), "seed: must be an integer >= 0, got 'zero'"),
     ('negative duration', lambda sc: sc.update(duration_s=-5.0), 'duration_s: must be > 0, got -5.0'),
     ('unknown controller', lambda sc: sc['controllers'].update(lqr={'law': 'lqr'}),
-     "controllers.lqr.law: must be one of ('ncfs', 'ncfo', 'pid'), got 'lqr'"),
+     "controllers.lqr.law: must be one of ncfs, ncfo, pid, got 'lqr'"),
 ])
 def test_malformed_scenario_fails_before_any_node(case, edit, needle, ros_env, tmp_path):
     path = _scenario(tmp_path, edit)
@@ -76,7 +76,7 @@ def test_malformed_scenario_fails_before_any_node(case, edit, needle, ros_env, t
 
 
 @pytest.mark.parametrize('args, needle', [
-    (['--scenario', '/nonexistent/missing.yaml'], "no scenario '/nonexistent/missing.yaml' (a file, or one of: "),
+    (['--scenario', '/nonexistent/missing.yaml'], "/nonexistent/missing.yaml: no such file"),
     (['--rt-priority', '2'], '--rt-priority must be auto, off or 3..99, got 2'),
 ])
 def test_missing_scenario_or_bad_option_fails_before_any_node(args, needle, ros_env, tmp_path):
@@ -144,7 +144,7 @@ def test_a_node_exiting_with_a_reason_is_reported(ros_env, tmp_path):
     pids = _pids(text)
     assert proc.returncode == 1, text
     assert '[graph] ERROR: controller_node exited early with status 1; the last ' in text, text
-    assert re.search(r"^\[graph\]   \| .*scenario_variant 'pid': not among the scenario controllers", text, re.M), text
+    assert re.search(r"^\[graph\]   \| .*controllers: no variant 'pid' \(have \['ncfs'\]\)", text, re.M), text
     assert [n for n in NODES if _alive(pids[n])] == [], text
 
 

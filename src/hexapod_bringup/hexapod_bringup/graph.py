@@ -61,34 +61,26 @@ class GraphError(Exception):
 
 
 def check_scenario(path: str | os.PathLike):
-    """Validate the scenario file; raises a ValueError subclass naming the bad field."""
+    """The scenario, every section checked (:func:`hexapod_tools.simulate.load_scenario`);
+    a ScenarioError (ValueError) names the file and the key."""
     from hexapod_tools.simulate import load_scenario
     return load_scenario(path)
 
 
 def workspace_root() -> pathlib.Path:
-    """The workspace: ``$HEXAPOD_ROOT`` (scripts/env.sh sets it), else the first ancestor
-    of this file with ``config/scenarios`` (source tree or ``install/`` inside it), else
-    the current directory."""
-    env = os.environ.get('HEXAPOD_ROOT')
-    if env:
-        return pathlib.Path(env).resolve()
-    for p in pathlib.Path(__file__).resolve().parents:
-        if (p / 'config' / 'scenarios').is_dir():
-            return p
-    return pathlib.Path.cwd()
+    """The directory holding ``config/`` (:func:`hexapod_kinematics.config.config_dir`):
+    the repository, or the installed share of hexapod_kinematics."""
+    from hexapod_kinematics.config import config_dir
+    return config_dir().resolve().parent
 
 
-def resolve_scenario(arg: str, root: pathlib.Path) -> pathlib.Path:
+def resolve_scenario(arg: str) -> pathlib.Path:
     """A scenario file as given, else ``config/scenarios/ARG.yaml``; GraphError if neither."""
-    p = pathlib.Path(arg)
-    if p.is_file():
-        return p.resolve()
-    named = root / 'config' / 'scenarios' / f'{arg}.yaml'
-    if named.is_file():
-        return named
-    names = ' '.join(sorted(q.stem for q in (root / 'config' / 'scenarios').glob('*.yaml')))
-    raise GraphError(f"no scenario '{arg}' (a file, or one of: {names})")
+    from hexapod_kinematics.scenario import ScenarioError, find_scenario
+    try:
+        return find_scenario(arg).resolve()
+    except ScenarioError as exc:
+        raise GraphError(str(exc)) from None
 
 
 def node_environment(root: pathlib.Path, environ=None) -> dict[str, str]:
@@ -414,21 +406,21 @@ def main(argv=None) -> int:
     """The command line; returns the exit status."""
     args = parse_args(argv)
     stream = sys.stderr
-    root = workspace_root()
     try:
+        root = workspace_root()
         options = GraphOptions(pathlib.Path(args.scenario), controller=args.controller, mode=args.mode,
                                duration_s=args.duration, bag=args.bag and args.bag.absolute(), role=args.role,
                                expect_recorder=args.expect_recorder,
                                log_dir=args.log_dir and args.log_dir.absolute(), rt_priority=args.rt_priority,
                                keep_going=args.keep_going)
-        options = dataclasses.replace(options, scenario=resolve_scenario(args.scenario, root))
+        options = dataclasses.replace(options, scenario=resolve_scenario(args.scenario))
     except (ValueError, GraphError) as exc:
         print(f'[graph] ERROR: {exc}', file=stream)
         return 2
     try:
         check_scenario(options.scenario)
     except ValueError as exc:
-        print(f'[graph] ERROR: {options.scenario}: {exc}', file=stream)
+        print(f'[graph] ERROR: {exc}', file=stream)
         return 2
     ros2 = shutil.which('ros2')
     try:
