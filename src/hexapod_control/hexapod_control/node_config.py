@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .hydraulics import HydraulicConstants
+from .mode_switch import MODES
 from .params import EstimatorParams, PIDParams, SlidingModeParams
 
 SECTIONS = {'hydraulics': HydraulicConstants, 'estimators': EstimatorParams,
@@ -120,3 +121,70 @@ def parameter_range(field: str, default) -> tuple[float, float] | None:
 
 def choices(field: str):
     return CHOICES.get(field.split('.')[-1])
+
+
+CLOCK_MODES = ('realtime', 'lockstep')
+TRIGGERS = ('sample', 'timer')
+
+#: (name, default, description, descriptor options) of the controller node's loop parameters.
+LOOP_PARAMETERS = (
+    ('control_period_s', 0.002, 'Control period (s), 500 Hz.', dict(read_only=True, min_value=1e-4, max_value=1.0)),
+    ('clock_mode', 'realtime', 'realtime: wall clock, newest samples; lockstep: one step per LegState under /clock.',
+     dict(read_only=True, choices=CLOCK_MODES)),
+    ('mode', 'ncfs', 'Active control law (switchable at run time, bumpless).', dict(choices=MODES)),
+    ('switch_blend_s', 0.05, 'Blend from the last input into a sliding-mode law after a switch or a safe '
+     'state (s); switches into pid are exact.', dict(min_value=0.0, max_value=1.0)),
+    ('watchdog_periods', 3, 'realtime: safe state when the newest LegState is older than this many periods.',
+     dict(read_only=True, min_value=1, max_value=10000)),
+    ('realtime.reference_timeout_s', 0.02, 'realtime: safe state when the newest LegReference is older (s); '
+     'up to it its derivatives bridge the gap.', dict(read_only=True, min_value=1e-4, max_value=1.0)),
+    ('realtime.align_reference', True, "realtime: move the LegReference to the LegState's stamp by its own "
+     'derivatives (at most realtime.max_reference_shift_s).', dict(read_only=True)),
+    ('realtime.delay_compensation', True, 'realtime: NCFS/NCFO predict the cancelled hydraulic term over the '
+     'estimated sample-to-command delay (diagnostics: command_delay_estimate_ms).', {}),
+    ('realtime.max_reference_shift_s', 0.03, 'realtime: the largest LegState/LegReference stamp difference the '
+     "reference's derivatives bridge (s); beyond it the safe output.", dict(read_only=True, min_value=0.0,
+                                                                             max_value=1.0)),
+    ('realtime.trigger', 'sample', 'realtime: step on each LegState as it arrives (sample) or on a timer with '
+     'the newest one (timer).', dict(read_only=True, choices=TRIGGERS)),
+    ('scenario_file', '', 'Scenario YAML: its controllers variants give the section defaults as the offline '
+     'simulator builds them (controllers_file unused). Empty: controllers_file.', dict(read_only=True)),
+    ('scenario_variant', '', "The scenario's variant for the start mode ('' = the one named like mode).",
+     dict(read_only=True)),
+)
+
+
+def default_controllers_file() -> str:
+    """``controllers.yaml`` of :func:`hexapod_kinematics.config.config_dir`; '' if none."""
+    from hexapod_kinematics.config import config_dir
+    try:
+        path = config_dir() / 'controllers.yaml'
+    except ValueError:
+        return ''
+    return str(path) if path.is_file() else ''
+
+
+def start_config(scenario_file: str, variant: str, mode: str, period_s: float, controllers_file: str):
+    """The controller node's start configuration: ``(ControllerConfig, source file,
+    run_info)`` from a scenario's variants (:func:`.scenario.node_config`; ``variant`` ''
+    = the one named like ``mode``), else from ``controllers_file``; ValueError naming the
+    file otherwise."""
+    from hexapod_kinematics.scenario import load_scenario
+
+    from .params import load_controller_config
+    from .scenario import node_config
+
+    info = {'scenario': '', 'controller': mode, 'control_period_s': period_s}
+    if scenario_file:
+        sc = load_scenario(scenario_file)            # ScenarioError is a ValueError
+        variant = variant or mode
+        info.update(scenario=sc.name, controller=variant)
+        return node_config(sc, variant, mode, period_s), str(sc.path), info
+    if not controllers_file:
+        raise ValueError('controllers_file: no config/controllers.yaml found; set the parameter')
+    try:
+        return load_controller_config(controllers_file), controllers_file, info
+    except ValueError as exc:
+        raise ValueError(f'controllers_file {controllers_file}: {exc}') from None
+    except Exception as exc:  # noqa: BLE001  (missing file, YAML syntax: a user error)
+        raise ValueError(f'controllers_file {controllers_file}: {type(exc).__name__}: {exc}') from None

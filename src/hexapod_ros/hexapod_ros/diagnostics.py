@@ -14,10 +14,12 @@ class DiagnosticsReporter:
     """Collects named values and publishes them as one DiagnosticStatus.
 
     The timer runs on the node's clock, so under ``use_sim_time`` it follows /clock.
+    ``refresh()``, when given, runs just before each publish (values read on demand).
     """
 
-    def __init__(self, node, name: str, period_s: float = 1.0):
+    def __init__(self, node, name: str, period_s: float = 1.0, refresh=None):
         self._node = node
+        self._refresh = refresh
         self._name = f'{node.get_name()}: {name}'
         self._values: dict[str, object] = {}
         self._level = OK
@@ -39,6 +41,8 @@ class DiagnosticsReporter:
         self._level, self._message = level, message
 
     def publish(self) -> None:
+        if self._refresh is not None:
+            self._refresh()
         msg = DiagnosticArray()
         msg.header.stamp = self._node.get_clock().now().to_msg()
         st = DiagnosticStatus(level=self._level, name=self._name, message=self._message,

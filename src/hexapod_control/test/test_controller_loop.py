@@ -1,0 +1,173 @@
+"""The controller node's loop (hexapod_control.controller_loop) on hand-driven clocks and
+plain message objects, no ROS: what it publishes, counts, logs and applies."""
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hexapod_control.controller_loop import ControllerLoop, ControllerParameters, LoopSettings
+from hexapod_control.mode_switch import Supervisor, build_controllers
+from hexapod_control.node_config import flatten
+from hexapod_control.params import ControllerConfig
+from hexapod_control.sampling import SamplerConfig
+
+T = 0.002
+NS = 1_000_000_000
+
+
+class _IO:
+    """Records what the loop publishes and logs."""
+
+    def __init__(self):
+        self.commands, self.statuses, self.logs, self.health_calls = [], [], [], []
+
+    def command(self, step):
+        self.commands.append(step)
+
+    def status(self, step, timing, overruns):
+        self.statuses.append((step, timing, overruns))
+
+    def log(self, level, message):
+        self.logs.append((level, message))
+
+    def health(self, ok, message):
+        self.health_calls.append((ok, message))
+
+
+class _Clock:
+    def __init__(self):
+        self.perf, self.wall, self.mono = 0.0, 0, 0.0
+
+    def advance(self, s):
+        self.perf += s
+        self.wall += int(round(s * NS))
+        self.mono += s
+
+
+def _loop(clock_mode='lockstep', trigger='sample', mode='pid', **sampler):
+    cfg = ControllerConfig()
+    flat = {s: flatten(getattr(cfg, s)) for s in ('ncfs', 'ncfo', 'pid')}
+    io = _IO()
+    clock = _Clock()
+    sampler_cfg = SamplerConfig(**{'period_s': T, 'state_timeout_s': 3 * T, 'reference_timeout_s': 0.02,
+                                   **sampler})
+    loop = ControllerLoop(LoopSettings(T, clock_mode, trigger, sampler_cfg),
+                          Supervisor(build_controllers(cfg), mode, T, 0.05), ControllerParameters(flat), io,
+                          perf_s=lambda: clock.perf, wall_ns=lambda: clock.wall, monotonic_s=lambda: clock.mono)
+    return loop, io, clock
+
+
+def _stamp(t_ns):
+    return SimpleNamespace(sec=t_ns // NS, nanosec=t_ns % NS)
+
+
+def _state(k, t_ns=None, stroke=0.25, offset_s=-1.0):
+    return SimpleNamespace(sequence=k, header=SimpleNamespace(stamp=_stamp(k * 2_000_000 if t_ns is None else t_ns)),
+                           stroke_m=np.full(6, stroke), cap_pressure_pa=np.full(6, 1e6),
+                           rod_pressure_pa=np.full(6, 8e5), load_force_n=np.full(6, 2e3),
+                           supply_pressure_pa=2e6, command_offset_s=offset_s)
+
+
+def _ref(k, stroke=0.26, t_ns=None):
+    return SimpleNamespace(sequence=k, header=SimpleNamespace(stamp=_stamp(k * 2_000_000 if t_ns is None else t_ns)),
+                           stroke_m=np.full(6, stroke), velocity_m_s=np.zeros(6), acceleration_m_s2=np.zeros(6),
+                           jerk_m_s3=np.zeros(6))
+
+
+def _ns(msg):
+    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+
+
+def test_lockstep_answers_each_state_once_in_order_with_its_stamp():
+    loop, io, clock = _loop()
+    for k in range(5):
+        loop.on_reference(_ref(k), _ns(_ref(k)), clock.perf)
+        loop.on_state(_state(k), _ns(_state(k)), clock.perf)
+    loop.on_state(_state(2), _ns(_state(2)), clock.perf)          # a duplicate: ignored
+    assert [c.sequence for c in io.commands] == [0, 1, 2, 3, 4]
+    assert [_ns(SimpleNamespace(header=SimpleNamespace(stamp=c.stamp))) for c in io.commands] == \
+        [k * 2_000_000 for k in range(5)]
+    assert all(not c.output.safe_state for c in io.commands)
+    # PID on a 10 mm error: a command towards the reference, and a status per command
+    assert np.all(io.commands[-1].output.u > 0.0) and len(io.statuses) == 5
+    d = loop.diagnostics()
+    assert d['steps'] == '5' and d['safe_steps'] == 0 and d['duplicate_leg_states'] == 1
+    assert d['pending_leg_states'] == 0 and d['active_mode'] == 'pid' and d['safe_state'] is False
+    assert io.logs == [('warning', 'leg state 2 not after 4: ignored (1 so far)')]
+
+
+def test_a_non_finite_sample_gives_the_safe_output_counted_and_logged_once_per_second():
+    loop, io, clock = _loop()
+    for k in range(3):
+        bad = _state(k)
+        bad.cap_pressure_pa = np.full(6, math.nan)
+        loop.on_reference(_ref(k), 0, clock.perf)
+        loop.on_state(bad, 0, clock.perf)
+        clock.advance(0.1)
+    assert all(c.output.safe_state and np.all(c.output.u == 0.0) for c in io.commands)
+    assert loop.diagnostics()['rejected_inputs'] == 3 and loop.diagnostics()['safe_steps'] == 3
+    rejected = [m for lvl, m in io.logs if lvl == 'error' and 'refused' in m]
+    assert len(rejected) == 1 and '(1 so far)' in rejected[0] and 'non-finite' in rejected[0]
+    assert io.health_calls[0][0] is False and 'non-finite' in io.health_calls[0][1]
+    assert io.statuses[0][0].message == io.commands[0].output.reason
+    clock.advance(1.0)
+    loop.on_reference(_ref(3), 0, clock.perf)
+    loop.on_state(_state(3), 0, clock.perf)                      # good again: the safe state ends
+    assert not io.commands[-1].output.safe_state and io.health_calls[-1] == (True, 'ok')
+    assert loop.diagnostics()['safe_state'] is False
+
+
+def test_realtime_watchdog_gives_a_stale_safe_output_and_fresh_data_resumes():
+    loop, io, clock = _loop('realtime')
+    loop.on_reference(_ref(0, t_ns=clock.wall), clock.wall, clock.perf)
+    loop.on_state(_state(0, t_ns=clock.wall), clock.wall, clock.perf)
+    assert len(io.commands) == 1 and io.commands[0].stamp is not None
+    clock.advance(T)
+    loop.on_tick()                                              # 1 period: nothing due
+    assert len(io.commands) == 1
+    clock.advance(3 * T)
+    loop.on_tick()                                              # > 3 periods without a state
+    c = io.commands[-1]
+    assert c.stamp is None and c.output.safe_state and 'leg_state' in c.output.reason
+    assert np.all(c.output.u == 0.0) and loop.diagnostics()['safe_state'] is True
+    clock.advance(T)
+    loop.on_reference(_ref(5, t_ns=clock.wall), clock.wall, clock.perf)
+    loop.on_state(_state(5, t_ns=clock.wall), clock.wall, clock.perf)
+    assert not io.commands[-1].output.safe_state and io.commands[-1].sequence == 5
+
+
+def test_parameters_are_checked_as_a_whole_and_applied_from_the_next_step():
+    loop, io, clock = _loop()
+    assert 'must be one of' in loop.check([('mode', 'lqr')])
+    assert 'kp_v_per_m' in loop.check([('pid.kp_v_per_m', -1.0)])
+    assert loop.check([('use_sim_time', False)]).startswith('use_sim_time must stay True')
+    assert loop.check([('switch_blend_s', math.nan)]) and loop.check([('realtime.delay_compensation', 1)])
+    kp = loop.parameters.flat['pid']['kp_v_per_m']
+    assert loop.check([('pid.kp_v_per_m', 2 * kp)]) == ''
+    assert loop.apply([('pid.kp_v_per_m', 2 * kp)]) is False
+    assert loop.sup.controllers['pid'].params.kp_v_per_m == kp          # not before the next step
+    loop.on_reference(_ref(0), 0, clock.perf)
+    loop.on_state(_state(0), 0, clock.perf)
+    assert loop.sup.controllers['pid'].params.kp_v_per_m == 2 * kp
+    assert loop.apply([('mode', 'ncfs')]) is True and loop.apply([('mode', 'ncfs')]) is False
+    d = loop.diagnostics()
+    assert d['gain_updates'] == 1 and d['mode_switches'] == 1
+    assert ('info', 'pid gains updated (from the next step)') in io.logs
+
+
+def test_the_plants_measured_delay_reaches_the_sliding_mode_laws_per_block():
+    loop, io, clock = _loop('realtime', mode='ncfs')
+    for k in range(60):
+        clock.advance(T)
+        t = clock.wall
+        loop.on_reference(_ref(k, t_ns=t), t, clock.perf)
+        clock.advance(0.0002)                                     # 0.2 ms inbound
+        loop.on_state(_state(k, t_ns=t, offset_s=0.0007), t, clock.perf)
+    assert loop.delay.source == 'plant' and loop.delay.estimate_s == pytest.approx(0.0007)
+    assert loop.sup.controllers['ncfs'].command_delay_s == pytest.approx(0.0007)
+    loop.apply([('realtime.delay_compensation', False)])
+    assert loop.sup.controllers['ncfs'].command_delay_s == 0.0
+    assert loop.diagnostics()['command_delay_estimate_ms'] == pytest.approx(0.7)
