@@ -26,7 +26,7 @@ profiles:
     stop_stiffness_n_m: 1.0e+8       # steel end stop; 80 um penetration at A1 P_s = 8.1 kN
     stop_damping_n_s_m: 5.0e+4       # ~0.2 damping ratio on ~150 kg, inside the RK4 stability region at h = 0.5 ms
     rest_rod_pressure_fraction: 0.5 # reset: P2 = 0.5 P_s (stiff column, room both ways); P1 from the static force
-    substeps: 4                     # RK4 sub-steps per 2 ms period (h = 0.5 ms), from the convergence study (n=4: 6.5 nm / 15 Pa; n=2: 0.13 um / 290 Pa, 2x faster)
+    substeps: 4                     # RK4 sub-steps per 2 ms period (h = 0.5 ms): converged (docs/FINDINGS.md)
     sensors: {}                     # ideal measurements
   realistic:
     base: paper
