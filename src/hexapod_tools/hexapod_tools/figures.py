@@ -119,6 +119,46 @@ def write_figures(record: RunRecord, out_dir: str | os.PathLike) -> list[pathlib
     return paths
 
 
+COMPARISON_NAME = 'comparison.png'
+
+
+def write_comparison_figure(records, path: str | os.PathLike) -> pathlib.Path:
+    """The controllers of one scenario overlaid: x, y, z errors (mm) and roll, pitch, yaw
+    errors (deg) against time, the disturbance onset dashed (the paper's comparison
+    figures, Figs. 4-9). ValueError if the records are not of one scenario and clock."""
+    records = list(records)
+    if not records:
+        raise ValueError('no records to compare')
+    first = records[0]
+    for r in records[1:]:
+        if r.scenario != first.scenario or r.n_steps != first.n_steps or r.control_period_s != first.control_period_s:
+            raise ValueError(f'records of different runs: {first.scenario} ({first.n_steps} steps) and '
+                             f'{r.scenario} ({r.n_steps} steps)')
+    fig = Figure(figsize=(11.0, 6.0), layout='constrained')
+    FigureCanvasAgg(fig)
+    grid = fig.subplots(3, 2, sharex=True)
+    fig.suptitle(f'Tracking errors, {first.scenario} (true - desired)')
+    sl = _decimate(first.n_steps)
+    t = first.t_s[sl]
+    for r in records:
+        err = pose_error(r)[sl]
+        for k, (key, idx, factor) in enumerate(POSE_AXES):
+            ax = grid[k % 3, k // 3]
+            scale, unit = (1e3, 'mm') if k < 3 else (factor, 'deg')
+            ax.plot(t, err[:, idx] * scale, lw=0.7, label=r.controller)
+            ax.set_ylabel(f'{key.split("_")[0]} ({unit})')
+    for ax in grid.ravel():
+        if first.disturbance_onset_s is not None:
+            ax.axvline(first.disturbance_onset_s, color='k', ls='--', lw=0.8)
+        ax.grid(True, lw=0.3)
+    for ax in grid[-1]:
+        ax.set_xlabel('time (s)')
+    grid[0, 0].legend(fontsize='small', loc='upper left')
+    path = pathlib.Path(path)
+    fig.savefig(path, dpi=90)
+    return path
+
+
 def _fmt(stats: Mapping[str, Any] | None, key: str, scale: float) -> str:
     if stats is None:
         return '-'

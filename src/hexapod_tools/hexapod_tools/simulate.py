@@ -1,6 +1,6 @@
 """Offline closed-loop simulator: plant + kinematics + leg controller in one process.
 
-``simulate SCENARIO.yaml|NAME [--controller NAME|all] [--duration S] [--seed N] [--out DIR]
+``simulate SCENARIO.yaml|NAME [--controller NAME[,NAME...]|all] [--duration S] [--seed N] [--out DIR]
 [--no-figures]``.  No rclpy import: runs without ROS sourced.
 
 Per-step order (step ``k``, ``t_k = k * control_period_s``), the same the lockstep ROS
@@ -289,14 +289,15 @@ def _run_one(sc, name, args, out_dir: pathlib.Path):
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
     save_npz(rec, out_dir / "run.npz")
     figs = [] if args.no_figures else [str(p) for p in write_figures(rec, out_dir)]
-    return metrics, figs
+    return metrics, figs, rec
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="simulate", description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", help="scenario YAML path or name in config/scenarios/")
     ap.add_argument("--controller", default="all",
-                    help="a controller variant of the scenario (ncfs, ncfo, pid, ...) or 'all' (default)")
+                    help="a controller variant of the scenario (ncfs, ncfo, pid, ...), a comma-separated list "
+                         "of them, or 'all' (default); several are compared in DIR/report.md and comparison.png")
     ap.add_argument("--duration", type=float, default=None, help="override duration_s (s)")
     ap.add_argument("--seed", type=int, default=None, help="override the seed")
     ap.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
@@ -320,25 +321,28 @@ def main(argv=None) -> int:
     if not 0.0 <= args.command_delay_ms < period_ms:
         print(f"simulate: --command-delay-ms must be in [0, {period_ms:g})", file=sys.stderr)
         return 2
-    names = list(sc.controllers) if args.controller == "all" else [args.controller]
+    names = list(sc.controllers) if args.controller == "all" else args.controller.split(",")
     for nm in names:
         if nm not in sc.controllers:
             print(f"simulate: controller {nm!r} not in scenario (have {sorted(sc.controllers)})",
                   file=sys.stderr)
             return 2
     out = pathlib.Path(args.out) if args.out else pathlib.Path("results") / sc.name
-    if len(names) == 1 and args.controller != "all":
-        metrics, _ = _run_one(sc, names[0], args, out)
+    if len(names) == 1 and args.controller != "all":   # one variant: written to DIR itself
+        metrics, _, _ = _run_one(sc, names[0], args, out)
         print(_table([metrics]))
         print(f"wrote {out}")
         return 0
-    ms, figs = [], {}
+    ms, figs, recs = [], {}, []
     for nm in names:
-        m, f = _run_one(sc, nm, args, out / nm)
+        m, f, rec = _run_one(sc, nm, args, out / nm)
         ms.append(m)
         figs[nm] = f
-    from .figures import write_comparison_markdown
+        recs.append(rec)
+    from .figures import COMPARISON_NAME, write_comparison_figure, write_comparison_markdown
     write_comparison_markdown(ms, figs, out / "report.md")
+    if not args.no_figures:
+        write_comparison_figure(recs, out / COMPARISON_NAME)
     print(_table(ms))
     print(f"wrote {out}")
     return 0

@@ -33,3 +33,24 @@ def test_comparison_markdown(tmp_path, record_factory):
     assert float(ncfs_max[0]) == float(f"{ma['pose_error']['x_m']['before']['max_abs'] * 1e3:.4g}")
     assert rows[1].split('|')[4].strip() == '-'          # ncfo: no "after" without disturbance
     assert '](ncfs/position_errors.png)' in text
+
+
+def test_comparison_figure_overlays_the_controllers_of_one_run(tmp_path, record_factory, monkeypatch):
+    import pytest
+
+    from hexapod_tools import figures
+
+    recs = [record_factory(n=400, controller=c, onset=0.3, seed=s) for s, c in enumerate(('ncfs', 'ncfo', 'pid'))]
+    drawn = []
+    real = figures.Figure.savefig
+
+    def spy(fig, path, **kw):
+        drawn.append([[line.get_label() for line in ax.get_lines() if not line.get_label().startswith('_')]
+                      for ax in fig.axes])
+        return real(fig, path, **kw)
+    monkeypatch.setattr(figures.Figure, 'savefig', spy)
+    path = figures.write_comparison_figure(recs, tmp_path / 'comparison.png')
+    assert path.read_bytes()[:8] == PNG_MAGIC and len(path.read_bytes()) > 20000
+    assert drawn == [[['ncfs', 'ncfo', 'pid']] * 6]            # one figure: six axes, each with the three runs
+    with pytest.raises(ValueError, match='different runs'):
+        figures.write_comparison_figure([recs[0], record_factory(n=300, controller='pid')], tmp_path / 'x.png')
