@@ -5,4 +5,5 @@
 * :mod:`.params`: parameter declaration with descriptors (ranges, read-only).
 * :mod:`.diagnostics`: a 1 Hz ``/diagnostics`` reporter of counters and state.
 * :mod:`.spin`: the one node ``main()`` skeleton every console script uses.
+* :mod:`.counts`: the ``"/topic:count"`` match lists, parsed without rclpy.
 """

@@ -26,22 +26,9 @@ from __future__ import annotations
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
+from hexapod_ros.counts import parse_counts
 from hexapod_ros.params import declare
 from hexapod_ros.qos import LATCHED_QOS
-
-
-def parse_counts(items) -> dict[str, int]:
-    """['/topic:2', ...] -> {'/topic': 2}; '' entries are ignored; ValueError otherwise."""
-    out: dict[str, int] = {}
-    for item in items:
-        item = str(item).strip()
-        if not item:
-            continue
-        topic, sep, count = item.rpartition(':')
-        if not sep or not topic.startswith('/') or not count.isdigit():
-            raise ValueError(f'match count {item!r}: expected "/topic:count"')
-        out[topic] = int(count)
-    return out
 
 
 class MatchGate:
