@@ -7,7 +7,8 @@ benchmarks, and the recording (rosbag2/MCAP) and reporting tools of the ROS 2 gr
 
 * ``typestore``    rosbags typestore: ROS2_JAZZY + hexapod_msgs from the .msg files (ROS-free)
 * ``bag_writer``   ``BagWriter``: CDR bytes -> rosbag2 v9 MCAP bag with embedded definitions (ROS-free)
-* ``recorder_node`` console script ``recorder_node``: raw subscriptions -> BagWriter
+* ``recording``    the recorder's plan (topics, QoS, ready counts), accounting and shutdown (ROS-free)
+* ``recorder_node`` console script ``recorder_node``: raw subscriptions -> ``recording.Recording``
 * ``report``       console script ``report``: bags -> RunRecord -> metrics.json, figures, report.md
 * ``record_bag``   RunRecord -> bag of per-step messages, as the graph publishes them (ROS-free)
 """
