@@ -1,39 +1,31 @@
 """trajectory_node: the host side's reference source, CartesianSetpoint at 500 Hz.
 
 Publishes ``/hexapod/setpoint`` with the pose and its first three derivatives of a
-reference trajectory (analytic, :mod:`.trajectories`), sequence k.
+reference trajectory (analytic, :mod:`.trajectories`), sequence k.  Wiring only: the
+trajectory's source, the start and which setpoint when are :mod:`.setpoint_source`'s.
 
 Clock modes (read-only parameter ``clock_mode``):
 
-* ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks,
-  from the first tick at which ``wait_for_subscribers`` subscribers are matched, the
-  topic ``start_when_published`` (the valve commands) has a publisher and, with
-  ``start_on_leg_state`` (default), a LegState has arrived (the plant's clock runs;
-  it may start after a gate of its own), so the reference starts when the loop can
-  follow it (measured before this last condition: a reference started ~1 s before the
-  plant's clock gave 11-14 mm start-up errors).  The trajectory runs on the steady
-  clock from that tick (t = time since it, not k * period, so a late tick does not
-  stretch it), and ``header.stamp`` is the wall-clock time of that instant, so that a
-  consumer can align the setpoint with a measurement stamped on the same clock (the
-  controller node does).
-* ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): setpoint k is
-  at t_k = k * period, stamped t_k; on each clock tick at t = k * period it publishes
-  every setpoint up to ``k + preview_steps`` not yet published. The reference does not
-  depend on the plant, so running ahead keeps the trajectory and kinematics hops off
-  the plant-controller critical path.
+* ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks from
+  the first at which ``wait_for_subscribers`` subscribers are matched, the topic
+  ``start_when_published`` (the valve commands) has a publisher and, with
+  ``start_on_leg_state`` (default), a LegState has arrived (docs/REALTIME.md: why).  The
+  trajectory runs on the steady clock from that tick; ``header.stamp`` is the wall-clock
+  time of the tick, so a consumer can align it with a measurement on the same clock.
+* ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): setpoint k is at
+  t_k = k * period, stamped t_k; each clock tick publishes every setpoint up to
+  ``preview_steps`` ahead of it not yet published, which keeps the trajectory and
+  kinematics hops off the plant-controller critical path.
 
 The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when set,
-else from ``trajectory.spec_yaml`` (a YAML mapping, e.g. a sum of sines), else from
-``trajectory.type`` and ``trajectory.ramp_s``. ``duration_s`` > 0 stops publishing
-after that time. (``/hexapod/run_info`` is the controller node's: it knows the
-controller, its bounds and the disturbance onset that reports need.)
+else from ``trajectory.spec_yaml``, else from ``trajectory.type`` and
+``trajectory.ramp_s``. ``duration_s`` > 0 stops publishing after that time.
+(``/hexapod/run_info`` is the controller node's.)
 """
 from __future__ import annotations
 
-import math
 import time
 
-import yaml
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -45,24 +37,11 @@ from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
-from .scenario import load_scenario
+from .setpoint_source import SetpointSchedule, StartCondition, load_trajectory_spec
 from .trajectories import make_trajectory
 from .warmup import warm_up
 
 CLOCK_MODES = ('realtime', 'lockstep')
-
-
-def load_trajectory_spec(scenario_file: str, spec_yaml: str, traj_type: str, ramp_s: float):
-    """The trajectory spec dict and the :class:`Scenario` it came from (or None)."""
-    if scenario_file:
-        scenario = load_scenario(scenario_file)
-        return scenario.trajectory.as_dict(), scenario
-    if spec_yaml:
-        spec = yaml.safe_load(spec_yaml)
-        if not isinstance(spec, dict):
-            raise ValueError('trajectory.spec_yaml must be a YAML mapping')
-        return spec, None
-    return {'type': traj_type, 'ramp_s': ramp_s}, None
 
 
 class TrajectoryNode(Node):
@@ -78,17 +57,17 @@ class TrajectoryNode(Node):
         self.duration_s = declare(self, 'duration_s', 0.0,
                                   'Stop publishing after this time; 0 = never (s).',
                                   read_only=True, min_value=0.0)
-        self.wait_for = declare(self, 'wait_for_subscribers', 1,
-                                'Realtime: hold t = 0 until the setpoint topic has this many subscribers.',
-                                read_only=True, min_value=0, max_value=100)
-        self.start_when = declare(
-            self, 'start_when_published', topics.VALVE_COMMAND,
-            'Realtime: hold t = 0 until this topic has a publisher (the controller), so a '
-            'ramped reference starts when the loop is closed; "none" disables.', read_only=True)
-        self.start_on_leg_state = declare(
-            self, 'start_on_leg_state', True,
-            'Realtime: hold t = 0 until a LegState arrives (the plant\'s clock is running).',
-            read_only=True)
+        self.start = StartCondition.from_parameters(
+            declare(self, 'wait_for_subscribers', 1,
+                    'Realtime: hold t = 0 until the setpoint topic has this many subscribers.',
+                    read_only=True, min_value=0, max_value=100),
+            declare(self, 'start_when_published', topics.VALVE_COMMAND,
+                    'Realtime: hold t = 0 until this topic has a publisher (the controller), so a '
+                    'ramped reference starts when the loop is closed; "none" disables.',
+                    read_only=True),
+            declare(self, 'start_on_leg_state', True,
+                    'Realtime: hold t = 0 until a LegState arrives (the plant\'s clock is running).',
+                    read_only=True))
         scenario_file = declare(self, 'scenario_file', '', 'Scenario YAML (trajectory: section).',
                                 read_only=True)
         spec_yaml = declare(self, 'trajectory.spec_yaml', '', 'Trajectory spec as YAML.',
@@ -103,13 +82,11 @@ class TrajectoryNode(Node):
         self.gate = gate_from_parameters(self, self.mode == 'lockstep')
         self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT,
                                               step_qos(self.mode == 'lockstep'))
-        self.next_k = 0
-        self.last_k = (math.inf if self.duration_s <= 0.0
-                       else int(math.floor(self.duration_s / self.period_s + 1e-9)))
+        self.schedule = SetpointSchedule(self.period_s, self.duration_s, self.preview)
         self._leg_state_seen = False
         self._leg_state_sub = None
         if self.mode == 'realtime':
-            if self.start_on_leg_state:
+            if self.start.leg_state:
                 self._leg_state_sub = self.create_subscription(
                     LegState, topics.LEG_STATE, self._on_leg_state, REALTIME_INPUT_QOS)
             self.create_timer(self.period_s, self._on_timer)
@@ -120,10 +97,10 @@ class TrajectoryNode(Node):
         self.get_logger().info(f'{spec} in {self.mode} mode at {1.0 / self.period_s:.0f} Hz')
 
     def _publish(self, k: int, t: float | None = None) -> None:
-        """Setpoint k at trajectory time t (default k * period, stamped with it)."""
+        """Setpoint k at trajectory time t (s); default k * period, stamped with it."""
         msg = CartesianSetpoint()
         if t is None:
-            t = k * self.period_s
+            t = self.schedule.time_of(k)
             set_stamp(msg.header.stamp, t)
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
@@ -137,30 +114,23 @@ class TrajectoryNode(Node):
         self._leg_state_seen = True
 
     def _ready(self) -> bool:
-        if self.pub.get_subscription_count() < self.wait_for:
-            return False
-        if self.start_on_leg_state and not self._leg_state_seen:
-            return False
-        return self.start_when == 'none' or self.count_publishers(self.start_when) > 0
+        topic = self.start.publisher_topic
+        return self.start.met(self.pub.get_subscription_count(), self._leg_state_seen,
+                              self.count_publishers(topic) if topic else 0)
 
     def _on_timer(self) -> None:
-        if self.next_k == 0 and not self._ready():
+        step = self.schedule.realtime_tick(time.monotonic(), self._ready)
+        if step is None:
             return
-        if self.next_k <= self.last_k:
-            now = time.monotonic()
-            if self.next_k == 0:
-                self._t0 = now
-                if self._leg_state_sub is not None:   # needed only to start (not in its callback)
-                    self.destroy_subscription(self._leg_state_sub)
-                    self._leg_state_sub = None
-            self._publish(self.next_k, now - self._t0)
-            self.next_k += 1
+        if step[0] == 0 and self._leg_state_sub is not None:
+            # needed only to start (destroyed here, not in its own callback)
+            self.destroy_subscription(self._leg_state_sub)
+            self._leg_state_sub = None
+        self._publish(*step)
 
     def _on_clock(self, msg: Clock) -> None:
-        k_now = int(round((msg.clock.sec + 1e-9 * msg.clock.nanosec) / self.period_s))
-        while self.next_k <= min(k_now + self.preview, self.last_k):
-            self._publish(self.next_k)
-            self.next_k += 1
+        for k in self.schedule.lockstep_due(msg.clock.sec + 1e-9 * msg.clock.nanosec):
+            self._publish(k)
 
 
 def main(args=None):
