@@ -44,6 +44,7 @@ from .jit import JIT_DISABLED
 
 __all__ = [
     "rotation_matrix",
+    "quaternion_from_rotation",
     "angular_velocity_matrix",
     "inverse_kinematics",
     "leg_vectors",
@@ -74,6 +75,36 @@ def rotation_matrix(angles) -> np.ndarray:
     R = np.empty((3, 3))
     _k.rotation(px, py, pz, R)
     return R
+
+
+def quaternion_from_rotation(R) -> tuple[float, float, float, float]:
+    """Unit quaternion ``(x, y, z, w)`` of a rotation matrix (Shepperd's method).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        A rotation matrix, e.g. :func:`rotation_matrix` (platform -> base).
+
+    Returns
+    -------
+    q : tuple of 4 float
+        ``(x, y, z, w)`` (geometry_msgs order); ``w > 0`` when the trace is positive
+        (q and -q are the same rotation).  Near 180 deg, where the trace form would
+        divide by ~0, it starts from the largest diagonal element instead.
+    """
+    R = np.asarray(R, dtype=float)
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0.0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s)
+    i = int(np.argmax(np.diag(R)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+    q = [0.0, 0.0, 0.0]
+    q[i] = 0.25 * s
+    q[j] = (R[j, i] + R[i, j]) / s
+    q[k] = (R[k, i] + R[i, k]) / s
+    return (q[0], q[1], q[2], (R[k, j] - R[j, k]) / s)
 
 
 def angular_velocity_matrix(angles) -> np.ndarray:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
@@ -31,25 +30,9 @@ from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.spin import run
 
 from .geometry import DEFAULT_PARAMS, Geometry
-from .kinematics import rotation_matrix
+from .kinematics import quaternion_from_rotation, rotation_matrix
 from .reference import LegReferenceGenerator, PoseEstimator
 from .warmup import warm_up
-
-
-def _quaternion_from_rotation(R: np.ndarray) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method, numerically safe)."""
-    t = R[0, 0] + R[1, 1] + R[2, 2]
-    if t > 0.0:
-        s = 2.0 * math.sqrt(1.0 + t)
-        return ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s)
-    i = int(np.argmax(np.diag(R)))
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-    q = [0.0, 0.0, 0.0]
-    q[i] = 0.25 * s
-    q[j] = (R[j, i] + R[i, j]) / s
-    q[k] = (R[k, i] + R[i, k]) / s
-    return (q[0], q[1], q[2], (R[k, j] - R[j, k]) / s)
 
 
 class KinematicsNode(Node):
@@ -139,7 +122,7 @@ class KinematicsNode(Node):
         out.header.stamp = msg.header.stamp
         out.header.frame_id = 'base'
         out.pose.position.x, out.pose.position.y, out.pose.position.z = (float(v) for v in X[:3])
-        qx, qy, qz, qw = _quaternion_from_rotation(rotation_matrix(X[3:]))
+        qx, qy, qz, qw = quaternion_from_rotation(rotation_matrix(X[3:]))
         out.pose.orientation.x, out.pose.orientation.y = qx, qy
         out.pose.orientation.z, out.pose.orientation.w = qz, qw
         self.pose_pub.publish(out)
