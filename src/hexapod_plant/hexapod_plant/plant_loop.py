@@ -31,14 +31,17 @@ WINDOW = 500           # samples per percentile window of the timing statistics
 PUBLISHED_KEPT = 1000  # publish times kept for the command latency
 
 
+THROTTLE_S = 1.0       # at most one note per this many seconds of each problem kind
+
+
 class Note(NamedTuple):
-    """Something to log: ``kind`` names the event and its throttle group; ``level`` is
-    ``info``, ``warning`` or ``error``; at most one line per ``throttle_s`` (0: every one)."""
+    """Something to log: ``kind`` names the event; ``level`` is ``info``, ``warning`` or
+    ``error``. A problem's notes are throttled per kind (:data:`THROTTLE_S`), so one kind
+    cannot hide another; the counts are exact."""
 
     kind: str
     message: str
     level: str = 'info'
-    throttle_s: float = 0.0
 
 
 class Decision(NamedTuple):
@@ -144,6 +147,7 @@ class PlantLoop:
         self._progress_steps = (max(1, self.last_k // 100)
                                 if self.progress and config.duration_s > 0 else 0)
         self._published_s: dict[int, float] = {}
+        self._noted_s: dict[str, float] = {}
         self._latency = _Window('command_latency', {'p50': 50, 'p99': 99})
 
     @property
@@ -165,18 +169,26 @@ class PlantLoop:
         if sent is not None:
             self._latency.add(now_s - sent, self.timing)
 
-    def _validated(self, sequence: int, u, notes: list) -> np.ndarray:
+    def _due(self, kind: str, now_s: float) -> bool:
+        """True when a note of problem ``kind`` may be logged at ``now_s`` (throttle)."""
+        if now_s - self._noted_s.get(kind, -math.inf) < THROTTLE_S:
+            return False
+        self._noted_s[kind] = now_s
+        return True
+
+    def _validated(self, sequence: int, u, now_s: float, notes: list) -> np.ndarray:
         """The valve input (6,) V to apply: the command's, or zeros for a refused one
         (counted and noted)."""
         u, kind, reason = validate_command(u, self.config.u_max)
         if kind:
             self.counts[f'rejected_{kind}'] += 1
-            self._refused(kind, f'command {sequence} refused: {reason}', notes)
+            self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes)
         return u
 
-    def _refused(self, kind: str, what: str, notes: list) -> None:
+    def _refused(self, kind: str, what: str, now_s: float, notes: list) -> None:
         self.warning = what
-        notes.append(Note(kind, f'{what}: valves held at u = 0 for this period', 'error', 1.0))
+        if self._due(kind, now_s):
+            notes.append(Note(kind, f'{what}: valves held at u = 0 for this period', 'error'))
 
     def _step(self, u, schedule, notes: list) -> None:
         """Integrate one period with ``u`` (6,) V, or with ``schedule`` when u is None."""
@@ -210,11 +222,13 @@ class LockstepLoop(PlantLoop):
             self.counts['out_of_sequence'] += 1
             n = self.counts['out_of_sequence']
             self.warning = f'out-of-sequence command {sequence}'
+            if not self._due('out_of_sequence', now_s):
+                return Decision()
             return Decision(notes=(Note('out_of_sequence', f'command with sequence {sequence} while '
                                         f'waiting for {self.k}: dropped, not integrated ({n} so far)',
-                                        'error', 1.0),))
+                                        'error'),))
         notes: list[Note] = []
-        self._step(self._validated(sequence, u, notes), None, notes)
+        self._step(self._validated(sequence, u, now_s, notes), None, notes)
         return Decision(True, self.done, tuple(notes))
 
 
@@ -242,7 +256,7 @@ class RealtimeLoop(PlantLoop):
         from then (a refused one as u = 0)."""
         self._received(sequence, now_s)
         notes: list[Note] = []
-        offset_s = self.hold.command(self._validated(sequence, u, notes), now_s)
+        offset_s = self.hold.command(self._validated(sequence, u, now_s, notes), now_s)
         self._offsets.add(offset_s, self.timing)
         # measured from the stamp of the sample it answers, the latest one (the
         # controller's delay compensation reads it from the next LegState)
@@ -259,15 +273,16 @@ class RealtimeLoop(PlantLoop):
         self.counts['lost_periods'] += tick.lost
         if tick.caught_up:
             self.counts['caught_up_periods'] += tick.caught_up
-            notes.append(Note('caught_up', f'tick {1e3 * tick.late_s:.1f} ms late at step {self.k}: '
-                                           f'{tick.caught_up} period(s) caught up', 'warning', 1.0))
+            if self._due('caught_up', now_s):
+                notes.append(Note('caught_up', f'tick {1e3 * tick.late_s:.1f} ms late at step {self.k}: '
+                                               f'{tick.caught_up} period(s) caught up', 'warning'))
         for i in range(tick.periods):
             if i and self.done:
                 break
             inp = self.hold.inputs(now_s)
             if inp.stale:
                 self.counts['stale_steps'] += 1
-                self._refused('stale', f'stale command ({1e3 * inp.age_s:.1f} ms old)', notes)
+                self._refused('stale', f'stale command ({1e3 * inp.age_s:.1f} ms old)', now_s, notes)
             self._step(None, inp.schedule, notes)
         return Decision(True, self.done, tuple(notes))
 

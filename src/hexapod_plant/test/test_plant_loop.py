@@ -177,6 +177,22 @@ def test_realtime_stale_command_gives_the_safe_state_then_resumes():
     assert loop.counts == _counts(loop, steps=6, commands=2, stale_steps=2) and loop.k == 6
 
 
+def test_problem_notes_throttled_per_kind_counts_exact():
+    plant, loop = _realtime(timeout_periods=1)
+    loop.published(0.0)
+    loop.on_command(0, _u(1), 0.0005)
+    kinds = []
+    for k in range(1, 1001):                           # 2 s of ticks, stale from the 2nd
+        t = k * T
+        kinds += [n.kind for n in _tick(loop, t).notes]
+        if k in (10, 700):                             # a refusal of another kind is not hidden
+            kinds += [n.kind for n in loop.on_command(k, [math.nan] * 6, t + 0.0005).notes]
+    # fresh at ticks 1, 11 and 701 (a refused command is a fresh u = 0)
+    assert loop.counts['stale_steps'] == 997 and loop.counts['rejected_nonfinite'] == 2
+    # one stale note a second (at 4 ms and about 1.004 s), the nonfinite ones not hidden
+    assert kinds == ['stale', 'nonfinite', 'stale', 'nonfinite']
+
+
 def test_realtime_refused_command_holds_zeros():
     plant, loop = _realtime()
     loop.published(0.0)
