@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from hexapod_kinematics.scenario import DisturbanceSection, PlantSection, Scenario, ScenarioError
+from hexapod_kinematics.scenario import DisturbanceSection, PlantSection, Scenario, ScenarioError, load_scenario
 
 from .disturbance import Disturbance, make_disturbance, onset_s
 from .params import PlantParams, load_profile
@@ -67,6 +67,18 @@ def plant_from_scenario(scenario: Scenario, geometry=None, inertia=None) -> Hexa
              else scenario.trajectory.build().evaluate(0.0)[0])
     return build_plant(scenario.plant, scenario.disturbance, scenario.seed, start,
                        geometry=geometry, inertia=inertia, where=scenario.where())
+
+
+def plant_from_parameters(scenario_file: str, profile: str, disturbance_name: str, seed: int,
+                          geometry=None) -> tuple[HexapodPlant, DisturbanceSection]:
+    """The plant node's plant and its disturbance section: the scenario file's when one is
+    given, else of ``profile``, ``disturbance_name`` and ``seed`` (errors name
+    ``parameters``), at rest at the neutral pose."""
+    if scenario_file:
+        scenario = load_scenario(scenario_file)
+        return plant_from_scenario(scenario, geometry=geometry), scenario.disturbance
+    section = DisturbanceSection(disturbance_name)
+    return build_plant(PlantSection(profile), section, seed, geometry=geometry, where="parameters"), section
 
 
 def check_plant(scenario: Scenario) -> None:

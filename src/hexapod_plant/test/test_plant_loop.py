@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from hexapod_plant.node_params import PARAMS
 from hexapod_plant.plant_loop import (COUNTERS, LockstepLoop, LoopConfig, RealtimeLoop, StartGate,
                                       make_loop, ready_topics)
 
@@ -258,6 +259,14 @@ def test_make_loop_and_config_checks():
         with pytest.raises(ValueError):
             LoopConfig(**bad)
     assert LoopConfig(duration_s=0.0).last_k == math.inf and LoopConfig(duration_s=3.0).last_k == 1500
+
+
+def test_loop_defaults_are_the_node_parameter_defaults():
+    defaults = {name: default for name, default, _, _ in PARAMS}
+    c = LoopConfig()
+    assert (c.period_s, c.duration_s, c.timeout_periods, c.command_hold, c.max_catch_up) == (
+        defaults['control_period_s'], defaults['duration_s'], defaults['command_timeout_periods'],
+        defaults['realtime.command_hold'], defaults['realtime.max_catch_up_periods'])
 
 
 # --- start gate ------------------------------------------------------------------------
