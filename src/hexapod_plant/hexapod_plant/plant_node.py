@@ -35,21 +35,6 @@ from .scenario import disturbance_onset_s, plant_from_parameters
 from .warmup import warm_up
 
 
-class _Diagnostics(diagnostics.DiagnosticsReporter):
-    """The reporter, taking the loop's counts, timing and warning just before each publish."""
-
-    def __init__(self, node, loop):
-        self._loop = loop
-        super().__init__(node, 'plant')
-
-    def publish(self) -> None:
-        for key, value in {**self._loop.counts, **self._loop.timing}.items():
-            self.set(key, value)
-        if self._loop.warning:
-            self.status(diagnostics.WARN, self._loop.warning)
-        super().publish()
-
-
 class PlantNode(Node):
     def __init__(self):
         super().__init__('plant_node')
@@ -75,7 +60,7 @@ class PlantNode(Node):
             self.period_s, p['duration_s'], float(self.plant.params.u_max), p['command_timeout_periods'],
             p['realtime.command_hold'], p['realtime.max_catch_up_periods']))
         self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
-        self.diag = _Diagnostics(self, self.loop)
+        self.diag = diagnostics.DiagnosticsReporter(self, 'plant', refresh=self._refresh)
         self.gate = gate_from_parameters(self, lockstep)
         self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, step_qos(lockstep))
         self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, step_qos(lockstep))
@@ -174,6 +159,13 @@ class PlantNode(Node):
             self.get_logger().warning(f'exiting with samples not acknowledged on {", ".join(unacked)}')
         self.get_logger().info('exiting at the end of the run')
         self.context.try_shutdown()
+
+    def _refresh(self) -> None:
+        """The loop's counts, timing and warning into /diagnostics, just before a publish."""
+        for key, value in {**self.loop.counts, **self.loop.timing}.items():
+            self.diag.set(key, value)
+        if self.loop.warning:
+            self.diag.status(diagnostics.WARN, self.loop.warning)
 
 
 def main(args=None):
