@@ -48,6 +48,13 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     print(f'[realtime bag] loop stalls logged: {stalls}; first recorded sequence: {first}; '
           f'{len(only)} sequences in one of LegState/PlantTruth only; {len(missing)} plant '
           'periods caught up, not published')
+    # The start gates hold the clock until every reader of LegState (the trajectory's
+    # start trigger among them) is matched: the controller answers from the first samples
+    # whatever the machine does later (seen, when the trajectory's reader was not waited
+    # for: ValveCommands from 165-1389 on). Reference 0 answers LegState 0, so the first
+    # answer is to LegState 1 (or 2, when the reference is late).
+    assert first['/hexapod/valve_command'] <= 3 and first['/hexapod/controller/status'] <= 3, \
+        f'{first}\n{logs}'
     if stalls:
         notes: list[str] = []
         rec, _ = record_from_bag(bag, notes=notes, max_missing_fraction=1.0)
@@ -58,12 +65,6 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
         return
     assert ls == seqs['/hexapod/plant/truth'], \
         f'LegState and PlantTruth are published together; in one only: {only[:20]} ({len(only)})\n{logs}'
-    # The writers' matches with the recorder came seconds late here before the recorder's
-    # start gate (seen: ValveCommand from 1124 on).  Reference 0 answers LegState 0, so the
-    # controller's first answer is to LegState 1 (or 2, when the reference is late).
-    # (the nodes' logs in the message: what each start gate waited for, and when)
-    assert first['/hexapod/valve_command'] <= 3 and first['/hexapod/controller/status'] <= 3, \
-        f'{first}\n{logs}'
     assert len(missing) < 0.05 * n, f'{len(missing)} plant periods caught up, not published'
     # run_info says realtime: the report joins the reference by stamp (the sequence join
     # of a realtime bag compares instants up to a period apart) and leaves caught-up

@@ -278,8 +278,10 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
     plant_gates = Gates(
         mode,
         lockstep_required_subscribers={LEG_STATE: 2 + e, LEG_REFERENCE: 1 + e, SETPOINT: 1 + e, CLOCK: 3 + e},
-        # the controller and the kinematics node (and a recorder, so a bag starts with the run)
-        realtime_required_subscribers={LEG_STATE: 2 + e, PLANT_TRUTH: e, LEG_REFERENCE: 1 + e},
+        # the controller, the kinematics node and the trajectory node (its t = 0 is its first
+        # LegState: matched late, the reference starts late and the first samples go
+        # unanswered), and a recorder, so that a bag starts with the run
+        realtime_required_subscribers={LEG_STATE: 3 + e, PLANT_TRUTH: e, LEG_REFERENCE: 1 + e},
         expected_subscribers={LEG_STATE: 2 + e, PLANT_TRUTH: e, CLOCK: 3 + e} if lockstep else None,
         wait_for_ready=None if lockstep else (
             '/hexapod/controller/ready', '/hexapod/kinematics/ready', *(('/hexapod/recorder/ready',) if e else ())))

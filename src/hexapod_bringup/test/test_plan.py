@@ -51,7 +51,7 @@ def test_lockstep_gates_without_recorder():
         'plant_node': {
             'lockstep.required_subscribers':
                 "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3']",
-            'realtime.required_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
             'lockstep.expected_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/clock:3']"},
         'kinematics_node': {
             'lockstep.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']"},
@@ -66,7 +66,7 @@ def test_lockstep_gates_with_recorder():
         'plant_node': {
             'lockstep.required_subscribers':
                 "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
-            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:4','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
             'lockstep.expected_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/clock:4']"},
         'kinematics_node': {
             'lockstep.expected_subscribers': "['/hexapod/leg_reference:2','/hexapod/pose_estimate:1']"},
@@ -85,7 +85,7 @@ def test_realtime_gates_without_recorder():
         'plant_node': {
             'lockstep.required_subscribers':
                 "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3']",
-            'realtime.required_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
             'realtime.wait_for_ready': "['/hexapod/controller/ready','/hexapod/kinematics/ready']"},
         'kinematics_node': {
             'realtime.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']",
@@ -103,7 +103,7 @@ def test_realtime_gates_with_recorder():
         'plant_node': {
             'lockstep.required_subscribers':
                 "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
-            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:4','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
             'realtime.wait_for_ready':
                 "['/hexapod/controller/ready','/hexapod/kinematics/ready','/hexapod/recorder/ready']"},
         'kinematics_node': {
@@ -143,7 +143,7 @@ def test_full_arguments_lockstep(tmp_path):
         '--ros-args', '--params-file', geometry, '-p', 'clock_mode:=lockstep',
         '-p', f'scenario_file:={SCENARIO}', '-p', 'duration_s:=3.000000',
         '-p', "lockstep.required_subscribers:=['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
-        '-p', "realtime.required_subscribers:=['/hexapod/leg_state:3','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
+        '-p', "realtime.required_subscribers:=['/hexapod/leg_state:4','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
         '-p', "lockstep.expected_subscribers:=['/hexapod/leg_state:3','/hexapod/plant/truth:1','/clock:4']")
     assert args['kinematics_node'] == (
         '--ros-args', '--params-file', geometry, '-p', 'use_sim_time:=true',
