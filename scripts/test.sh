@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Run every test: set up (idempotent), then pytest over the packages' unit tests
 # (src/*/test: pure math, no ROS) and the system tests (tests/: real DDS, real processes).
-#   scripts/test.sh [pytest args...]
+#   scripts/test.sh                  all of them (the realtime ones last, alone)
+#   scripts/test.sh [pytest args...] one pytest run with these arguments
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -13,8 +14,18 @@ source scripts/env.sh
 unset ROS_DOMAIN_ID
 export MPLBACKEND=Agg
 set +e
-python -m pytest "$@"
-rc=$?
+if [[ $# -gt 0 ]]; then
+  python -m pytest "$@"
+  rc=$?
+else
+  # Two phases: everything but the realtime tests on both cores (pytest-xdist), then
+  # the realtime tests alone, so that no other test takes the CPU their timing needs.
+  python -m pytest -n 2 -m "not realtime"
+  rc=$?
+  python -m pytest -m realtime
+  rc2=$?
+  [[ $rc == 0 ]] && rc=$rc2
+fi
 set -e
 if [[ $rc == 5 ]]; then
   echo "[test] pytest collected no tests: that is a failure here" >&2

@@ -9,7 +9,7 @@ import pytest
 
 from hexapod_testing import REPO
 
-pytestmark = [pytest.mark.dds, pytest.mark.system]
+pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
 
 
 def test_bench_recorder_runs_and_loses_nothing(ros_env, ros_domain_id):

@@ -393,6 +393,7 @@ def test_lockstep_nan_missing_reference_duplicate(controller):
     assert 'new run' in log.read_text()
 
 
+@pytest.mark.realtime
 def test_realtime_watchdog_nan_and_resume(controller):
     """500 Hz publisher in the test; stop leg states -> safe within a few periods; a NaN
     state -> safe, node alive; resume -> pid again, re-initialised from u = 0 (no kick)."""
@@ -478,6 +479,7 @@ def test_realtime_watchdog_nan_and_resume(controller):
     assert float(_diag_value(d, 'period_p50_ms')) > 0.0 and _diag_value(d, 'latency_p99_ms') is not None
 
 
+@pytest.mark.realtime
 def test_realtime_states_without_a_reference_are_unanswered_and_said(controller):
     """Realtime, leg states but no reference yet: no command (the plant's stale-command
     timeout holds the valves safe), a throttled warning and the references_missing
@@ -508,6 +510,7 @@ def test_realtime_states_without_a_reference_are_unanswered_and_said(controller)
     assert proc.poll() is None
 
 
+@pytest.mark.realtime
 def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     """realtime, trigger sample: every LegState gets exactly one command with its
     sequence, whatever the spacing; the reference is moved to the state's stamp by its
@@ -582,6 +585,7 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     assert 'clocks not synchronised' in log.read_text()
 
 
+@pytest.mark.realtime
 def test_realtime_estimates_the_command_delay_and_compensation_toggles(controller):
     """realtime NCFS fed samples stamped at publication (as the plant stamps them): the
     node's sample-to-command delay estimate reaches /diagnostics and agrees with the

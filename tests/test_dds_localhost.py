@@ -77,6 +77,7 @@ rclpy.shutdown()
 
 
 @pytest.mark.dds
+@pytest.mark.realtime   # ten participants discovering each other within a timeout
 def test_many_participants_all_find_each_other_without_shared_memory(ros_env):
     # 10 participants: the five graph nodes, the recorder, a bench listener and three
     # `ros2 topic echo`s would be this many.  Each must hear every other one.

@@ -23,7 +23,7 @@ import pytest
 
 from hexapod_testing import REPO, spin_for, spin_until
 
-pytestmark = [pytest.mark.dds, pytest.mark.system]
+pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
 
 # The graph starts with NCFS, the paper's law (with its sample-to-command delay
 # compensated, realtime.delay_compensation), and switches to the PID. The blend into a

@@ -17,7 +17,7 @@ import pytest
 
 from hexapod_testing import bag_sequences, run_graph
 
-pytestmark = [pytest.mark.dds, pytest.mark.system]
+pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
 
 DURATION_S = 3.0
 
@@ -49,11 +49,13 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
           f'{len(only)} sequences in one of LegState/PlantTruth only; {len(missing)} plant '
           'periods caught up, not published')
     # The start gates hold the clock until every reader of LegState (the trajectory's
-    # start trigger among them) is matched: the controller answers from the first samples
-    # whatever the machine does later (seen, when the trajectory's reader was not waited
-    # for: ValveCommands from 165-1389 on). Reference 0 answers LegState 0, so the first
-    # answer is to LegState 1 (or 2, when the reference is late).
-    assert first['/hexapod/valve_command'] <= 3 and first['/hexapod/controller/status'] <= 3, \
+    # start trigger among them) is matched, so the controller answers from the first
+    # samples (seen, when the trajectory's reader was not waited for: ValveCommands from
+    # 165-1389 on). Reference 0 answers LegState 0, so the first answer is to LegState 1
+    # (2 when the reference is late); a stalled start delays it by the stall's periods
+    # (the longest logged here ~60 ms: 30 periods), so 50 when the loop stalled.
+    limit = 50 if stalls else 3
+    assert first['/hexapod/valve_command'] <= limit and first['/hexapod/controller/status'] <= limit, \
         f'{first}\n{logs}'
     if stalls:
         notes: list[str] = []

@@ -131,6 +131,7 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
     assert 'non-finite' in log and 'outside' in log and 'dropped' in log
 
 
+@pytest.mark.realtime
 def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
     proc = start_process([str(installed_executable('hexapod_plant', 'plant_node')),
                           '--ros-args', '-p', 'clock_mode:=realtime'],
@@ -152,6 +153,7 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
     assert 'stale command' in (tmp_path / 'plant_node.log').read_text()
 
 
+@pytest.mark.realtime
 def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
     """Realtime, hold on arrival: every LegState answered at once; the plant reports the
     arrival offsets within the period (diagnostics) and integrates without stale steps."""
@@ -189,6 +191,7 @@ def test_realtime_commands_hold_from_their_arrival(rig, ros_env, tmp_path):
         stop_process(proc)
 
 
+@pytest.mark.realtime
 def test_realtime_start_gate_waits_for_the_graph(rig, ros_env, tmp_path):
     """realtime.required_subscribers: no LegState and no stepping until that many
     LegState subscriptions are matched (and a ValveCommand publisher exists), then the
@@ -218,6 +221,7 @@ def test_realtime_start_gate_waits_for_the_graph(rig, ros_env, tmp_path):
         stop_process(proc)
 
 
+@pytest.mark.realtime
 def test_realtime_start_gate_waits_for_every_announcement(rig, ros_env, tmp_path):
     """realtime.wait_for_ready: the clock does not start, with every subscriber there,
     until a latched announcement came on each listed topic (here the recorder's, then

@@ -80,6 +80,7 @@ def test_lockstep_publishes_ahead_of_clock_exactly(harness, ros_env, tmp_path):
         stop_process(proc)
 
 
+@pytest.mark.realtime
 def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env, tmp_path):
     node, ex, got, info, clock_pub = harness
     proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
@@ -98,6 +99,7 @@ def test_realtime_sequences_consecutive_and_duration_respected(harness, ros_env,
         assert stop_process(proc) == 0
 
 
+@pytest.mark.realtime
 def test_realtime_reference_starts_with_the_plants_clock(harness, ros_env, tmp_path):
     """start_on_leg_state (default): t = 0 is held, nothing published, until a LegState
     arrives; then the trajectory starts from sequence 0."""
