@@ -81,3 +81,19 @@ def run_graph(args: list[str], env: dict[str, str], log_dir: pathlib.Path,
                          env=env, capture_output=True, text=True, timeout=timeout_s)
     logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-3000:]}' for p in sorted(log_dir.glob('*.log')))
     return run, logs
+
+
+def sine_leg_reference(geom, t_s: float):
+    """A LegReference at ``t_s`` (s) of a smooth pose motion about the neutral pose: each
+    axis a 0.5 Hz sine of 20-30 mm (rad) with its own phase; exact leg derivatives."""
+    import numpy as np
+
+    import hexapod_kinematics as hk
+    from hexapod_control import LegReference
+
+    w, ph = 2 * np.pi * 0.5, np.arange(6)
+    A = np.array([0.02, 0.02, 0.03, 0.02, 0.02, 0.02])
+    X = geom.neutral_pose + A * np.sin(w * t_s + ph)
+    q, qd, qdd, qddd = hk.leg_derivatives(geom, X, A * w * np.cos(w * t_s + ph),
+                                          -A * w * w * np.sin(w * t_s + ph), -A * w ** 3 * np.cos(w * t_s + ph))
+    return LegReference(q - geom.q0_m, qd, qdd, qddd)

@@ -13,7 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, installed_executable, spin_for, spin_until, start_process, stop_process
+from hexapod_testing import (REPO, installed_executable, sine_leg_reference, spin_for, spin_until, start_process,
+                             stop_process)
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -263,18 +264,6 @@ def test_lockstep_one_command_per_state_equal_to_library(controller, mode, tmp_p
     assert proc.poll() is None
 
 
-def _traj_reference(geom, t):
-    import hexapod_kinematics as hk
-    from hexapod_control import LegReference
-
-    w, ph = 2 * np.pi * 0.5, np.arange(6)
-    A = np.array([0.02, 0.02, 0.03, 0.02, 0.02, 0.02])
-    X = geom.neutral_pose + A * np.sin(w * t + ph)
-    q, qd, qdd, qddd = hk.leg_derivatives(geom, X, A * w * np.cos(w * t + ph),
-                                          -A * w * w * np.sin(w * t + ph), -A * w ** 3 * np.cos(w * t + ph))
-    return LegReference(q - geom.q0_m, qd, qdd, qddd)
-
-
 def test_mode_switch_via_parameter_service_is_bumpless(controller, tmp_path, ros_env):
     """Closed loop over DDS in lockstep: the test steps the plant library on every
     ValveCommand; pid -> ncfs (blended) -> pid (exact) switched with SetParameters."""
@@ -294,7 +283,7 @@ def test_mode_switch_via_parameter_service_is_bumpless(controller, tmp_path, ros
         if k in (k0, k1):
             res = h.set_param('mode', 'ncfs' if k == k0 else 'pid')
             assert res.successful, res.reason
-        r = _traj_reference(geom, k * DT)
+        r = sine_leg_reference(geom, k * DT)
         rm = LegReferenceMsg(sequence=k)
         rm.stroke_m, rm.velocity_m_s = r.stroke_m, r.velocity_m_s
         rm.acceleration_m_s2, rm.jerk_m_s3 = r.acceleration_m_s2, r.jerk_m_s3
@@ -320,7 +309,7 @@ def test_mode_switch_via_parameter_service_is_bumpless(controller, tmp_path, ros
     assert 'blending into ncfs' in h.status[k0].message
     # into pid: exact, the PID's first output is the last applied input
     np.testing.assert_allclose(u[k1], u[k1 - 1], rtol=0, atol=1e-12)
-    assert np.max(np.abs(plant.truth().stroke_m - _traj_reference(geom, (n - 1) * DT).stroke_m)) < 0.05
+    assert np.max(np.abs(plant.truth().stroke_m - sine_leg_reference(geom, (n - 1) * DT).stroke_m)) < 0.05
     assert proc.poll() is None
 
 

@@ -3,8 +3,9 @@ sliding-mode law bounded, the switch into the PID exact."""
 import numpy as np
 import pytest
 
-from hexapod_control import ControllerConfig, LegReference, LegSensors
+from hexapod_control import ControllerConfig, LegSensors
 from hexapod_control.mode_switch import Supervisor, build_controllers
+from hexapod_testing import sine_leg_reference
 
 DT = 0.002
 #: Documented bound of the blend (mode_switch docstring): max |u_k - u_{k-1}| from the
@@ -24,16 +25,6 @@ def cfg():
     return ControllerConfig()
 
 
-def _reference(geom, t):
-    import hexapod_kinematics as hk
-    w, ph = 2 * np.pi * 0.5, np.arange(6)
-    A = np.array([0.02, 0.02, 0.03, 0.02, 0.02, 0.02])
-    X = geom.neutral_pose + A * np.sin(w * t + ph)
-    q, qd, qdd, qddd = hk.leg_derivatives(geom, X, A * w * np.cos(w * t + ph),
-                                          -A * w * w * np.sin(w * t + ph), -A * w ** 3 * np.cos(w * t + ph))
-    return LegReference(q - geom.q0_m, qd, qdd, qddd)
-
-
 def _closed_loop(cfg, schedule, n, blend_s, first='pid'):
     """Plant (paper profile) + supervisor; schedule {step: mode}; returns u (n, 6), names."""
     import hexapod_kinematics as hk
@@ -50,7 +41,7 @@ def _closed_loop(cfg, schedule, n, blend_s, first='pid'):
         m = plant.measure()
         s = LegSensors(m.leg_length_m - geom.q0_m, m.cap_pressure_pa, m.rod_pressure_pa, m.load_force_n,
                        m.supply_pressure_pa)
-        o = sup.step(k * DT, DT, s, _reference(geom, k * DT))
+        o = sup.step(k * DT, DT, s, sine_leg_reference(geom, k * DT))
         us.append(o.u)
         names.append(o.controller)
         plant.step(o.u, DT)
