@@ -17,6 +17,7 @@ class _Harness:
 
     def __init__(self, ctx):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from rclpy.executors import SingleThreadedExecutor
 
@@ -29,7 +30,8 @@ class _Harness:
         self.ex.add_node(self.node)
         self.sp_pub = self.node.create_publisher(CartesianSetpoint, topics.SETPOINT, STEP_QOS)
         self.ls_pub = self.node.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
-        self.refs, self.poses = [], []
+        self.refs, self.poses, self.diags = [], [], []
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.diags.append, 10)
         # volatile (the node's realtime writers keep no history): waited for in kin_node
         self.subs = [
             self.node.create_subscription(LegReference, topics.LEG_REFERENCE, self.refs.append, VOLATILE_STEP_QOS),
@@ -37,6 +39,14 @@ class _Harness:
 
     def wait(self, cond, timeout_s=20.0, what=''):
         spin_until(self.ex, cond, timeout_s, what, 0.02)
+
+    def counters(self) -> dict:
+        """The node's newest /diagnostics values."""
+        for arr in reversed(self.diags):
+            for st in arr.status:
+                if 'kinematics' in st.name:
+                    return {kv.key: kv.value for kv in st.values}
+        return {}
 
     def close(self):
         self.ex.shutdown()
@@ -81,14 +91,16 @@ def test_references_exact_refusals_held(kin_node):
     good = []
     for k in range(20):
         X = geom.neutral_pose + rng.uniform(-1, 1, 6) * [0.05, 0.05, 0.05, 0.03, 0.03, 0.03]
-        good.append((X, rng.normal(size=6) * 0.1, rng.normal(size=6), rng.normal(size=6) * 10))
+        good.append((X, rng.normal(size=6) * 0.03, rng.normal(size=6), rng.normal(size=6) * 10))   # within the leg rate limits
         h.sp_pub.publish(_setpoint(k, *good[-1]))
-    # Refused: NaN, Inf, and a pose pushing the legs past the end stops.
+    # Refused: NaN, Inf, a pose pushing the legs past the end stops, and a reachable pose
+    # with a velocity no valve can follow (`ros2 topic pub` with velocity 1e6).
     h.sp_pub.publish(_setpoint(20, [math.nan, 0, 1.6, 0, 0, 0]))
     h.sp_pub.publish(_setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0]))
     h.sp_pub.publish(_setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0]))
-    h.wait(lambda: len(h.refs) == 23, what='23 references')
-    assert [r.sequence for r in h.refs] == list(range(23))
+    h.sp_pub.publish(_setpoint(23, geom.neutral_pose, Xd=[1e6, 0, 0, 0, 0, 0]))
+    h.wait(lambda: len(h.refs) == 24, what='24 references')
+    assert [r.sequence for r in h.refs] == list(range(24))
     for r, (X, Xd, Xdd, Xddd) in zip(h.refs[:20], good):
         q, qd, qdd, qddd = leg_derivatives(geom, X, Xd, Xdd, Xddd)
         np.testing.assert_allclose(r.length_m, q, rtol=0, atol=1e-12)
@@ -105,6 +117,9 @@ def test_references_exact_refusals_held(kin_node):
     assert proc.poll() is None, 'node died on bad input'
     text = log.read_text()
     assert 'refused' in text and 'not finite' in text
+    h.wait(lambda: h.counters().get('setpoints_refused') == '4', what='the refusals in /diagnostics')
+    c = h.counters()
+    assert (c['refused_nonfinite'], c['refused_unreachable'], c['refused_too_fast']) == ('2', '1', '1'), c
 
 
 def test_pose_estimate_and_fk_failure_reported(kin_node):

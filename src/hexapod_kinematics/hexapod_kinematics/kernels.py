@@ -882,10 +882,16 @@ def trajectory_points(S, prm, ts, X):
 REF_OK = 0
 REF_NONFINITE = 1        # a setpoint entry is NaN or inf (nothing computed)
 REF_UNREACHABLE = 2      # some stroke outside [lo, hi] (or not finite)
-#: Entries of :func:`leg_reference`'s limits array: q0 (m), the stroke window (m).
+REF_TOO_FAST = 3         # some |x'|, |x''| or |x'''| above its limit
+#: Entries of :func:`leg_reference`'s limits array: q0 (m), the stroke window (m), and
+#: the largest |x'| (m/s), |x''| (m/s^2), |x'''| (m/s^3) of a leg.
 REF_Q0 = 0
 REF_LO = 1
 REF_HI = 2
+REF_VMAX = 3
+REF_AMAX = 4
+REF_JMAX = 5
+REF_LIMITS = 6
 
 
 @njit
@@ -896,8 +902,9 @@ def leg_reference(A, B, lim, X, Xd, Xdd, Xddd, out):
     ----------
     A, B : ndarray, shape (6, 3)
         Base and platform joints (m).
-    lim : ndarray, shape (3,)
-        ``[q0, lo, hi]`` (m): the leg length at zero stroke and the allowed stroke window.
+    lim : ndarray, shape (REF_LIMITS,)
+        ``[q0, lo, hi, vmax, amax, jmax]``: the leg length at zero stroke and the allowed
+        stroke window (m), the largest leg velocity, acceleration and jerk (m/s^k).
     X, Xd, Xdd, Xddd : ndarray, shape (6,)
         Pose setpoint (m, rad) and its derivatives (per s, s^2, s^3).
     out : ndarray, shape (5, 6)
@@ -907,7 +914,7 @@ def leg_reference(A, B, lim, X, Xd, Xdd, Xddd, out):
     Returns
     -------
     int
-        ``REF_OK``, ``REF_NONFINITE`` or ``REF_UNREACHABLE``.
+        ``REF_OK``, ``REF_NONFINITE``, ``REF_UNREACHABLE`` or ``REF_TOO_FAST``.
     """
     for i in range(6):
         if not (math.isfinite(X[i]) and math.isfinite(Xd[i]) and math.isfinite(Xdd[i])
@@ -921,6 +928,11 @@ def leg_reference(A, B, lim, X, Xd, Xdd, Xddd, out):
         out[1, i] = x
         if not (lo <= x <= hi):   # NaN fails too
             st = REF_UNREACHABLE
+    if st == REF_OK:
+        for i in range(6):
+            if not (abs(out[2, i]) <= lim[REF_VMAX] and abs(out[3, i]) <= lim[REF_AMAX]
+                    and abs(out[4, i]) <= lim[REF_JMAX]):
+                st = REF_TOO_FAST
     return st
 
 

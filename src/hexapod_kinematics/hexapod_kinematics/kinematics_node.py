@@ -5,11 +5,13 @@ Target side of the graph. Wiring only; the math is in :mod:`.reference`.
 Subscribes ``/hexapod/setpoint`` (CartesianSetpoint) and ``/hexapod/leg_state``
 (LegState); publishes ``/hexapod/leg_reference`` (LegReference, same sequence as the
 setpoint) and ``/hexapod/pose_estimate`` (geometry_msgs/PoseStamped, only when forward
-kinematics converged). Refused setpoints (NaN/Inf, unreachable) are logged with a
-throttled error and the last valid reference is held; FK failures are counted and
-logged, and no pose is published for them. Counters go to ``/diagnostics``.
+kinematics converged). Refused setpoints (NaN/Inf, unreachable, asking a leg to move
+faster than ``max_leg_*``) are logged with a throttled error, counted by kind, and the
+last valid reference is held; FK failures are counted and logged, and no pose is
+published for them. Counters go to ``/diagnostics``.
 
-Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic),
+Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic), ``max_leg_velocity_m_s``,
+``max_leg_acceleration_m_s2``, ``max_leg_jerk_m_s3``,
 ``fk.tol_m``, ``fk.max_iter``, ``publish_pose_estimate``, ``lockstep.expected_subscribers``,
 ``realtime.expected_subscribers`` and ``realtime.expected_publishers`` (read-only,
 :func:`hexapod_ros.gate.gate_from_parameters`: realtime announces on
@@ -31,7 +33,7 @@ from hexapod_ros.spin import run
 
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import quaternion_from_rotation, rotation_matrix
-from .reference import LegReferenceGenerator, PoseEstimator
+from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator, refusal_kind
 from .warmup import warm_up
 
 
@@ -50,13 +52,23 @@ class KinematicsNode(Node):
         self.publish_pose = declare(self, 'publish_pose_estimate', True,
                                     'Publish the forward-kinematics pose of each LegState.',
                                     read_only=True)
-        self.refgen = LegReferenceGenerator(self.geom, margin)
+        defaults = LegRateLimits()
+        limits = LegRateLimits(
+            declare(self, 'max_leg_velocity_m_s', defaults.velocity_m_s,
+                    'Setpoints asking a leg for a larger |velocity| are refused (m/s).', read_only=True, min_value=1e-9),
+            declare(self, 'max_leg_acceleration_m_s2', defaults.acceleration_m_s2,
+                    'Setpoints asking a leg for a larger |acceleration| are refused (m/s^2).', read_only=True,
+                    min_value=1e-9),
+            declare(self, 'max_leg_jerk_m_s3', defaults.jerk_m_s3,
+                    'Setpoints asking a leg for a larger |jerk| are refused (m/s^3).', read_only=True, min_value=1e-9))
+        self.refgen = LegReferenceGenerator(self.geom, margin, limits)
         self.fk = PoseEstimator(self.geom, tol, max_iter)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
         self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
-        for key in ('setpoints', 'setpoints_refused', 'fk_solves', 'fk_failures'):
+        for key in ('setpoints', 'setpoints_refused', 'refused_nonfinite', 'refused_unreachable',
+                    'refused_too_fast', 'fk_solves', 'fk_failures'):
             self.diag.set(key, 0)
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
@@ -94,6 +106,7 @@ class KinematicsNode(Node):
         res = self.refgen.update(msg.pose, msg.velocity, msg.acceleration, msg.jerk)
         if not res.accepted:
             n = self.diag.increment('setpoints_refused')
+            self.diag.increment(f'refused_{refusal_kind(res.reason)}')
             self.diag.status(diagnostics.WARN, f'setpoint refused: {res.reason}')
             self.get_logger().error(
                 f'setpoint {msg.sequence} refused ({n} so far), holding last valid reference: '

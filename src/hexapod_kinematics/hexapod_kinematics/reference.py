@@ -4,9 +4,9 @@ The stateful bits that the kinematics node needs, kept free of ROS so they are t
 as plain math:
 
 * :class:`LegReferenceGenerator`: setpoint (X and three derivatives) -> stroke
-  reference x_Ld and its exact derivatives to jerk; refuses non-finite or unreachable
-  setpoints and holds the last valid reference (with zero derivatives: a held
-  position, not a frozen motion).
+  reference x_Ld and its exact derivatives to jerk; refuses non-finite, unreachable or
+  too fast setpoints (:class:`LegRateLimits`) and holds the last valid reference (with
+  zero derivatives: a held position, not a frozen motion).
 * :class:`PoseEstimator`: measured strokes -> forward-kinematics pose, warm-started
   from the previous solution; a failed solve is reported, never published as a pose.
 """
@@ -19,6 +19,28 @@ import numpy as np
 from . import kernels as _k
 from .geometry import Geometry
 from .kinematics import FKResult, ForwardKinematicsSolver, _f64
+
+
+@dataclass(frozen=True)
+class LegRateLimits:
+    """The largest leg velocity, acceleration and jerk a setpoint may ask for.
+
+    The defaults are the rig's: ``velocity_m_s`` is what the servo valve's full flow
+    moves a piston (60 L/min over A1 = 4.03e-3 m^2: 0.248 m/s), ``acceleration_m_s2``
+    below what A1 P_s = 8.1 kN gives a leg's share of the platform (~110 kg: ~70 m/s^2),
+    and ``jerk_m_s3`` that acceleration over the valve's 120 Hz bandwidth. A setpoint
+    beyond them cannot be followed: it is refused, not clipped.
+    """
+
+    velocity_m_s: float = 0.25
+    acceleration_m_s2: float = 50.0
+    jerk_m_s3: float = 4.0e4
+
+    def __post_init__(self) -> None:
+        for name in ('velocity_m_s', 'acceleration_m_s2', 'jerk_m_s3'):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0.0):
+                raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
 
 
 @dataclass(frozen=True)
@@ -57,14 +79,19 @@ class LegReferenceGenerator:
     stroke_margin_m : float
         A setpoint is refused if any leg's stroke is within this margin of an end stop
         (0 or L). Must be in [0, L/2).
+    limits : LegRateLimits
+        A setpoint is refused if any leg's velocity, acceleration or jerk exceeds these.
     """
 
-    def __init__(self, geom: Geometry, stroke_margin_m: float = 0.01):
+    def __init__(self, geom: Geometry, stroke_margin_m: float = 0.01, limits: LegRateLimits = LegRateLimits()):
         self.geom = geom
         self._A, self._B = geom._kernel[:2]
-        self._lim = np.empty(3)
+        self._lim = np.empty(_k.REF_LIMITS)
         self._lim[_k.REF_Q0] = geom.q0_m
         self.set_margin(stroke_margin_m)
+        self.limits = limits
+        self._lim[[_k.REF_VMAX, _k.REF_AMAX, _k.REF_JMAX]] = (limits.velocity_m_s, limits.acceleration_m_s2,
+                                                               limits.jerk_m_s3)
         q_n = np.full(6, geom.neutral_leg_length_m)
         zero = np.zeros(6)
         # Before any valid setpoint, hold the neutral pose (mid-stroke).
@@ -95,6 +122,17 @@ class LegReferenceGenerator:
         return (f'unreachable: leg(s) {bad.tolist()} stroke '
                 f'{np.round(x[bad], 4).tolist()} m outside [{lo:.3f}, {hi:.3f}] m')
 
+    def _too_fast(self, out) -> str:
+        lim = self.limits
+        for row, name, unit, limit in ((2, 'velocity', 'm/s', lim.velocity_m_s),
+                                       (3, 'acceleration', 'm/s^2', lim.acceleration_m_s2),
+                                       (4, 'jerk', 'm/s^3', lim.jerk_m_s3)):
+            bad = np.flatnonzero(~(np.abs(out[row]) <= limit))
+            if bad.size:
+                return (f'too fast: leg(s) {bad.tolist()} {name} {np.round(out[row][bad], 4).tolist()} {unit} '
+                        f'beyond +-{limit:g} {unit}')
+        return 'too fast'
+
     def update(self, X, Xd, Xdd, Xddd) -> LegReferenceResult:
         """Reference for one setpoint; refused setpoints return the held reference."""
         a = (_f64(X), _f64(Xd), _f64(Xdd), _f64(Xddd))
@@ -104,7 +142,8 @@ class LegReferenceGenerator:
             if st == _k.REF_OK:
                 self._held = _result(out[0], out[1], _ZERO6, _ZERO6, _ZERO6, False, '')
                 return _result(out[0], out[1], out[2], out[3], out[4], True, '')
-            reason = self.check(X, Xd, Xdd, Xddd) if st == _k.REF_NONFINITE else self._unreachable(out[1])
+            reason = (self.check(X, Xd, Xdd, Xddd) if st == _k.REF_NONFINITE
+                      else self._unreachable(out[1]) if st == _k.REF_UNREACHABLE else self._too_fast(out))
         else:
             reason = self.check(X, Xd, Xdd, Xddd)
         h = self._held
@@ -142,6 +181,16 @@ class LegReferenceGenerator:
             last = out[np.flatnonzero(accepted)[-1]]
             self._held = _result(last[0].copy(), last[1].copy(), _ZERO6, _ZERO6, _ZERO6, False, '')
         return out, accepted
+
+
+def refusal_kind(reason: str) -> str:
+    """The kind of a refusal reason of :class:`LegReferenceGenerator`: ``unreachable``,
+    ``too_fast`` or ``nonfinite`` (a non-finite or malformed setpoint)."""
+    if reason.startswith('unreachable'):
+        return 'unreachable'
+    if reason.startswith('too fast'):
+        return 'too_fast'
+    return 'nonfinite'
 
 
 # The held reference's zero derivatives, shared (read-only: results are never written).

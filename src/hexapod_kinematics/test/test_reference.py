@@ -10,7 +10,7 @@ from hexapod_kinematics.reference import LegReferenceGenerator
 G = Geometry()
 FIELDS = ("length_m", "stroke_m", "velocity_m_s", "acceleration_m_s2", "jerk_m_s3")
 X = G.neutral_pose + np.array([0.02, -0.01, 0.03, 0.02, -0.03, 0.01])
-Xd = np.array([0.1, -0.2, 0.05, 0.3, -0.1, 0.2])
+Xd = np.array([0.05, -0.1, 0.025, 0.15, -0.05, 0.1])     # leg rates within LegRateLimits()
 Xdd = np.array([0.5, 0.2, -0.3, 1.0, -0.7, 0.4])
 Xddd = np.array([2.0, -1.0, 0.5, -3.0, 1.5, 2.5])
 
@@ -69,6 +69,50 @@ def test_unreachable_setpoint_names_the_legs_and_the_window():
     # the margin is applied at once
     gen.set_margin(0.0)
     assert gen.update(X, Xd, Xdd, Xddd).accepted
+
+
+@pytest.mark.parametrize("row, field, name, unit", [(1, "velocity_m_s", "velocity", "m/s"),
+                                                     (2, "acceleration_m_s2", "acceleration", "m/s^2"),
+                                                     (3, "jerk_m_s3", "jerk", "m/s^3")])
+def test_a_setpoint_asking_a_leg_to_move_too_fast_is_refused_and_the_last_held(row, field, name, unit):
+    """A reachable pose with an absurd rate (a setpoint typed by hand: velocity 1e6) is
+    refused, naming the legs and the limit, the held reference has zero rates; a rate
+    just inside the limit passes."""
+    from hexapod_kinematics.reference import LegRateLimits, refusal_kind
+
+    limits = LegRateLimits()
+    gen = LegReferenceGenerator(G, limits=limits)
+    good = gen.update(X, Xd, Xdd, Xddd)
+    assert good.accepted
+    rates = [np.asarray(Xd, float).copy(), np.asarray(Xdd, float).copy(), np.asarray(Xddd, float).copy()]
+    rates[row - 1] = np.array([1e6, 0, 0, 0, 0, 0])
+    r = gen.update(X, *rates)
+    assert not r.accepted and refusal_kind(r.reason) == "too_fast"
+    assert r.reason.startswith(f"too fast: leg(s) ") and f"{name}" in r.reason
+    assert f"beyond +-{getattr(limits, field):g} {unit}" in r.reason
+    np.testing.assert_array_equal(r.stroke_m, good.stroke_m)
+    assert not np.any(r.velocity_m_s) and not np.any(r.acceleration_m_s2) and not np.any(r.jerk_m_s3)
+    # the limit is the leg's rate: scale a pure heave rate to 0.99 and 1.01 of it
+    heave = np.array([0, 0, 1.0, 0, 0, 0])
+    rates = [np.zeros(6), np.zeros(6), np.zeros(6)]
+    rates[row - 1] = heave
+    leg_rate = np.abs(leg_derivatives(G, X, *rates)[row]).max()
+    for factor, ok in ((0.99, True), (1.01, False)):
+        rates[row - 1] = heave * factor * getattr(limits, field) / leg_rate
+        assert gen.update(X, *rates).accepted is ok, (factor, name)
+
+
+def test_rate_limits_are_validated_and_paper_trajectories_pass():
+    from hexapod_kinematics.reference import LegRateLimits
+
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ValueError, match="velocity_m_s"):
+            LegRateLimits(velocity_m_s=bad)
+    gen = LegReferenceGenerator(G, stroke_margin_m=0.0)
+    for spec in ({"type": "paper_sim"}, {"type": "circle", "ramp_s": 1.0}):
+        Xs = make_trajectory(spec).evaluate_many(np.arange(0, 16.0, 0.002))
+        _, accepted = gen.update_many(Xs)
+        assert accepted.all(), spec
 
 
 def test_update_many_is_update_step_by_step():
