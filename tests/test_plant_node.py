@@ -139,9 +139,12 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
     try:
         rig.spin_until(lambda: len(rig.states) > 50, 30, 'realtime states')
         rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0, 10, 'command subscription')
-        # One command, then silence: after 3 periods it is stale and u = 0 again.
-        rig.cmd_pub.publish(_command(0, np.full(6, 1.0)))
+        # Another writer's command (a sequence no state had) is dropped and counted; one
+        # answer to the newest state, then silence: after 3 periods it is stale, u = 0.
+        rig.cmd_pub.publish(_command(2 ** 64 - 1, np.full(6, 10.0)))
+        rig.cmd_pub.publish(_command(rig.states[-1].sequence, np.full(6, 1.0)))
         rig.spin_until(lambda: int(rig.counters().get('stale_steps', '0')) > 10, 10, 'stale steps')
+        rig.spin_until(lambda: int(rig.counters().get('out_of_sequence', '0')) >= 1, 5, 'the dropped command')
         assert proc.poll() is None
         seqs = np.array([m.sequence for m in rig.states])
         assert np.all(np.diff(seqs) >= 1), 'realtime sequence must increase'
@@ -150,7 +153,8 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
         assert int(np.sum(np.diff(seqs) - 1)) <= int(rig.counters()['caught_up_periods'])
     finally:
         stop_process(proc)
-    assert 'stale command' in (tmp_path / 'plant_node.log').read_text()
+    log = (tmp_path / 'plant_node.log').read_text()
+    assert 'stale command' in log and f'command {2 ** 64 - 1} answers no recent state' in log
 
 
 @pytest.mark.realtime

@@ -185,10 +185,11 @@ class PlantLoop:
             self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes)
         return u
 
-    def _refused(self, kind: str, what: str, now_s: float, notes: list) -> None:
+    def _refused(self, kind: str, what: str, now_s: float, notes: list,
+                 held: str = 'valves held at u = 0 for this period') -> None:
         self.warning = what
         if self._due(kind, now_s):
-            notes.append(Note(kind, f'{what}: valves held at u = 0 for this period', 'error'))
+            notes.append(Note(kind, f'{what}: {held}', 'error'))
 
     def _step(self, u, schedule, notes: list) -> None:
         """Integrate one period with ``u`` (6,) V, or with ``schedule`` when u is None."""
@@ -253,10 +254,23 @@ class RealtimeLoop(PlantLoop):
 
     def on_command(self, sequence: int, u, now_s: float) -> Decision:
         """ValveCommand ``sequence`` with input ``u`` (6,) V arrived at ``now_s``: it holds
-        from then (a refused one as u = 0)."""
+        from then. A refused command (non-finite, out of range) or one that answers no
+        state of the last ``timeout_periods`` periods (a future sequence, an old one, another
+        writer's) is dropped and counted: the command held before stays, so junk cannot
+        replace the controller's command, and the stale watchdog bounds how long it holds."""
         self._received(sequence, now_s)
         notes: list[Note] = []
-        offset_s = self.hold.command(self._validated(sequence, u, now_s, notes), now_s)
+        if not self.k - self.config.timeout_periods <= sequence <= self.k:
+            self.counts['out_of_sequence'] += 1
+            self._refused('out_of_sequence', f'command {sequence} answers no recent state (now {self.k}): '
+                                             'dropped', now_s, notes, held='the last command holds')
+            return Decision(notes=tuple(notes))
+        u, kind, reason = validate_command(u, self.config.u_max)
+        if kind:
+            self.counts[f'rejected_{kind}'] += 1
+            self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes, held='the last command holds')
+            return Decision(notes=tuple(notes))
+        offset_s = self.hold.command(u, now_s)
         self._offsets.add(offset_s, self.timing)
         # measured from the stamp of the sample it answers, the latest one (the
         # controller's delay compensation reads it from the next LegState)

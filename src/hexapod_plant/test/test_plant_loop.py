@@ -188,21 +188,47 @@ def test_problem_notes_throttled_per_kind_counts_exact():
         kinds += [n.kind for n in _tick(loop, t).notes]
         if k in (10, 700):                             # a refusal of another kind is not hidden
             kinds += [n.kind for n in loop.on_command(k, [math.nan] * 6, t + 0.0005).notes]
-    # fresh at ticks 1, 11 and 701 (a refused command is a fresh u = 0)
-    assert loop.counts['stale_steps'] == 997 and loop.counts['rejected_nonfinite'] == 2
+    # fresh at tick 1 only: a refused command is dropped, the valves stay stale at u = 0
+    assert loop.counts['stale_steps'] == 999 and loop.counts['rejected_nonfinite'] == 2
     # one stale note a second (at 4 ms and about 1.004 s), the nonfinite ones not hidden
     assert kinds == ['stale', 'nonfinite', 'stale', 'nonfinite']
 
 
-def test_realtime_refused_command_holds_zeros():
+def test_realtime_refused_command_is_dropped_and_the_held_one_stays():
+    """Junk (NaN, out of range) cannot replace the controller's command: it is dropped and
+    counted, the command held before goes on until the next valid one or the watchdog."""
     plant, loop = _realtime()
     loop.published(0.0)
     loop.on_command(0, _u(1), 0.0002)
     d = loop.on_command(0, [0, 0, 0, 0, 0, 11.0], 0.0008)
     assert [n.kind for n in d.notes] == ['out_of_range'] and not d.publish
+    assert 'the last command holds' in d.notes[0].message
+    loop.on_command(0, [math.nan] * 6, 0.0010)
     _tick(loop, T)
-    assert plant.periods == [[(0.0, 0.0), (0.0002, 1.0), (0.0008, 0.0)]]
-    assert loop.counts == _counts(loop, steps=1, commands=2, rejected_out_of_range=1)
+    assert plant.periods == [[(0.0, 0.0), (0.0002, 1.0)]]
+    assert loop.counts == _counts(loop, steps=1, commands=3, rejected_out_of_range=1, rejected_nonfinite=1)
+
+
+@pytest.mark.parametrize('sequence', [2, 2 ** 64 - 1, 0], ids=['future', 'max_uint64', 'older_than_the_timeout'])
+def test_realtime_a_command_answering_no_recent_state_is_dropped(sequence):
+    """Only an answer to one of the last timeout_periods states is applied: a future
+    sequence, 2^64 - 1 (another writer's) or one older than the watchdog is dropped."""
+    plant, loop = _realtime(timeout_periods=3)
+    for k in range(5):                                   # states 0..4 published
+        loop.published(k * T)
+        loop.on_command(k, _u(0.5), k * T + 0.0002)
+        _tick(loop, (k + 1) * T)
+    assert loop.k == 5
+    loop.published(5 * T)
+    bad = sequence + 5 if sequence == 2 else sequence     # 7 > 5 is the future
+    d = loop.on_command(bad, _u(9), 5 * T + 0.0003)
+    assert [n.kind for n in d.notes] == ['out_of_sequence'] and loop.counts['out_of_sequence'] == 1
+    _tick(loop, 6 * T)
+    assert plant.periods[-1] == [(0.0, 0.5)]               # the answer to state 4 holds
+    loop.published(6 * T)
+    loop.on_command(4, _u(-1), 6 * T + 0.0001)             # state 4, within the last 3 periods: applied
+    _tick(loop, 7 * T)
+    assert plant.periods[-1] == [(0.0, 0.5), (0.0001, -1.0)]
 
 
 def test_realtime_command_offset_goes_with_the_next_state_once():
@@ -218,9 +244,10 @@ def test_realtime_command_offset_goes_with_the_next_state_once():
 
 def test_realtime_offset_window():
     _, loop = _realtime()
+    loop.published(0.0)
     for k in range(500):
-        loop.published(k * T)
         loop.on_command(k, _u(0), k * T + (0.0006 if k < 250 else 0.0008))
+        _tick(loop, (k + 1) * T)
     assert loop.timing['command_offset_p50_ms'] == pytest.approx(0.7)
     assert loop.timing['command_offset_max_ms'] == 0.8
 
