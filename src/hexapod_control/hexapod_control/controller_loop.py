@@ -18,9 +18,11 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
+from hexapod_kinematics.reference import LegRateLimits
 from hexapod_ros.stamps import stamp_ns
 
 from .interface import LegReference, LegSensors
+from .kernels import first_out_of_bounds
 from .loop_timing import CommandDelayEstimator, LoopTimer, RollingStats, StepTiming
 from .mode_switch import MODES, Supervisor, SupervisedOutput
 from .node_config import CLOCK_MODES, DYNAMIC_SECTIONS, TRIGGERS, build_section
@@ -30,7 +32,8 @@ from .sampling import Decision, LockstepSequencer, Note, RealtimeSampler, Sample
 #: kind cannot hide another.
 NOTE_LOG = {'restart': ('info', 0.0), 'duplicate': ('warning', 1.0), 'reference_missing': ('error', 1.0),
             'no_reference': ('warning', 1.0), 'trip': ('warning', 0.0), 'watchdog': ('warning', 1.0),
-            'resumed': ('info', 0.0), 'mismatch': ('warning', 5.0), 'rejected': ('error', 1.0)}
+            'resumed': ('info', 0.0), 'mismatch': ('warning', 5.0), 'rejected': ('error', 1.0),
+            'reference_refused': ('error', 1.0)}
 
 
 class LoopIO(Protocol):
@@ -82,12 +85,19 @@ class LoopSettings:
         realtime: ``sample`` (step on each LegState as it arrives) or ``timer``.
     sampler : SamplerConfig
         The realtime sampler's watchdog and stamp-alignment limits.
+    stroke_m : float
+        The cylinders' stroke L (m): a reference outside [0, L] is refused.
+    reference_limits : LegRateLimits
+        A reference whose leg velocity, acceleration or jerk exceeds these is refused
+        (the kinematics node's limits: a reference from elsewhere is held to them too).
     """
 
     period_s: float
     clock_mode: str
     trigger: str
     sampler: SamplerConfig
+    stroke_m: float = 0.5
+    reference_limits: LegRateLimits = LegRateLimits()
 
     def __post_init__(self) -> None:
         if self.clock_mode not in CLOCK_MODES:
@@ -157,9 +167,11 @@ class ControllerLoop:
         self.latency = RollingStats()
         self.delay = CommandDelayEstimator(self.period_s) if self.realtime else None
         self.delay_compensation = bool(delay_compensation)
-        self.counts = dict(safe_steps=0, rejected_inputs=0, mode_switches=0, gain_updates=0)   # steps: the timer's
+        self.counts = dict(safe_steps=0, rejected_inputs=0, rejected_references=0, mode_switches=0,
+                           gain_updates=0)   # steps: the timer's
         self.safe_reason = ''
         self._perf_s, self._wall_ns, self._monotonic = perf_s, wall_ns, monotonic_s
+        self._ref_bounds = reference_bounds(settings.stroke_m, settings.reference_limits)
         self._logged: dict[str, float] = {}
         self._state_wall_ns = 0
 
@@ -252,10 +264,18 @@ class ControllerLoop:
                                      state.load_force_n, state.supply_pressure_pa)
                 r = s.reference
                 ref = LegReference(r.stroke_m, r.velocity_m_s, r.acceleration_m_s2, r.jerk_m_s3)
-                if s.ref_shift_s:
-                    ref = ref.shifted(s.ref_shift_s)
-                so = self.sup.step(state.sequence * self.period_s,
-                                   self.period_s if s.dt_s is None else s.dt_s, sensors, ref)
+                why = reference_violation(ref, self._ref_bounds)
+                if why:
+                    self.counts['rejected_references'] += 1
+                    self._note(Note('reference_refused', f'leg reference refused '
+                                                         f'({self.counts["rejected_references"]} so far): {why}; '
+                                                         'safe output'))
+                    so = self.sup.safe(f'reference refused: {why}')
+                else:
+                    if s.ref_shift_s:
+                        ref = ref.shifted(s.ref_shift_s)
+                    so = self.sup.step(state.sequence * self.period_s,
+                                       self.period_s if s.dt_s is None else s.dt_s, sensors, ref)
             except Exception as exc:  # noqa: BLE001  (never die on input; the reason is reported)
                 so = self.sup.safe(f'malformed input: {exc}', rejected=True)
         if so.rejected:
@@ -306,6 +326,25 @@ class ControllerLoop:
         if self.sequencer is not None:
             out.update(pending_leg_states=self.sequencer.pending, buffered_references=self.sequencer.buffered)
         return out
+
+
+def reference_bounds(stroke_m: float, limits: LegRateLimits) -> np.ndarray:
+    """The (4, 2) bounds of a LegReference's rows: stroke in [0, L] (m), velocity,
+    acceleration and jerk within +-``limits`` (m/s^k)."""
+    v, a, j = limits.velocity_m_s, limits.acceleration_m_s2, limits.jerk_m_s3
+    return np.array([[0.0, stroke_m], [-v, v], [-a, a], [-j, j]])
+
+
+def reference_violation(ref: LegReference, bounds: np.ndarray) -> str:
+    """'' if every row of ``ref`` lies in ``bounds`` (:func:`reference_bounds`), else the
+    first leg and value outside them."""
+    k = first_out_of_bounds(ref._kernel, bounds)
+    if k < 0:
+        return ''
+    row, leg = divmod(int(k), 6)
+    name, unit = (('stroke', 'm'), ('velocity', 'm/s'), ('acceleration', 'm/s^2'), ('jerk', 'm/s^3'))[row]
+    return (f'leg {leg} {name} {ref._kernel[row, leg]:.6g} {unit} outside '
+            f'[{bounds[row, 0]:g}, {bounds[row, 1]:g}] {unit}')
 
 
 def theta_bounds(config, mode: str) -> dict[str, list[float]]:

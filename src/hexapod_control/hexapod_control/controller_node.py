@@ -71,7 +71,7 @@ class ControllerNode(Node):
         settings = LoopSettings(self.period_s, self.clock_mode, p['realtime.trigger'], SamplerConfig(
             period_s=self.period_s, state_timeout_s=p['watchdog_periods'] * self.period_s,
             reference_timeout_s=p['realtime.reference_timeout_s'], align_reference=p['realtime.align_reference'],
-            max_reference_shift_s=p['realtime.max_reference_shift_s']))
+            max_reference_shift_s=p['realtime.max_reference_shift_s']), stroke_m=self.config.hydraulics.stroke_m)
         self.sup = Supervisor(build_controllers(self.config, geom), p['mode'], self.period_s, p['switch_blend_s'])
         self.loop = ControllerLoop(settings, self.sup, ControllerParameters(flat), self,
                                    delay_compensation=p['realtime.delay_compensation'])

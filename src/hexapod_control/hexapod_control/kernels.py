@@ -111,6 +111,21 @@ PID_ROWS = 5
 
 
 @njit
+def first_out_of_bounds(block, bounds):
+    """Index ``r * cols + i`` of the first ``block[r, i]`` outside ``[bounds[r, 0],
+    bounds[r, 1]]`` (NaN is outside), or -1 when all lie inside; ``block`` (rows, cols),
+    ``bounds`` (rows, 2). One call for a whole LegReference's check."""
+    rows, cols = block.shape
+    for r in range(rows):
+        lo, hi = bounds[r, 0], bounds[r, 1]
+        for i in range(cols):
+            v = block[r, i]
+            if not (lo <= v <= hi):
+                return r * cols + i
+    return -1
+
+
+@njit
 def clip(x, lim):
     """``x`` clipped to ``[-lim, lim]``, NaN -> 0 (the scalar ``_validation.bounded``)."""
     if x > lim:

@@ -28,4 +28,7 @@ def warm_up() -> float:
                            0 * x, 1e6 + x, 0.9e6 + x, 0 * x, LegReference.hold(x))
     adaptation_step(np.tile(cfg.ncfs.adaptation.theta_hat0, (6, 1)), np.zeros((6, 4)), cfg.ncfs.adaptation, 0.002)
     del law
+    from .controller_loop import reference_bounds, reference_violation   # the node's reference check
+    from hexapod_kinematics.reference import LegRateLimits
+    reference_violation(LegReference.hold(x), reference_bounds(0.5, LegRateLimits()))
     return time.perf_counter() - t0

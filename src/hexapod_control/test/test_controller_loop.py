@@ -171,3 +171,29 @@ def test_the_plants_measured_delay_reaches_the_sliding_mode_laws_per_block():
     loop.apply([('realtime.delay_compensation', False)])
     assert loop.sup.controllers['ncfs'].command_delay_s == 0.0
     assert loop.diagnostics()['command_delay_estimate_ms'] == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize("field, value, what", [
+    ("stroke_m", 0.7, "leg 0 stroke 0.7 m outside [0, 0.5] m"),             # 0.7 m of a 0.5 m stroke
+    ("stroke_m", math.nan, "leg 0 stroke nan m outside [0, 0.5] m"),
+    ("velocity_m_s", 1e6, "leg 0 velocity 1e+06 m/s outside [-0.25, 0.25] m/s"),
+    ("acceleration_m_s2", -60.0, "leg 0 acceleration -60 m/s^2 outside [-50, 50] m/s^2"),
+    ("jerk_m_s3", 5e4, "leg 0 jerk 50000 m/s^3 outside [-40000, 40000] m/s^3"),
+])
+def test_a_reference_out_of_the_stroke_or_too_fast_gives_the_safe_output_counted(field, value, what):
+    """A LegReference from anywhere (not only the kinematics node) is held to the stroke
+    and the leg rate limits: outside them the valves get the safe output, counted."""
+    loop, io, clock = _loop()
+    bad = _ref(0)
+    row = getattr(bad, field).copy()
+    row[0] = value
+    setattr(bad, field, row)
+    loop.on_reference(bad, 0, clock.perf)
+    loop.on_state(_state(0), 0, clock.perf)
+    c = io.commands[-1]
+    assert c.output.safe_state and np.all(c.output.u == 0.0) and c.output.reason == f"reference refused: {what}"
+    assert loop.diagnostics()["rejected_references"] == 1
+    assert io.logs[-1] == ("error", f"leg reference refused (1 so far): {what}; safe output")
+    loop.on_reference(_ref(1), 0, clock.perf)                 # a good one: the law again
+    loop.on_state(_state(1), 0, clock.perf)
+    assert not io.commands[-1].output.safe_state and np.any(io.commands[-1].output.u != 0.0)
