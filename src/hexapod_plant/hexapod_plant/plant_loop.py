@@ -176,14 +176,15 @@ class PlantLoop:
         self._noted_s[kind] = now_s
         return True
 
-    def _validated(self, sequence: int, u, now_s: float, notes: list) -> np.ndarray:
-        """The valve input (6,) V to apply: the command's, or zeros for a refused one
-        (counted and noted)."""
+    def _validated(self, sequence: int, u, now_s: float, notes: list,
+                   held: str = 'valves held at u = 0 for this period') -> tuple[np.ndarray, bool]:
+        """``(u, refused)``: the valve input (6,) V, zeros for a refused one (counted and
+        noted, ``held`` saying what the valves do instead)."""
         u, kind, reason = validate_command(u, self.config.u_max)
         if kind:
             self.counts[f'rejected_{kind}'] += 1
-            self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes)
-        return u
+            self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes, held)
+        return u, bool(kind)
 
     def _refused(self, kind: str, what: str, now_s: float, notes: list,
                  held: str = 'valves held at u = 0 for this period') -> None:
@@ -229,7 +230,7 @@ class LockstepLoop(PlantLoop):
                                         f'waiting for {self.k}: dropped, not integrated ({n} so far)',
                                         'error'),))
         notes: list[Note] = []
-        self._step(self._validated(sequence, u, now_s, notes), None, notes)
+        self._step(self._validated(sequence, u, now_s, notes)[0], None, notes)
         return Decision(True, self.done, tuple(notes))
 
 
@@ -265,10 +266,8 @@ class RealtimeLoop(PlantLoop):
             self._refused('out_of_sequence', f'command {sequence} answers no recent state (now {self.k}): '
                                              'dropped', now_s, notes, held='the last command holds')
             return Decision(notes=tuple(notes))
-        u, kind, reason = validate_command(u, self.config.u_max)
-        if kind:
-            self.counts[f'rejected_{kind}'] += 1
-            self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes, held='the last command holds')
+        u, refused = self._validated(sequence, u, now_s, notes, held='the last command holds')
+        if refused:
             return Decision(notes=tuple(notes))
         offset_s = self.hold.command(u, now_s)
         self._offsets.add(offset_s, self.timing)
