@@ -26,6 +26,7 @@ import hexapod_kinematics as hk
 from hexapod_msgs.msg import ControllerStatus, LegReference as LegReferenceMsg, LegState, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import gate_from_parameters
+from hexapod_ros.log import log_at
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
@@ -134,13 +135,7 @@ class ControllerNode(Node):
         self.status_pub.publish(st)
 
     def log(self, level: str, message: str) -> None:
-        logger = self.get_logger()
-        if level == 'info':        # one call site per severity: rclpy ties a site to one
-            logger.info(message)
-        elif level == 'warning':
-            logger.warning(message)
-        else:
-            logger.error(message)
+        log_at(self.get_logger(), level, message)
 
     def health(self, ok: bool, message: str) -> None:
         self.diag.status(diagnostics.OK if ok else diagnostics.WARN, message)

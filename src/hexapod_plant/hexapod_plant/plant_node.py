@@ -24,6 +24,7 @@ from hexapod_kinematics import DEFAULT_PARAMS, Geometry
 from hexapod_msgs.msg import LegState, PlantTruth, ValveCommand
 from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import gate_from_parameters, parse_counts
+from hexapod_ros.log import log_at
 from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
@@ -115,16 +116,9 @@ class PlantNode(Node):
             self.create_timer(0.1, self._shutdown, clock=self.steady)
 
     def _log(self, note) -> None:
-        """Log a loop note (the loop throttles them; one call site per severity: rclpy
-        ties a site to one)."""
-        if note is None:
-            return
-        if note.level == 'error':
-            self.get_logger().error(note.message)
-        elif note.level == 'warning':
-            self.get_logger().warning(note.message)
-        else:
-            self.get_logger().info(note.message)
+        """Log a loop note (the loop throttles them)."""
+        if note is not None:
+            log_at(self.get_logger(), note.level, note.message)
 
     def _publish(self) -> None:
         k = self.loop.k
