@@ -110,10 +110,11 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
 
     Parameters
     ----------
-    scenario : mapping
-        A scenario dict (:func:`load_scenario`; it is validated here if needed).
+    scenario : Scenario or mapping
+        A :class:`Scenario` (:func:`load_scenario`) or a scenario mapping; every section is
+        checked before the first step.
     controller : str
-        A variant name of ``scenario['controllers']`` (``ncfs``, ``ncfo``, ``pid``, ...).
+        A variant of the scenario's ``controllers`` (``ncfs``, ``ncfo``, ``pid``, ...).
     duration_s, seed : optional overrides of the scenario's.
     progress : bool
         Progress on stderr (:class:`.progress.Progress`: a live bar on a terminal, else a
@@ -151,7 +152,9 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
 
     from hexapod_control.scenario import controller_configs
 
-    sc = validate_scenario(scenario)
+    # Each section is checked where it is built, before the first step: the controllers
+    # here, the plant by plant_from_scenario (validate_scenario would build both twice).
+    sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     sc.variant(controller)
     law, cfg = controller_configs(sc)[controller]
     dt = sc.control_period_s
