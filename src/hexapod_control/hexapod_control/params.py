@@ -417,10 +417,9 @@ def load_controller_config(path: str | Path) -> ControllerConfig:
     ValueError
         On any invalid or unknown entry, the message naming ``section.parameter``.
     """
-    import yaml
+    from hexapod_kinematics.config import read_yaml
 
-    with open(path, "r", encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
+    data = read_yaml(path) or {}        # ConfigError (a ValueError) names a missing or bad file
     if not isinstance(data, Mapping):
         raise ValueError(f"{path}: top level must be a mapping")
     return ControllerConfig.from_params(with_nominal_hydraulics(data))

@@ -134,12 +134,11 @@ def make_disturbance(spec) -> Disturbance:
 
 def load_disturbance_spec(name: str, path: str | None = None) -> DisturbanceSpec:
     """A named scenario from the ``disturbances`` section of ``config/plant.yaml``."""
-    from .params import load_config
-    try:
-        cfg = load_config(path)
-        table = cfg.get("disturbances", {})
-    except FileNotFoundError:
-        table = {}
+    import os
+
+    from .params import default_config_path, load_config
+    path = path or default_config_path()
+    table = load_config(path).get("disturbances", {}) if os.path.exists(path) else {}
     if name in table:
         return DisturbanceSpec(**table[name])
     if name in ("none", "paper", "payload_step", "random"):

@@ -213,9 +213,10 @@ def default_config_path() -> str:
 
 
 def load_config(path: str | None = None) -> dict:
-    import yaml
-    with open(path or default_config_path(), "r", encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
+    """The mapping of ``plant.yaml`` (``path``, default :func:`default_config_path`);
+    ConfigError (a ValueError) names a missing or bad file."""
+    from hexapod_kinematics.config import read_yaml
+    return read_yaml(path or default_config_path())
 
 
 def _coerce(d: dict) -> dict:
