@@ -43,6 +43,8 @@ from collections.abc import Callable, Iterable, Mapping
 from rosbags.interfaces import Qos
 from rosbags.typesys.store import Typestore
 
+from hexapod_ros.topics import (CLOCK, CONTROLLER_STATUS, DIAGNOSTICS, LEG_REFERENCE, LEG_STATE, PLANT_TRUTH,
+                                 POSE_ESTIMATE, RUN_INFO, SETPOINT, VALVE_COMMAND)
 from hexapod_ros.counts import parse_counts
 
 from .bag_writer import BagWriter, make_qos, normalize_type
@@ -52,19 +54,19 @@ __all__ = ['DEFAULT_TOPICS', 'DEFAULT_TRANSIENT_LOCAL', 'TopicPlan', 'RecordingP
 
 #: (topic, type) recorded by default: DESIGN.md's topic table plus the run_info contract.
 DEFAULT_TOPICS: tuple[tuple[str, str], ...] = (
-    ('/hexapod/setpoint', 'hexapod_msgs/msg/CartesianSetpoint'),
-    ('/hexapod/leg_reference', 'hexapod_msgs/msg/LegReference'),
-    ('/hexapod/leg_state', 'hexapod_msgs/msg/LegState'),
-    ('/hexapod/plant/truth', 'hexapod_msgs/msg/PlantTruth'),
-    ('/hexapod/valve_command', 'hexapod_msgs/msg/ValveCommand'),
-    ('/hexapod/controller/status', 'hexapod_msgs/msg/ControllerStatus'),
-    ('/hexapod/pose_estimate', 'geometry_msgs/msg/PoseStamped'),
-    ('/hexapod/run_info', 'std_msgs/msg/String'),
-    ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
-    ('/clock', 'rosgraph_msgs/msg/Clock'),
+    (SETPOINT, 'hexapod_msgs/msg/CartesianSetpoint'),
+    (LEG_REFERENCE, 'hexapod_msgs/msg/LegReference'),
+    (LEG_STATE, 'hexapod_msgs/msg/LegState'),
+    (PLANT_TRUTH, 'hexapod_msgs/msg/PlantTruth'),
+    (VALVE_COMMAND, 'hexapod_msgs/msg/ValveCommand'),
+    (CONTROLLER_STATUS, 'hexapod_msgs/msg/ControllerStatus'),
+    (POSE_ESTIMATE, 'geometry_msgs/msg/PoseStamped'),
+    (RUN_INFO, 'std_msgs/msg/String'),
+    (DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray'),
+    (CLOCK, 'rosgraph_msgs/msg/Clock'),
 )
 #: topics subscribed transient-local by default (the latched run_info)
-DEFAULT_TRANSIENT_LOCAL: tuple[str, ...] = ('/hexapod/run_info',)
+DEFAULT_TRANSIENT_LOCAL: tuple[str, ...] = (RUN_INFO,)
 
 
 def default_bag_name(now: datetime.datetime | None = None) -> str:
