@@ -163,3 +163,86 @@ def test_short_lockstep_run_shows_progress(quiet, ros_env, tmp_path):
         return
     assert [int(ln.split()[1]) for ln in lines] == list(range(10, 101, 10)), run.stderr[-4000:]
     assert lines[-1].startswith('paper_sim/ncfs: 100 % (1.0 of 1.0 sim s, ') and 'sim s per wall s' in lines[-1]
+
+
+def _graph_lines(out) -> dict[str, str]:
+    """executable -> the command line the runner printed for it."""
+    return {m[1]: m[2] for m in re.finditer(r'^\[graph\] (\w+) \(pid \d+\): (.*)$', out.read_text(), re.M)}
+
+
+def test_a_printed_command_line_starts_its_node(ros_env, tmp_path):
+    """The line printed for a node, pasted into a shell, starts that node (quoted lists,
+    the environment the runner gave it)."""
+    proc, out = _start_graph(['--mode', 'lockstep', '--log-dir', str(tmp_path / 'logs')], ros_env, tmp_path)
+    try:
+        _wait_for(lambda: set(_graph_lines(out)) == set(NODES), 60, 'the four command lines')
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        _end(proc)
+    line = _graph_lines(out)['kinematics_node']
+    assert "['" in line or '"' in line, line          # its list parameters are quoted
+    pasted = subprocess.Popen(['bash', '-c', f'source {REPO}/scripts/env.sh; exec {line}'], env=ros_env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              start_new_session=True)
+    try:
+        _wait_for(lambda: pasted.poll() is not None or 'ready' in _read_nonblocking(pasted), 60, 'ready')
+        assert pasted.poll() is None, _read_nonblocking(pasted)
+        os.killpg(pasted.pid, signal.SIGINT)
+        assert pasted.wait(timeout=30) == 0, _read_nonblocking(pasted)
+    finally:
+        _end(pasted)
+
+
+_READ: dict[int, str] = {}
+
+
+def _read_nonblocking(p) -> str:
+    """What ``p`` wrote so far (its stdout pipe read without blocking)."""
+    import fcntl
+    fd = p.stdout.fileno()
+    fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) | os.O_NONBLOCK)
+    try:
+        _READ[p.pid] = _READ.get(p.pid, '') + (p.stdout.read() or '')
+    except (BlockingIOError, TypeError):
+        pass
+    return _READ.get(p.pid, '')
+
+
+#: Ctrl-C to the end of the graph, every node included (issue 15: 3 s in every phase).
+CTRL_C_BOUND_S = 3.0
+
+
+@pytest.mark.parametrize('phase', ['checking', 'starting', 'gates', 'running'])
+def test_ctrl_c_ends_the_graph_in_every_phase(phase, ros_env, tmp_path):
+    """A terminal's Ctrl-C (SIGINT to the process group) while the scenario is checked,
+    while the nodes start, while they wait at the start gates, or while the loop runs:
+    status 130 within CTRL_C_BOUND_S, no node left."""
+    logs = tmp_path / 'logs'
+    # the target side alone waits at its gates for a host that never comes
+    role = ['--role', 'target'] if phase == 'gates' else []
+    proc, out = _start_graph(['--mode', 'lockstep', '--log-dir', str(logs)] + role, ros_env, tmp_path)
+    plant_log = logs / 'plant_node.log'
+    try:
+        if phase == 'checking':
+            time.sleep(0.3)
+        elif phase == 'starting':
+            _wait_for(lambda: _graph_lines(out), 60, 'the first node')
+        elif phase == 'gates':
+            _wait_for(lambda: plant_log.exists() and 'start gate waiting' in plant_log.read_text(), 60, 'the gate')
+            time.sleep(1.0)
+        else:
+            _wait_for(lambda: plant_log.exists() and 'publishing step 0' in plant_log.read_text(), 60, 'step 0')
+        pids = _pids(out.read_text())
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=30)
+        took_s = time.monotonic() - t0
+    finally:
+        _end(proc)
+    text = out.read_text()
+    print(f'{phase}: {len(pids)} node(s) started, the graph ended {took_s:.2f} s after Ctrl-C')
+    assert proc.returncode == 130, text
+    assert took_s < CTRL_C_BOUND_S, text
+    assert 'killing' not in text, text
+    assert [n for n, pid in _pids(text).items() if _alive(pid)] == [], text

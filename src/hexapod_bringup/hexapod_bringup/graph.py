@@ -35,6 +35,7 @@ import dataclasses
 import os
 import pathlib
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -123,6 +124,16 @@ def command(node: NodeLaunch, root: pathlib.Path, ros2: str | None) -> list[str]
     else:
         cmd = prefix + [str(installed_executable(node, root))]
     return cmd + list(node.arguments)
+
+
+def shell_line(cmd: list[str], env: dict[str, str], base_env=None) -> str:
+    """``cmd`` as one shell-quoted line, prefixed with ``env -u NAME NAME=VALUE ...`` for
+    each variable the nodes' environment removes, sets or changes from ``base_env``
+    (default: this process's), so that a pasted line starts the node as the runner did."""
+    base = os.environ if base_env is None else base_env
+    changes = [a for k in sorted(set(base) - set(env)) for a in ('-u', k)]
+    changes += [f'{k}={v}' for k, v in sorted(env.items()) if base.get(k) != v]
+    return shlex.join((['env'] + changes if changes else []) + list(cmd))
 
 
 def installed_executable(node: NodeLaunch, root: pathlib.Path) -> pathlib.Path:
@@ -260,7 +271,7 @@ class Runner:
                     # the recorder apart: a terminal's Ctrl-C reaches it through the runner, last
                     process_group=0 if node.stop_last else None)
             self.procs.append(NodeProcess(node, proc, log_path))
-            self.say(f'[graph] {node.executable} (pid {proc.pid}): {" ".join(cmd)}')
+            self.say(f'[graph] {node.executable} (pid {proc.pid}): {shell_line(cmd, self.env)}')
 
     # --- watch -----------------------------------------------------------------
     def watch(self) -> int:
@@ -403,7 +414,16 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def main(argv=None) -> int:
-    """The command line; returns the exit status."""
+    """The command line; returns the exit status (130 for a Ctrl-C that comes before the
+    runner's own handlers, while the scenario is checked: no node has started then)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print('[graph] interrupted before any node started', file=sys.stderr)
+        return 130
+
+
+def _main(argv=None) -> int:
     args = parse_args(argv)
     stream = sys.stderr
     try:

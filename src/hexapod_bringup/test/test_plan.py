@@ -238,3 +238,21 @@ def test_options_are_frozen_and_normalised():
     assert not GraphOptions(SCENARIO).recording
     with pytest.raises(AttributeError):
         o.mode = 'realtime'
+
+
+def test_printed_command_line_is_the_command_and_its_environment():
+    """What the runner prints for a node, pasted into a shell, is the same argv under the
+    same environment changes: quoted arguments (lists, spaces) and ``env -u``/``NAME=``."""
+    import shlex
+
+    from hexapod_bringup.graph import command, shell_line
+    p = _plan(mode='realtime', rt_priority=50)
+    base = {'HOME': '/root', 'FASTRTPS_DEFAULT_PROFILES_FILE': '/x.xml', 'ROS_DOMAIN_ID': '7'}
+    env = {'HOME': '/root', 'ROS_DOMAIN_ID': '42', 'PYTHONUNBUFFERED': '1', 'X': "it's a value"}
+    for node in p.nodes:
+        cmd = command(node, ROOT, '/opt/ros/jazzy/bin/ros2')
+        assert any("['" in a or ' ' in a for a in cmd), cmd       # something a shell would mangle
+        argv = shlex.split(shell_line(cmd, env, base))
+        assert argv == ['env', '-u', 'FASTRTPS_DEFAULT_PROFILES_FILE', 'PYTHONUNBUFFERED=1',
+                        'ROS_DOMAIN_ID=42', "X=it's a value"] + cmd
+    assert shlex.split(shell_line(['a b'], base, base)) == ['a b']   # nothing changed: no env prefix
