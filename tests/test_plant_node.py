@@ -53,6 +53,11 @@ class _Rig:
                     return {kv.key: kv.value for kv in st.values}
         return {}
 
+    def statuses(self) -> list[tuple[int, str]]:
+        """(level, message) of every plant status received, in order."""
+        return [(int.from_bytes(st.level, 'little') if isinstance(st.level, bytes) else int(st.level), st.message)
+                for arr in self.diags for st in arr.status if 'plant' in st.name]
+
     def close(self):
         self.ex.shutdown()
         self.node.destroy_node()
@@ -122,6 +127,11 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
         c = rig.counters()
         assert c['rejected_nonfinite'] == '1' and c['rejected_out_of_range'] == '1'
         assert c['steps'] == str(n_cmd)
+        # /diagnostics said WARN with the problem while it was recent, and is OK again after
+        # problems.HOLD_S without one (one refusal must not leave the plant WARN for good)
+        warned = [m for lv, m in rig.statuses() if lv == 1]
+        assert warned and all('refused' in m or 'sequence' in m for m in warned), rig.statuses()
+        rig.spin_until(lambda: rig.statuses()[-1] == (0, 'ok'), 5, 'OK again')
         # the rig's part of the run metadata: the paper disturbance starts at 60 s
         assert [json.loads(m.data) for m in rig.infos] == [{'plant_profile': 'paper', 'disturbance_onset_s': 60.0}]
         assert proc.poll() is None

@@ -107,7 +107,7 @@ class KinematicsNode(Node):
         if not res.accepted:
             n = self.diag.increment('setpoints_refused')
             self.diag.increment(f'refused_{refusal_kind(res.reason)}')
-            self.diag.status(diagnostics.WARN, f'setpoint refused: {res.reason}')
+            self.diag.warn(f'setpoint refused: {res.reason}')
             self.get_logger().error(
                 f'setpoint {msg.sequence} refused ({n} so far), holding last valid reference: '
                 f'{res.reason}', throttle_duration_sec=1.0)
@@ -126,7 +126,7 @@ class KinematicsNode(Node):
         res = self.fk.update(msg.stroke_m)
         if not res.success:
             n = self.diag.increment('fk_failures')
-            self.diag.status(diagnostics.WARN, f'forward kinematics failed: {res.message}')
+            self.diag.warn(f'forward kinematics failed: {res.message}')
             self.get_logger().error(f'FK failed for leg state {msg.sequence} ({n} so far): '
                                     f'{res.message}', throttle_duration_sec=1.0)
             return

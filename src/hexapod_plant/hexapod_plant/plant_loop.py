@@ -132,7 +132,7 @@ class PlantLoop:
         ``command_latency_{p50,p99}_ms`` (and, realtime, ``command_offset_{p50,max}_ms``)
         of the last full window.
     warning : str
-        The latest problem ('' until one), for the diagnostics status.
+        The latest problem ('' until one).
     """
 
     progress = False   # a progress line every 1 % of a timed run

@@ -116,9 +116,11 @@ class PlantNode(Node):
             self.create_timer(0.1, self._shutdown, clock=self.steady)
 
     def _log(self, note) -> None:
-        """Log a loop note (the loop throttles them)."""
+        """Log a loop note (the loop throttles them); a problem's also sets /diagnostics WARN."""
         if note is not None:
             log_at(self.get_logger(), note.level, note.message)
+            if note.level != 'info':
+                self.diag.warn(note.message)
 
     def _publish(self) -> None:
         k = self.loop.k
@@ -155,11 +157,9 @@ class PlantNode(Node):
         self.context.try_shutdown()
 
     def _refresh(self) -> None:
-        """The loop's counts, timing and warning into /diagnostics, just before a publish."""
+        """The loop's counts and timing into /diagnostics, just before a publish."""
         for key, value in {**self.loop.counts, **self.loop.timing}.items():
             self.diag.set(key, value)
-        if self.loop.warning:
-            self.diag.status(diagnostics.WARN, self.loop.warning)
 
 
 def main(args=None):
