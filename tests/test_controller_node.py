@@ -202,7 +202,7 @@ def _offline(mode, config, st, rf, tmp_path, ros_env):
 def _state_msg(k, st, stamp_ns=None):
     from hexapod_msgs.msg import LegState
 
-    m = LegState(sequence=k)
+    m = LegState(sequence=k, writer='/plant_node')
     ns = (1_000_000_000 + 2_000_000 * k) if stamp_ns is None else stamp_ns
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
     m.stroke_m = np.asarray(st['stroke'][k], float)
@@ -216,7 +216,7 @@ def _state_msg(k, st, stamp_ns=None):
 def _ref_msg(k, rf):
     from hexapod_msgs.msg import LegReference
 
-    m = LegReference(sequence=k)
+    m = LegReference(sequence=k, writer='/kinematics_node')
     m.stroke_m = np.asarray(rf['stroke'][k], float)
     m.length_m = m.stroke_m + 1.0
     m.velocity_m_s = np.asarray(rf['vel'][k], float)
@@ -232,6 +232,12 @@ def test_lockstep_one_command_per_state_equal_to_library(controller, mode, tmp_p
     h, proc, log = controller('-p', 'clock_mode:=lockstep', '-p', f'mode:={mode}', '-p', f'controllers_file:={config}',
                               '-p', 'ncfs.adaptation.start_time_s:=0.0', '-p', 'ncfo.adaptation.start_time_s:=0.0')
     st, rf = _synthetic(n, seed=11)
+    # Another writer's reference and state, valid-looking, for the first step: never used.
+    rogue_ref, rogue_state = _ref_msg(0, rf), _state_msg(0, st)
+    rogue_ref.writer, rogue_ref.stroke_m = '/rogue', np.full(6, 0.45)
+    rogue_state.writer, rogue_state.stroke_m = '', np.full(6, 0.05)
+    h.ref_pub.publish(rogue_ref)
+    h.ls_pub.publish(rogue_state)
     # References partly ahead, partly behind the states: the node must wait for them.
     for k in range(n // 2):
         h.ref_pub.publish(_ref_msg(k, rf))
@@ -259,6 +265,11 @@ def test_lockstep_one_command_per_state_equal_to_library(controller, mode, tmp_p
         np.testing.assert_allclose(status.load_force_used_n, ref['F'][k], rtol=1e-12, atol=1e-9)
         assert status.compute_time_s > 0.0
     assert np.abs(ref['u']).max() > 0.1, 'the comparison is not vacuous'
+    assert all(c.writer == '/controller_node' for c in h.cmds)
+    # (lockstep /diagnostics run on /clock, which this test does not publish: the log says it)
+    text = log.read_text()
+    assert "reference 0 from '/rogue', not '/kinematics_node': dropped (1 so far)" in text, text
+    assert "state 0 from 'an unnamed writer', not '/plant_node': dropped (1 so far)" in text, text
     if mode != 'pid':
         assert np.ptp(ref['theta'][:, :, 3]) > 0.0, 'adaptation ran (start_time_s override reached the node)'
     assert proc.poll() is None
@@ -284,13 +295,13 @@ def test_mode_switch_via_parameter_service_is_bumpless(controller, tmp_path, ros
             res = h.set_param('mode', 'ncfs' if k == k0 else 'pid')
             assert res.successful, res.reason
         r = sine_leg_reference(geom, k * DT)
-        rm = LegReferenceMsg(sequence=k)
+        rm = LegReferenceMsg(sequence=k, writer='/kinematics_node')
         rm.stroke_m, rm.velocity_m_s = r.stroke_m, r.velocity_m_s
         rm.acceleration_m_s2, rm.jerk_m_s3 = r.acceleration_m_s2, r.jerk_m_s3
         rm.length_m = r.stroke_m + geom.q0_m
         h.ref_pub.publish(rm)
         m = plant.measure()
-        ls = LegState(sequence=k)
+        ls = LegState(sequence=k, writer='/plant_node')
         ls.stroke_m = m.leg_length_m - geom.q0_m
         ls.cap_pressure_pa, ls.rod_pressure_pa = m.cap_pressure_pa, m.rod_pressure_pa
         ls.load_force_n, ls.supply_pressure_pa = m.load_force_n, float(m.supply_pressure_pa)

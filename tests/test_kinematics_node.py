@@ -74,7 +74,7 @@ def _setpoint(k, X, Xd=None, Xdd=None, Xddd=None):
     from hexapod_msgs.msg import CartesianSetpoint
 
     m = CartesianSetpoint()
-    m.sequence = k
+    m.sequence, m.writer = k, '/trajectory_node'
     m.pose = np.asarray(X, float)
     m.velocity = np.zeros(6) if Xd is None else np.asarray(Xd, float)
     m.acceleration = np.zeros(6) if Xdd is None else np.asarray(Xdd, float)
@@ -99,6 +99,9 @@ def test_references_exact_refusals_held(kin_node):
     h.sp_pub.publish(_setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0]))
     h.sp_pub.publish(_setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0]))
     h.sp_pub.publish(_setpoint(23, geom.neutral_pose, Xd=[1e6, 0, 0, 0, 0, 0]))
+    rogue = _setpoint(24, geom.neutral_pose + [0.05, 0, 0, 0, 0, 0])   # reachable, not the trajectory's
+    rogue.writer = ''
+    h.sp_pub.publish(rogue)
     h.wait(lambda: len(h.refs) == 24, what='24 references')
     assert [r.sequence for r in h.refs] == list(range(24))
     for r, (X, Xd, Xdd, Xddd) in zip(h.refs[:20], good):
@@ -120,6 +123,8 @@ def test_references_exact_refusals_held(kin_node):
     h.wait(lambda: h.counters().get('setpoints_refused') == '4', what='the refusals in /diagnostics')
     c = h.counters()
     assert (c['refused_nonfinite'], c['refused_unreachable'], c['refused_too_fast']) == ('2', '1', '1'), c
+    h.wait(lambda: h.counters().get('refused_writer') == '1', what='the foreign setpoint counted')
+    assert len(h.refs) == 24 and h.refs[-1].writer == '/kinematics_node', 'the foreign setpoint was not answered'
 
 
 def test_pose_estimate_and_fk_failure_reported(kin_node):

@@ -63,11 +63,11 @@ class _Rig:
         self.node.destroy_node()
 
 
-def _command(seq, u):
+def _command(seq, u, writer='/controller_node'):
     from hexapod_msgs.msg import ValveCommand
 
     m = ValveCommand()
-    m.sequence = seq
+    m.sequence, m.writer = seq, writer
     m.input = np.asarray(u, dtype=float)
     m.controller = 'test'
     return m
@@ -104,6 +104,9 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
             if k == 30:
                 rig.cmd_pub.publish(_command(k + 5, np.ones(6)))   # future: dropped
                 rig.cmd_pub.publish(_command(k - 1, np.ones(6)))   # past: dropped
+            if k == 40:   # in range, the awaited sequence, not the bound controller: dropped
+                rig.cmd_pub.publish(_command(k, np.full(6, 9.0), writer='/rogue'))
+                rig.cmd_pub.publish(_command(k, np.full(6, -9.0), writer=''))
             rig.cmd_pub.publish(_command(k, us[k]))
             rig.spin_until(lambda: len(rig.states) == k + 2, 10, f'step {k + 1}')
         time.sleep(0.3)
@@ -126,11 +129,13 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
         rig.spin_until(lambda: rig.counters().get('out_of_sequence') == '2', 5, 'diagnostics')
         c = rig.counters()
         assert c['rejected_nonfinite'] == '1' and c['rejected_out_of_range'] == '1'
+        assert c['rejected_writer'] == '2' and c['commands'] == str(n_cmd + 2)
         assert c['steps'] == str(n_cmd)
         # /diagnostics said WARN with the problem while it was recent, and is OK again after
         # problems.HOLD_S without one (one refusal must not leave the plant WARN for good)
         warned = [m for lv, m in rig.statuses() if lv == 1]
-        assert warned and all('refused' in m or 'sequence' in m for m in warned), rig.statuses()
+        assert warned and all('refused' in m or 'sequence' in m or 'controller' in m for m in warned), \
+            rig.statuses()
         rig.spin_until(lambda: rig.statuses()[-1] == (0, 'ok'), 5, 'OK again')
         # the rig's part of the run metadata: the paper disturbance starts at 60 s
         assert [json.loads(m.data) for m in rig.infos] == [{'plant_profile': 'paper', 'disturbance_onset_s': 60.0}]
@@ -139,6 +144,7 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
         stop_process(proc)
     log = (tmp_path / 'plant_node.log').read_text()
     assert 'non-finite' in log and 'outside' in log and 'dropped' in log
+    assert "command 40 from '/rogue', not the bound controller '/controller_node'" in log
 
 
 @pytest.mark.realtime

@@ -20,6 +20,7 @@ import numpy as np
 
 from hexapod_kinematics.reference import LegRateLimits
 from hexapod_ros.stamps import stamp_ns
+from hexapod_ros.writers import accepts
 
 from .interface import LegReference, LegSensors
 from .kernels import first_out_of_bounds
@@ -33,7 +34,7 @@ from .sampling import Decision, LockstepSequencer, Note, RealtimeSampler, Sample
 NOTE_LOG = {'restart': ('info', 0.0), 'duplicate': ('warning', 1.0), 'reference_missing': ('error', 1.0),
             'no_reference': ('warning', 1.0), 'trip': ('warning', 0.0), 'watchdog': ('warning', 1.0),
             'resumed': ('info', 0.0), 'mismatch': ('warning', 5.0), 'rejected': ('error', 1.0),
-            'reference_refused': ('error', 1.0)}
+            'reference_refused': ('error', 1.0), 'writer_state': ('error', 1.0), 'writer_reference': ('error', 1.0)}
 
 
 class LoopIO(Protocol):
@@ -90,6 +91,10 @@ class LoopSettings:
     reference_limits : LegRateLimits
         A reference whose leg velocity, acceleration or jerk exceeds these is refused
         (the kinematics node's limits: a reference from elsewhere is held to them too).
+    state_writer, reference_writer : str
+        The plant and the kinematics node this controller is bound to (fully qualified
+        node names): a LegState or LegReference from another writer is refused and
+        counted (:func:`hexapod_ros.writers.accepts`); '' accepts any.
     """
 
     period_s: float
@@ -98,6 +103,8 @@ class LoopSettings:
     sampler: SamplerConfig
     stroke_m: float = 0.5
     reference_limits: LegRateLimits = LegRateLimits()
+    state_writer: str = ''
+    reference_writer: str = ''
 
     def __post_init__(self) -> None:
         if self.clock_mode not in CLOCK_MODES:
@@ -167,8 +174,8 @@ class ControllerLoop:
         self.latency = RollingStats()
         self.delay = CommandDelayEstimator(self.period_s) if self.realtime else None
         self.delay_compensation = bool(delay_compensation)
-        self.counts = dict(safe_steps=0, rejected_inputs=0, rejected_references=0, mode_switches=0,
-                           gain_updates=0)   # steps: the timer's
+        self.counts = dict(safe_steps=0, rejected_inputs=0, rejected_references=0, rejected_writer_states=0,
+                           rejected_writer_references=0, mode_switches=0, gain_updates=0)   # steps: the timer's
         self.safe_reason = ''
         self._perf_s, self._wall_ns, self._monotonic = perf_s, wall_ns, monotonic_s
         self._ref_bounds = reference_bounds(settings.stroke_m, settings.reference_limits)
@@ -176,9 +183,22 @@ class ControllerLoop:
         self._state_wall_ns = 0
 
     # --- inputs -----------------------------------------------------------------
+    def _foreign(self, what: str, msg, bound: str) -> bool:
+        """True (counted, noted) if ``msg`` (a LegState or LegReference) is not from ``bound``."""
+        if accepts(bound, msg.writer):
+            return False
+        n = self.counts[f'rejected_writer_{what}s'] = self.counts[f'rejected_writer_{what}s'] + 1
+        self._note(Note(f'writer_{what}', f'{what.replace("_", " ")} {msg.sequence} from '
+                                          f'{msg.writer or "an unnamed writer"!r}, not {bound!r}: dropped '
+                                          f'({n} so far)'))
+        return True
+
     def on_state(self, msg, stamp_ns: int, now_s: float) -> None:
         """A LegState received at ``now_s`` (the ``perf_s`` clock); ``stamp_ns``: its
-        header stamp (the wall-clock sampling instant in realtime)."""
+        header stamp (the wall-clock sampling instant in realtime). One from another
+        writer than the bound plant is dropped before it is sampled."""
+        if self._foreign('state', msg, self.settings.state_writer):
+            return
         if self.realtime:
             self._state_wall_ns = self._wall_ns()
             self.sampler.on_state(msg, msg.sequence, stamp_ns, now_s)
@@ -188,7 +208,10 @@ class ControllerLoop:
         self._do(self.sequencer.on_state(msg, msg.sequence, now_s))
 
     def on_reference(self, msg, stamp_ns: int, now_s: float) -> None:
-        """A LegReference received at ``now_s`` (the ``perf_s`` clock)."""
+        """A LegReference received at ``now_s`` (the ``perf_s`` clock); one from another
+        writer than the bound kinematics node is dropped."""
+        if self._foreign('reference', msg, self.settings.reference_writer):
+            return
         if self.realtime:
             self.sampler.on_reference(msg, stamp_ns, now_s)
             return

@@ -31,6 +31,7 @@ from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
+from hexapod_ros.writers import resolve_writer
 
 from .controller_loop import ControllerLoop, ControllerParameters, LoopSettings, theta_bounds
 from .mode_switch import MODES, Supervisor, build_controllers
@@ -72,7 +73,9 @@ class ControllerNode(Node):
         settings = LoopSettings(self.period_s, self.clock_mode, p['realtime.trigger'], SamplerConfig(
             period_s=self.period_s, state_timeout_s=p['watchdog_periods'] * self.period_s,
             reference_timeout_s=p['realtime.reference_timeout_s'], align_reference=p['realtime.align_reference'],
-            max_reference_shift_s=p['realtime.max_reference_shift_s']), stroke_m=self.config.hydraulics.stroke_m)
+            max_reference_shift_s=p['realtime.max_reference_shift_s']), stroke_m=self.config.hydraulics.stroke_m,
+            state_writer=resolve_writer(p['state_writer'], self.get_namespace()),
+            reference_writer=resolve_writer(p['reference_writer'], self.get_namespace()))
         self.sup = Supervisor(build_controllers(self.config, geom), p['mode'], self.period_s, p['switch_blend_s'])
         self.loop = ControllerLoop(settings, self.sup, ControllerParameters(flat), self,
                                    delay_compensation=p['realtime.delay_compensation'])
@@ -121,6 +124,7 @@ class ControllerNode(Node):
         cmd = ValveCommand()   # a new one: a closed MatchGate queues the object itself
         cmd.header.stamp = self.get_clock().now().to_msg() if step.stamp is None else step.stamp
         cmd.sequence, cmd.input, cmd.controller = step.sequence, step.output.u, step.output.controller
+        cmd.writer = self.get_fully_qualified_name()
         self._stamp = cmd.header.stamp
         self.cmd_pub.publish(cmd)
 

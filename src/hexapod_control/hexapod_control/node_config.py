@@ -147,6 +147,11 @@ LOOP_PARAMETERS = (
                                                                              max_value=1.0)),
     ('realtime.trigger', 'sample', 'realtime: step on each LegState as it arrives (sample) or on a timer with '
      'the newest one (timer).', dict(read_only=True, choices=TRIGGERS)),
+    ('state_writer', 'plant_node', 'The plant this controller is bound to: LegStates from any other writer are '
+     "refused and counted (a relative name is in this node's namespace; empty: any writer).", dict(read_only=True)),
+    ('reference_writer', 'kinematics_node', 'The kinematics node this controller is bound to: LegReferences from '
+     "any other writer are refused and counted (relative: in this node's namespace; empty: any).",
+     dict(read_only=True)),
     ('scenario_file', '', 'Scenario YAML: its controllers variants give the section defaults as the offline '
      'simulator builds them (controllers_file unused). Empty: controllers_file.', dict(read_only=True)),
     ('scenario_variant', '', "The scenario's variant for the start mode ('' = the one named like mode).",

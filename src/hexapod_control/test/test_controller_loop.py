@@ -47,14 +47,15 @@ class _Clock:
         self.mono += s
 
 
-def _loop(clock_mode='lockstep', trigger='sample', mode='pid', **sampler):
+def _loop(clock_mode='lockstep', trigger='sample', mode='pid', writers=('', ''), **sampler):
     cfg = ControllerConfig()
     flat = {s: flatten(getattr(cfg, s)) for s in ('ncfs', 'ncfo', 'pid')}
     io = _IO()
     clock = _Clock()
     sampler_cfg = SamplerConfig(**{'period_s': T, 'state_timeout_s': 3 * T, 'reference_timeout_s': 0.02,
                                    **sampler})
-    loop = ControllerLoop(LoopSettings(T, clock_mode, trigger, sampler_cfg),
+    loop = ControllerLoop(LoopSettings(T, clock_mode, trigger, sampler_cfg, state_writer=writers[0],
+                                       reference_writer=writers[1]),
                           Supervisor(build_controllers(cfg), mode, T, 0.05), ControllerParameters(flat), io,
                           perf_s=lambda: clock.perf, wall_ns=lambda: clock.wall, monotonic_s=lambda: clock.mono)
     return loop, io, clock
@@ -64,15 +65,15 @@ def _stamp(t_ns):
     return SimpleNamespace(sec=t_ns // NS, nanosec=t_ns % NS)
 
 
-def _state(k, t_ns=None, stroke=0.25, offset_s=-1.0):
-    return SimpleNamespace(sequence=k, header=SimpleNamespace(stamp=_stamp(k * 2_000_000 if t_ns is None else t_ns)),
+def _state(k, t_ns=None, stroke=0.25, offset_s=-1.0, writer=''):
+    return SimpleNamespace(sequence=k, writer=writer, header=SimpleNamespace(stamp=_stamp(k * 2_000_000 if t_ns is None else t_ns)),
                            stroke_m=np.full(6, stroke), cap_pressure_pa=np.full(6, 1e6),
                            rod_pressure_pa=np.full(6, 8e5), load_force_n=np.full(6, 2e3),
                            supply_pressure_pa=2e6, command_offset_s=offset_s)
 
 
-def _ref(k, stroke=0.26, t_ns=None):
-    return SimpleNamespace(sequence=k, header=SimpleNamespace(stamp=_stamp(k * 2_000_000 if t_ns is None else t_ns)),
+def _ref(k, stroke=0.26, t_ns=None, writer=''):
+    return SimpleNamespace(sequence=k, writer=writer, header=SimpleNamespace(stamp=_stamp(k * 2_000_000 if t_ns is None else t_ns)),
                            stroke_m=np.full(6, stroke), velocity_m_s=np.zeros(6), acceleration_m_s2=np.zeros(6),
                            jerk_m_s3=np.zeros(6))
 
@@ -197,3 +198,27 @@ def test_a_reference_out_of_the_stroke_or_too_fast_gives_the_safe_output_counted
     loop.on_reference(_ref(1), 0, clock.perf)                 # a good one: the law again
     loop.on_state(_state(1), 0, clock.perf)
     assert not io.commands[-1].output.safe_state and np.any(io.commands[-1].output.u != 0.0)
+
+
+PLANT, KINEMATICS = '/plant_node', '/kinematics_node'
+
+
+@pytest.mark.parametrize('clock_mode', ['lockstep', 'realtime'])
+def test_states_and_references_from_other_writers_are_dropped_counted(clock_mode):
+    """Bound to the plant and the kinematics node, the loop never samples another
+    writer's LegState or LegReference (valid-looking, the right sequence): nothing is
+    commanded for them, they are counted and logged; the bound writers' still are."""
+    loop, io, clock = _loop(clock_mode, writers=(PLANT, KINEMATICS))
+    loop.on_reference(_ref(0, stroke=0.45, writer='/rogue'), 0, clock.perf)
+    loop.on_state(_state(0, writer=''), 0, clock.perf)
+    assert io.commands == []
+    d = loop.diagnostics()
+    assert d['rejected_writer_states'] == 1 and d['rejected_writer_references'] == 1
+    assert [lv for lv, _ in io.logs] == ['error', 'error']
+    assert io.logs[0][1] == "reference 0 from '/rogue', not '/kinematics_node': dropped (1 so far)"
+    assert io.logs[1][1] == "state 0 from 'an unnamed writer', not '/plant_node': dropped (1 so far)"
+    loop.on_reference(_ref(0, writer=KINEMATICS), 0, clock.perf)
+    loop.on_state(_state(0, writer=PLANT), 0, clock.perf)
+    assert len(io.commands) == 1 and not io.commands[0].output.safe_state
+    # the reference the law tracked is the kinematics node's (0.26 m), not the rogue's 0.45 m
+    assert np.allclose(io.statuses[0][0].output.output.e, 0.25 - 0.26)

@@ -30,6 +30,7 @@ from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.spin import run
+from hexapod_ros.writers import accepts, resolve_writer
 
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import quaternion_from_rotation, rotation_matrix
@@ -61,6 +62,10 @@ class KinematicsNode(Node):
                     min_value=1e-9),
             declare(self, 'max_leg_jerk_m_s3', defaults.jerk_m_s3,
                     'Setpoints asking a leg for a larger |jerk| are refused (m/s^3).', read_only=True, min_value=1e-9))
+        self.setpoint_writer = resolve_writer(declare(
+            self, 'setpoint_writer', 'trajectory_node', 'The trajectory source this node is bound to: setpoints '
+            "from any other writer are dropped and counted (relative: in this node's namespace; empty: any).",
+            read_only=True), self.get_namespace())
         self.refgen = LegReferenceGenerator(self.geom, margin, limits)
         self.fk = PoseEstimator(self.geom, tol, max_iter)
         self.add_on_set_parameters_callback(self._validate)
@@ -68,7 +73,7 @@ class KinematicsNode(Node):
 
         self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
         for key in ('setpoints', 'setpoints_refused', 'refused_nonfinite', 'refused_unreachable',
-                    'refused_too_fast', 'fk_solves', 'fk_failures'):
+                    'refused_too_fast', 'refused_writer', 'fk_solves', 'fk_failures'):
             self.diag.set(key, 0)
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
@@ -102,6 +107,12 @@ class KinematicsNode(Node):
                 self.refgen.set_margin(p.value)
 
     def _on_setpoint(self, msg: CartesianSetpoint):
+        if not accepts(self.setpoint_writer, msg.writer):   # not answered: another writer's sequence
+            n = self.diag.increment('refused_writer')
+            self.diag.warn(f'setpoint from {msg.writer!r} dropped')
+            self.get_logger().error(f'setpoint {msg.sequence} from {msg.writer or "an unnamed writer"!r}, not '
+                                    f'{self.setpoint_writer!r}: dropped ({n} so far)', throttle_duration_sec=1.0)
+            return
         self.diag.increment('setpoints')
         res = self.refgen.update(msg.pose, msg.velocity, msg.acceleration, msg.jerk)
         if not res.accepted:
@@ -113,7 +124,7 @@ class KinematicsNode(Node):
                 f'{res.reason}', throttle_duration_sec=1.0)
         out = LegReference()
         out.header = msg.header
-        out.sequence = msg.sequence
+        out.sequence, out.writer = msg.sequence, self.get_fully_qualified_name()
         out.length_m = res.length_m
         out.stroke_m = res.stroke_m
         out.velocity_m_s = res.velocity_m_s

@@ -106,7 +106,7 @@ class TrajectoryNode(Node):
             msg.header.stamp = self.get_clock().now().to_msg()
         X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
         msg.header.frame_id = 'base'
-        msg.sequence = k
+        msg.sequence, msg.writer = k, self.get_fully_qualified_name()
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
         self.pub.publish(msg)
 

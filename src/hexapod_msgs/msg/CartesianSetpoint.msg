@@ -4,6 +4,7 @@
 # Derivatives are of X itself (Euler-angle rates, not angular velocity). See docs/DESIGN.md.
 std_msgs/Header header
 uint64 sequence            # step index of the trajectory source, k (t = k * period)
+string writer                   # the publishing node (fully qualified); readers accept only the one they are bound to
 float64[6] pose            # m, m, m, rad, rad, rad
 float64[6] velocity        # m/s, rad/s
 float64[6] acceleration    # m/s^2, rad/s^2

@@ -1,6 +1,7 @@
 # What the target PC's DAQ cards read from the six legs (measured, possibly filtered).
 std_msgs/Header header
 uint64 sequence                 # plant step index k (t = k * control period)
+string writer                   # the publishing node (fully qualified); readers accept only the one they are bound to
 float64[6] stroke_m             # piston displacement x_L from the position transducer, 0 = retracted
 float64[6] cap_pressure_pa      # P1, bore side
 float64[6] rod_pressure_pa      # P2, rod side

@@ -26,6 +26,8 @@ PARAMS = (   # (name, default, description, descriptor keywords)
      'next timer tick (tick).', dict(choices=HOLDS)),
     ('realtime.max_catch_up_periods', 10, 'Realtime: after a late tick integrate up to this many due periods '
      'at once (0: one period per tick, simulated time falls behind).', dict(min_value=0, max_value=1000)),
+    ('command_writer', 'controller_node', 'The controller this plant is bound to: ValveCommands from any other '
+     'writer are refused and counted (a relative name is in this node\'s namespace; empty: any writer).', {}),
     ('publish_truth', True, 'Publish /hexapod/plant/truth.', {}),
     ('lockstep.required_subscribers', ['/hexapod/leg_state:1'],
      'Lockstep start gate: "topic:count" subscribers that must exist.', {}),

@@ -21,11 +21,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexapod_ros.writers import accepts
+
 from .command_hold import CommandHold, validate_command
 from .realtime_clock import RealtimeClock
 
 CLOCK_MODES = ('realtime', 'lockstep')
-COUNTERS = ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range', 'stale_steps',
+COUNTERS = ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range', 'rejected_writer', 'stale_steps',
             'out_of_sequence', 'step_overruns', 'caught_up_periods', 'lost_periods')
 WINDOW = 500           # samples per percentile window of the timing statistics
 PUBLISHED_KEPT = 1000  # publish times kept for the command latency
@@ -71,6 +73,9 @@ class LoopConfig:
         Realtime: a command holds from its arrival or from the next tick.
     max_catch_up : int
         Realtime: most periods one late tick integrates beyond its own.
+    command_writer : str
+        The controller this plant is bound to (fully qualified node name): a command
+        from another writer is refused (:func:`hexapod_ros.writers.accepts`); '' any.
     """
 
     period_s: float = 0.002
@@ -79,6 +84,7 @@ class LoopConfig:
     timeout_periods: int = 3
     command_hold: str = 'arrival'
     max_catch_up: int = 10
+    command_writer: str = ''
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.period_s) and self.period_s > 0.0):
@@ -164,6 +170,7 @@ class PlantLoop:
         return -1.0
 
     def _received(self, sequence: int, now_s: float) -> None:
+        """A command from the bound controller (counted in ``commands``, timed if it answers a state)."""
         self.counts['commands'] += 1
         sent = self._published_s.get(sequence)
         if sent is not None:
@@ -185,6 +192,15 @@ class PlantLoop:
             self.counts[f'rejected_{kind}'] += 1
             self._refused(kind, f'command {sequence} refused: {reason}', now_s, notes, held)
         return u, bool(kind)
+
+    def _foreign(self, sequence: int, writer: str, now_s: float, notes: list, held: str) -> bool:
+        """True (counted, noted) if a command comes from a writer other than the bound controller."""
+        if accepts(self.config.command_writer, writer):
+            return False
+        self.counts['rejected_writer'] += 1
+        self._refused('writer', f'command {sequence} from {writer or "an unnamed writer"!r}, not the bound '
+                                f'controller {self.config.command_writer!r}: dropped', now_s, notes, held)
+        return True
 
     def _refused(self, kind: str, what: str, now_s: float, notes: list,
                  held: str = 'valves held at u = 0 for this period') -> None:
@@ -215,8 +231,12 @@ class LockstepLoop(PlantLoop):
 
     progress = True
 
-    def on_command(self, sequence: int, u, now_s: float) -> Decision:
-        """ValveCommand ``sequence`` with input ``u`` (6,) V received at ``now_s``."""
+    def on_command(self, sequence: int, u, now_s: float, writer: str = '') -> Decision:
+        """ValveCommand ``sequence`` with input ``u`` (6,) V from ``writer`` received at ``now_s``;
+        one from another writer than the bound controller steps nothing."""
+        notes: list[Note] = []
+        if self._foreign(sequence, writer, now_s, notes, held='the plant waits for the controller'):
+            return Decision(notes=tuple(notes))
         self._received(sequence, now_s)
         if self.done:
             return Decision()   # the run is over: the answer to the last state is not integrated
@@ -229,7 +249,6 @@ class LockstepLoop(PlantLoop):
             return Decision(notes=(Note('out_of_sequence', f'command with sequence {sequence} while '
                                         f'waiting for {self.k}: dropped, not integrated ({n} so far)',
                                         'error'),))
-        notes: list[Note] = []
         self._step(self._validated(sequence, u, now_s, notes)[0], None, notes)
         return Decision(True, self.done, tuple(notes))
 
@@ -253,14 +272,17 @@ class RealtimeLoop(PlantLoop):
         offset, self._command_offset_s = self._command_offset_s, -1.0
         return offset
 
-    def on_command(self, sequence: int, u, now_s: float) -> Decision:
-        """ValveCommand ``sequence`` with input ``u`` (6,) V arrived at ``now_s``: it holds
-        from then. A refused command (non-finite, out of range) or one that answers no
-        state of the last ``timeout_periods`` periods (a future sequence, an old one, another
-        writer's) is dropped and counted: the command held before stays, so junk cannot
-        replace the controller's command, and the stale watchdog bounds how long it holds."""
-        self._received(sequence, now_s)
+    def on_command(self, sequence: int, u, now_s: float, writer: str = '') -> Decision:
+        """ValveCommand ``sequence`` with input ``u`` (6,) V from ``writer`` arrived at ``now_s``:
+        it holds from then. A command from another writer than the bound controller, a
+        refused one (non-finite, out of range) or one that answers no state of the last
+        ``timeout_periods`` periods (a future sequence, an old one) is dropped and counted:
+        the command held before stays, so junk cannot replace the controller's command,
+        and the stale watchdog bounds how long it holds."""
         notes: list[Note] = []
+        if self._foreign(sequence, writer, now_s, notes, held='the last command holds'):
+            return Decision(notes=tuple(notes))
+        self._received(sequence, now_s)
         if not self.k - self.config.timeout_periods <= sequence <= self.k:
             self.counts['out_of_sequence'] += 1
             self._refused('out_of_sequence', f'command {sequence} answers no recent state (now {self.k}): '

@@ -29,6 +29,7 @@ from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
+from hexapod_ros.writers import resolve_writer
 
 from .node_params import PARAMS
 from .plant_loop import CLOCK_MODES, LoopConfig, StartGate, make_loop, ready_topics
@@ -59,7 +60,8 @@ class PlantNode(Node):
         self.q0 = float(geom.q0_m)
         self.loop = make_loop(self.mode, self.plant, LoopConfig(
             self.period_s, p['duration_s'], float(self.plant.params.u_max), p['command_timeout_periods'],
-            p['realtime.command_hold'], p['realtime.max_catch_up_periods']))
+            p['realtime.command_hold'], p['realtime.max_catch_up_periods'],
+            resolve_writer(p['command_writer'], self.get_namespace())))
         self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         self.diag = diagnostics.DiagnosticsReporter(self, 'plant', refresh=self._refresh)
         self.gate = gate_from_parameters(self, lockstep)
@@ -70,7 +72,7 @@ class PlantNode(Node):
         # realtime: never apply a replayed history of old commands (VOLATILE)
         self.cmd_sub = self.create_subscription(
             ValveCommand, topics.VALVE_COMMAND,
-            lambda msg: self._do(self.loop.on_command(msg.sequence, msg.input, self._now_s())),
+            lambda msg: self._do(self.loop.on_command(msg.sequence, msg.input, self._now_s(), msg.writer)),
             step_input_qos(lockstep))
         if lockstep or self.start_gate.needed:
             self._gate_timer = self.create_timer(0.02, self._check_gate, clock=self.steady)
@@ -125,7 +127,7 @@ class PlantNode(Node):
     def _publish(self) -> None:
         k = self.loop.k
         m, t_s = self.plant.measure(), k * self.period_s
-        msg = LegState(sequence=k, stroke_m=m.leg_length_m - self.q0, cap_pressure_pa=m.cap_pressure_pa,
+        msg = LegState(sequence=k, writer=self.get_fully_qualified_name(), stroke_m=m.leg_length_m - self.q0, cap_pressure_pa=m.cap_pressure_pa,
                        rod_pressure_pa=m.rod_pressure_pa, load_force_n=m.load_force_n,
                        supply_pressure_pa=float(m.supply_pressure_pa))
         msg.header.frame_id = 'base'

@@ -323,3 +323,47 @@ def test_ready_topics():
     assert ready_topics(['', ' /a ', '/b', '/a']) == ['/a', '/b']
     with pytest.raises(ValueError, match="realtime.wait_for_ready: 'a/b' is not an absolute topic name"):
         ready_topics(['/a', 'a/b'])
+
+
+# --- the bound controller ------------------------------------------------------------------
+CONTROLLER = '/controller_node'
+
+
+@pytest.mark.parametrize('writer', ['', '/rogue', '/rig1/controller_node'], ids=['unnamed', 'other', 'namespace'])
+def test_lockstep_command_from_another_writer_steps_nothing(writer):
+    """Only the bound controller's command k steps period k; another writer's with the
+    same sequence is refused, counted and noted, and the controller's still steps."""
+    plant, loop = _lockstep(command_writer=CONTROLLER)
+    loop.on_command(0, _u(1), 0.0, CONTROLLER)
+    d = loop.on_command(1, _u(9), 0.1, writer)
+    assert not d.publish and loop.k == 1 and len(plant.periods) == 1
+    assert [(n.kind, n.level) for n in d.notes] == [('writer', 'error')]
+    assert f"command 1 from {writer or 'an unnamed writer'!r}, not the bound controller '/controller_node'" \
+        in d.notes[0].message
+    d = loop.on_command(1, _u(2), 0.2, CONTROLLER)
+    assert d.publish and [p[0] for p in plant.periods] == [1.0, 2.0]
+    assert loop.counts == _counts(loop, steps=2, commands=2, rejected_writer=1)
+
+
+def test_realtime_command_from_another_writer_never_replaces_the_controllers():
+    """In realtime a foreign command in range, answering the current state, does not
+    replace the held command within its period or after it."""
+    plant, loop = _realtime(command_writer=CONTROLLER)
+    loop.published(0.0)
+    loop.on_command(0, _u(1), 0.0002, CONTROLLER)
+    loop.on_command(0, _u(-10), 0.0004, '/rogue')      # valid-looking, the right sequence
+    loop.on_command(0, _u(-10), 0.0006, '')
+    _tick(loop, T)
+    assert plant.periods == [[(0.0, 0.0), (0.0002, 1.0)]]
+    assert loop.counts['rejected_writer'] == 2 and loop.counts['commands'] == 1
+
+
+def test_unbound_plant_accepts_any_writer():
+    plant, loop = _lockstep()
+    assert loop.on_command(0, _u(1), 0.0, '/anyone').publish
+    assert loop.on_command(1, _u(1), 0.0, '').publish and loop.counts['rejected_writer'] == 0
+
+
+def test_the_node_binds_the_plant_to_the_controller_by_default():
+    default = {name: value for name, value, *_ in PARAMS}['command_writer']
+    assert default == 'controller_node'

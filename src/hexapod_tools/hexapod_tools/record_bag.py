@@ -34,13 +34,14 @@ def step_messages(record: RunRecord, typestore, k: int, seq: int) -> dict[str, o
     f = lambda a: np.array(a, dtype=np.float64)  # noqa: E731
     return {
         '/hexapod/setpoint': T['hexapod_msgs/msg/CartesianSetpoint'](
-            header=header, sequence=seq, pose=f(record.pose_desired[k]), velocity=z6,
+            header=header, sequence=seq, writer='/trajectory_node', pose=f(record.pose_desired[k]), velocity=z6,
             acceleration=z6, jerk=z6),
         '/hexapod/leg_reference': T['hexapod_msgs/msg/LegReference'](
-            header=header, sequence=seq, length_m=z6, stroke_m=f(record.stroke_desired_m[k]),
+            header=header, sequence=seq, writer='/kinematics_node', length_m=z6,
+            stroke_m=f(record.stroke_desired_m[k]),
             velocity_m_s=z6, acceleration_m_s2=z6, jerk_m_s3=z6),
         '/hexapod/leg_state': T['hexapod_msgs/msg/LegState'](
-            header=header, sequence=seq, stroke_m=f(record.stroke_measured_m[k]),
+            header=header, sequence=seq, writer='/plant_node', stroke_m=f(record.stroke_measured_m[k]),
             cap_pressure_pa=z6, rod_pressure_pa=z6, load_force_n=f(record.load_force_n[k]),
             supply_pressure_pa=0.0, command_offset_s=-1.0),
         '/hexapod/plant/truth': T['hexapod_msgs/msg/PlantTruth'](
@@ -49,7 +50,7 @@ def step_messages(record: RunRecord, typestore, k: int, seq: int) -> dict[str, o
             rod_pressure_pa=z6, load_force_n=f(record.load_force_n[k]),
             disturbance_n=f(record.disturbance_n[k])),
         '/hexapod/valve_command': T['hexapod_msgs/msg/ValveCommand'](
-            header=header, sequence=seq, input=f(record.valve_input[k]),
+            header=header, sequence=seq, writer='/controller_node', input=f(record.valve_input[k]),
             controller=record.controller),
         '/hexapod/controller/status': T['hexapod_msgs/msg/ControllerStatus'](
             header=header, sequence=seq, mode=record.controller, safe_state=False, message='',

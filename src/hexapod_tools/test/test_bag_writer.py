@@ -25,7 +25,7 @@ def _messages(store, rng, n):
         hdr = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=k, nanosec=7), frame_id='b')
         r = lambda m=6: rng.standard_normal(m)  # noqa: E731
         out.append(('/hexapod/leg_state', 'hexapod_msgs/msg/LegState', T['hexapod_msgs/msg/LegState'](
-            header=hdr, sequence=k, stroke_m=r(), cap_pressure_pa=r(), rod_pressure_pa=r(),
+            header=hdr, sequence=k, writer='/plant_node', stroke_m=r(), cap_pressure_pa=r(), rod_pressure_pa=r(),
             load_force_n=r(), supply_pressure_pa=float(rng.standard_normal()),
             command_offset_s=float(rng.uniform(0.0, 0.002)))))
         if k % 2 == 0:
@@ -36,7 +36,8 @@ def _messages(store, rng, n):
                             load_force_used_n=r(), period_s=0.002, compute_time_s=1e-4, overruns=k)))
         if k % 3 == 0:
             out.append(('/hexapod/valve_command', 'hexapod_msgs/msg/ValveCommand',
-                        T['hexapod_msgs/msg/ValveCommand'](header=hdr, sequence=k, input=r(), controller='pid')))
+                        T['hexapod_msgs/msg/ValveCommand'](header=hdr, sequence=k, writer='', input=r(),
+                                                           controller='pid')))
     return out
 
 
