@@ -43,6 +43,23 @@ PAPER_THETA_MAX = (5.0e7, 0.2, 0.07, 3.5)
 PAPER_ADAPTATION_GAIN = (1.0e7, 1.0, 1000.0, 1000.0)
 
 
+def _mask(name: str, value: Any, n: int) -> np.ndarray:
+    """A read-only bool array of shape ``(n,)`` from bools or 0/1 numbers (a ROS double
+    array carries a mask as 0.0/1.0)."""
+    try:
+        items = list(np.asarray(value, dtype=object).reshape(-1)) if not isinstance(value, str) else None
+    except (TypeError, ValueError):
+        items = None
+    ok = (items is not None and len(items) == n
+          and all(isinstance(v, (bool, np.bool_)) or (isinstance(v, (int, float, np.integer, np.floating))
+                                                       and float(v) in (0.0, 1.0)) for v in items))
+    if not ok:
+        raise ValueError(f"{name} must be {n} booleans (or 0/1), got {value!r}")
+    a = np.array([bool(v) for v in items])
+    a.setflags(write=False)
+    return a
+
+
 def _from_mapping(cls, params: Mapping[str, Any] | None, nested: Mapping[str, Any] | None = None):
     kwargs: dict[str, Any] = {}
     names = {f.name for f in fields(cls) if f.init}
@@ -85,6 +102,11 @@ class AdaptationParams:
         ``t >= start_time_s`` (and ``enabled``) the estimate is set to ``theta_hat0``
         and the adaptation starts from there: the paper's adaptation test "switched on"
         at 40 s with wrong initial estimates.  Must lie within the bounds.
+    adapted : sequence of 4 bools (or 0/1)
+        Which of ``theta1..theta4`` adapt (default all, the paper's law); a False entry
+        keeps its estimate fixed (its rate is 0 in the one adaptation kernel): a known
+        parameter (theta2 where C_t is known), or theta4 as the scale the law does not
+        see (the law depends on ``theta_hat_i / theta_hat4``; docs/FINDINGS.md).
     """
 
     enabled: bool = True
@@ -95,9 +117,11 @@ class AdaptationParams:
     adaptation_gain: Any = PAPER_ADAPTATION_GAIN
     adaptation_gain_is_inverse: bool = True
     theta_before_start: Any = None
+    adapted: Any = (True, True, True, True)
 
     def __post_init__(self) -> None:
         s = object.__setattr__
+        s(self, "adapted", _mask("adapted", self.adapted, 4))
         tb0 = self.theta_before_start
         if tb0 is not None and not isinstance(tb0, str) and np.size(tb0) == 0:
             s(self, "theta_before_start", None)      # [] (e.g. an empty ROS array) = not given
@@ -126,13 +150,17 @@ class AdaptationParams:
 
     @property
     def rate_gain(self) -> np.ndarray:
-        """``Gamma^-1``, shape (4,): the factor multiplying the regressor."""
-        return self.adaptation_gain if self.adaptation_gain_is_inverse else 1.0 / self.adaptation_gain
+        """``Gamma^-1``, shape (4,): the factor multiplying the regressor (0 where not
+        :attr:`adapted`)."""
+        gain = self.adaptation_gain if self.adaptation_gain_is_inverse else 1.0 / self.adaptation_gain
+        return np.where(self.adapted, gain, 0.0)
 
     @property
     def gamma(self) -> np.ndarray:
-        """``Gamma`` of the Lyapunov function (32), shape (4,)."""
-        return 1.0 / self.rate_gain
+        """``Gamma`` of the Lyapunov function (32), shape (4,); ``inf`` where not
+        :attr:`adapted` (a fixed estimate is no state of (32))."""
+        gain = self.adaptation_gain if self.adaptation_gain_is_inverse else 1.0 / self.adaptation_gain
+        return np.where(self.adapted, 1.0 / gain, np.inf)
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None) -> "AdaptationParams":

@@ -235,9 +235,11 @@ def adaptation_step(theta_hat, Y, params: AdaptationParams, dt_s: float) -> np.n
 
 
 def lyapunov_v1(s, theta_true, theta_hat, params: AdaptationParams) -> float:
-    """``V1`` of (32) summed over the legs: ``sum(s^2/2 + Gamma theta_tilde^2/2)``."""
+    """``V1`` of (32) summed over the legs: ``sum(s^2/2 + Gamma theta_tilde^2/2)``, over
+    the adapted parameters only (``AdaptationParams.adapted``)."""
     tt = np.asarray(theta_true, float) - np.asarray(theta_hat, float)
-    return float(0.5 * np.sum(np.asarray(s, float) ** 2) + 0.5 * np.sum(params.gamma * tt ** 2))
+    gamma = np.where(params.adapted, params.gamma, 0.0)
+    return float(0.5 * np.sum(np.asarray(s, float) ** 2) + 0.5 * np.sum(gamma * tt ** 2))
 
 
 #: NCFS: the observer argument of the step kernel, unused (writable like an observer's,

@@ -165,3 +165,51 @@ def test_lyapunov_v1_rises_with_the_adaptation_sign_flipped(rate_gain):
     V, allowance, _ = _lyapunov_run(rate_gain, flip=True, n=300)
     rise = np.diff(V) - allowance
     assert np.max(rise) > 0.0 and np.mean(rise > 0.0) > 0.5
+
+
+# ---------------------------------------------------------------------------
+# adapted: which estimates adapt (the others keep their value)
+def test_adapted_default_is_all_four():
+    assert PAPER.adapted.tolist() == [True, True, True, True]
+
+
+@pytest.mark.parametrize("mask", [[True, False, True, False], [1, 0, 1, 0], [1.0, 0.0, 1.0, 0.0]])
+def test_adapted_fixes_the_other_estimates(mask):
+    """The kernel's step with the same regressor moves exactly the adapted entries."""
+    ad = AdaptationParams(adapted=mask)
+    assert ad.adapted.tolist() == [True, False, True, False]
+    np.testing.assert_array_equal(ad.rate_gain, [1e7, 0.0, 1e3, 0.0])
+    th0 = np.tile(np.array([3e7, 0.1, 0.05, 3.0]), (6, 1))
+    Y = np.tile(np.array([1e-3, 5.0, -1e-6, 1e-4]), (6, 1))
+    th = adaptation_step(th0, Y, ad, 1e-3)
+    full = adaptation_step(th0, Y, AdaptationParams(), 1e-3)
+    np.testing.assert_array_equal(th[:, [1, 3]], th0[:, [1, 3]])
+    np.testing.assert_array_equal(th[:, [0, 2]], full[:, [0, 2]])
+    assert np.all(th[:, 0] > th0[:, 0]) and np.all(th[:, 2] < th0[:, 2])
+
+
+def test_adapted_in_the_controller_keeps_theta2_and_theta4():
+    ad = AdaptationParams(start_time_s=0.0, adapted=[True, False, True, False])
+    ctl = NCFSController(SlidingModeParams(boundary_layer_m_s2=1.0, adaptation=ad), HydraulicConstants(),
+                         EstimatorParams())
+    ctl.reset(np.full(6, 0.25))
+    th0 = ctl.theta_hat
+    for k in range(20):
+        out = ctl.step(0.002 * k, 0.002, sensors(0.25, 1.2e6, 0.9e6, 1000.0, stroke_velocity_m_s=0.05,
+                                                 load_force_rate_n_s=500.0), reference(0.2499, 0.0, 0.0, 0.0))
+    np.testing.assert_array_equal(out.theta_hat[:, [1, 3]], th0[:, [1, 3]])
+    assert np.all(out.theta_hat[:, 0] != th0[:, 0])
+
+
+@pytest.mark.parametrize("bad", [[True, False, True], [True, False, 2, True], ["yes", True, True, True], "TFTF"])
+def test_adapted_refuses_what_is_not_a_mask(bad):
+    with pytest.raises(ValueError, match="^adapted"):
+        AdaptationParams(adapted=bad)
+
+
+def test_lyapunov_v1_leaves_out_fixed_estimates():
+    ad = AdaptationParams(adapted=[True, False, True, False])
+    tt = np.array([1e3, 0.5, 0.01, 0.7])
+    v = lyapunov_v1(np.zeros(6), np.tile(THETA_TRUE, (6, 1)), np.tile(THETA_TRUE - tt, (6, 1)), ad)
+    expected = 0.5 * 6 * (tt[0] ** 2 / 1e7 + tt[2] ** 2 / 1e3)
+    assert v == pytest.approx(expected, rel=1e-12)
