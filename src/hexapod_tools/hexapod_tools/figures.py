@@ -9,6 +9,8 @@ no display needed).  Every figure marks the disturbance onset with a dashed line
 * ``parameter_estimates.png`` theta_1..theta_4 of all legs with their bounds
 * ``leg_forces.png``        load-cell forces and the external disturbance, kN
 * ``valve_inputs.png``      servo-valve inputs u, V
+* ``adaptation_ratios.png`` (:func:`write_ratio_figure`, runs that know the true theta)
+  theta_hat1/theta_hat4 and theta_hat3/theta_hat4 of all legs against the true ratios
 """
 from __future__ import annotations
 
@@ -21,9 +23,9 @@ from typing import Any
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .results import POSE_AXES, RunRecord, pose_error
+from .results import POSE_AXES, RATIO_NAMES, RunRecord, estimate_ratios, pose_error
 
-__all__ = ['write_figures', 'write_comparison_markdown', 'FIGURE_NAMES']
+__all__ = ['write_figures', 'write_comparison_markdown', 'write_ratio_figure', 'FIGURE_NAMES', 'RATIO_FIGURE']
 
 FIGURE_NAMES = (
     'position_errors.png',
@@ -117,6 +119,32 @@ def write_figures(record: RunRecord, out_dir: str | os.PathLike) -> list[pathlib
     axes[0].legend(ncol=6, fontsize='small', loc='upper right')
     paths.append(_finish(fig, axes, record, out / FIGURE_NAMES[5]))
     return paths
+
+
+RATIO_FIGURE = 'adaptation_ratios.png'
+
+
+def write_ratio_figure(record: RunRecord, theta_true, out_dir: str | os.PathLike,
+                       start_s: float | None = None) -> pathlib.Path:
+    """``adaptation_ratios.png`` in ``out_dir``: the ratios the law depends on,
+    theta_hat1/theta_hat4 and theta_hat3/theta_hat4 per leg, the true ratios of
+    ``theta_true`` (4,) dotted, the adaptation's start ``start_s`` (s) dash-dotted."""
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sl = _decimate(record.n_steps)
+    t = record.t_s[sl]
+    ratios = estimate_ratios(record.theta_hat[sl])           # (n, 6, 3)
+    true = estimate_ratios(theta_true)
+    fig, axes = _new(2, f'Estimated ratios ({record.controller}, {record.scenario})')
+    for ax, j in zip(axes, (0, 2)):
+        for i in range(6):
+            ax.plot(t, ratios[:, i, j], lw=0.8, color=_LEG_COLOURS[i], label=f'leg {i + 1}')
+        ax.axhline(true[j], color='k', ls=':', lw=1.0, label='true')
+        if start_s is not None:
+            ax.axvline(start_s, color='g', ls='-.', lw=0.8)
+        ax.set_ylabel(RATIO_NAMES[j])
+    axes[0].legend(ncol=7, fontsize='small', loc='upper right')
+    return _finish(fig, axes, record, out / RATIO_FIGURE)
 
 
 COMPARISON_NAME = 'comparison.png'

@@ -25,6 +25,8 @@ __all__ = [
     'RunRecord',
     'POSE_AXES',
     'compute_metrics',
+    'adaptation_metrics',
+    'RATIO_NAMES',
     'save_npz',
     'load_npz',
     'pose_error',
@@ -276,4 +278,75 @@ def compute_metrics(record: RunRecord, wall_time_s: float, *, bound_rtol: float 
         'theta_fraction_on_bound': [[float(v) for v in row] for row in fraction],
         'wall_time_s': wall,
         'real_time_factor': duration / wall,
+    }
+
+
+#: The ratios the sliding-mode law depends on (``u`` cancels ``theta_hat_i / theta_hat4``).
+RATIO_NAMES = ('theta1/theta4', 'theta2/theta4', 'theta3/theta4')
+
+
+def estimate_ratios(theta) -> np.ndarray:
+    """``theta[..., :3] / theta[..., 3:4]``: the law's ratios, shape ``(..., 3)``."""
+    th = np.asarray(theta, dtype=float)
+    return th[..., :3] / th[..., 3:4]
+
+
+def adaptation_metrics(record: RunRecord, *, start_s: float, theta_hat0, theta_true, enabled: bool,
+                       settle_s: float = 1.0) -> dict[str, Any]:
+    """The ``metrics.json`` entry ``adaptation`` of a sliding-mode run.
+
+    Parameters
+    ----------
+    record : RunRecord
+    start_s : float
+        The adaptation's start (s): the controller's ``adaptation.start_time_s``.
+    theta_hat0 : (4,)
+        The estimate at the start (``adaptation.theta_hat0``).
+    theta_true : (4,)
+        The plant's true theta (the simulator knows it; a controller does not).
+    enabled : bool
+        Whether the run adapted (recorded as given).
+    settle_s : float
+        ``leg_error_max_settled_m`` covers ``t_s >= start_s + settle_s``.
+
+    Returns
+    -------
+    dict
+        ``enabled``, ``start_s``, ``end_s`` (the last step's time), ``settle_s``,
+        ``theta_true``, ``theta_hat0``; ``leg_error_max_after_start_m`` = max over legs of
+        ``|stroke_true - stroke_desired|`` for ``t_s >= start_s`` (m), and
+        ``leg_error_max_settled_m`` for ``t_s >= start_s + settle_s`` (None where no step);
+        ``ratio_names`` (:data:`RATIO_NAMES`), ``ratio_true`` (3,), ``ratio_at_end``
+        (6 legs x 3), ``ratio_distance_at_start`` and ``ratio_distance_at_end`` (3,): max
+        over the legs of ``|theta_hat_i/theta_hat4 - theta_i/theta4|`` for ``theta_hat0``
+        and for the last step's estimates; ``ratio_distance_end_over_start`` (3,): their
+        quotient (None where the start distance is 0).
+    """
+    th0 = np.asarray(theta_hat0, dtype=float).reshape(4)
+    tt = np.asarray(theta_true, dtype=float).reshape(4)
+    t = record.t_s
+    e = np.abs(record.stroke_true_m - record.stroke_desired_m)
+
+    def emax(mask):
+        return float(np.max(e[mask])) if np.any(mask) else None
+
+    r_true = estimate_ratios(tt)
+    r_end = estimate_ratios(record.theta_hat[-1])           # (6, 3)
+    d0 = np.abs(estimate_ratios(th0) - r_true)
+    d1 = np.max(np.abs(r_end - r_true), axis=0)
+    return {
+        'enabled': bool(enabled),
+        'start_s': float(start_s),
+        'end_s': float(t[-1]),
+        'settle_s': float(settle_s),
+        'theta_true': [float(v) for v in tt],
+        'theta_hat0': [float(v) for v in th0],
+        'leg_error_max_after_start_m': emax(t >= start_s),
+        'leg_error_max_settled_m': emax(t >= start_s + settle_s),
+        'ratio_names': list(RATIO_NAMES),
+        'ratio_true': [float(v) for v in r_true],
+        'ratio_at_end': [[float(v) for v in row] for row in r_end],
+        'ratio_distance_at_start': [float(v) for v in d0],
+        'ratio_distance_at_end': [float(v) for v in d1],
+        'ratio_distance_end_over_start': [float(b / a) if a > 0.0 else None for a, b in zip(d0, d1)],
     }

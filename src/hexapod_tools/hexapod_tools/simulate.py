@@ -37,8 +37,8 @@ import numpy as np
 from hexapod_kinematics.config import config_dir
 from hexapod_kinematics.scenario import Scenario, ScenarioError, parse_scenario
 
-__all__ = ["run_scenario", "load_scenario", "validate_scenario", "build_controller", "config_dir",
-           "ScenarioError", "main"]
+__all__ = ["run_scenario", "load_scenario", "validate_scenario", "build_controller", "adaptation_summary",
+           "config_dir", "ScenarioError", "main"]
 
 
 def validate_scenario(data: Mapping | Scenario, path=None) -> Scenario:
@@ -281,17 +281,39 @@ def _table(metrics_list) -> str:
     return "\n".join(lines)
 
 
+def adaptation_summary(sc: Scenario, name: str, record) -> dict | None:
+    """``metrics.json``'s ``adaptation`` entry of a sliding-mode variant
+    (:func:`hexapod_tools.results.adaptation_metrics`, against the plant's true theta);
+    None for the PID."""
+    from hexapod_control.scenario import controller_configs
+    from hexapod_plant.scenario import plant_params
+
+    from .results import adaptation_metrics
+    law, cfg = controller_configs(sc)[name]
+    if law not in ("ncfs", "ncfo"):
+        return None
+    ad = getattr(cfg, law).adaptation
+    theta_true = plant_params(sc.plant, sc.where()).theta
+    return adaptation_metrics(record, start_s=ad.start_time_s, theta_hat0=ad.theta_hat0,
+                              theta_true=theta_true, enabled=ad.enabled)
+
+
 def _run_one(sc, name, args, out_dir: pathlib.Path):
-    from .figures import write_figures
+    from .figures import write_figures, write_ratio_figure
     from .results import compute_metrics, save_npz
     rec, wall = run_scenario(sc, name, args.duration, args.seed, progress=not args.quiet,
                              command_delay_s=1e-3 * args.command_delay_ms,
                              compensate_delay=args.compensate_delay)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = compute_metrics(rec, wall)
+    adaptation = adaptation_summary(sc, name, rec)
+    if adaptation is not None:
+        metrics["adaptation"] = adaptation
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
     save_npz(rec, out_dir / "run.npz")
     figs = [] if args.no_figures else [str(p) for p in write_figures(rec, out_dir)]
+    if adaptation is not None and adaptation["enabled"] and not args.no_figures:
+        figs.append(str(write_ratio_figure(rec, adaptation["theta_true"], out_dir, adaptation["start_s"])))
     return metrics, figs, rec
 
 
