@@ -283,7 +283,9 @@ def test_mode_switch_via_parameter_service_is_bumpless(controller, tmp_path, ros
 
     from hexapod_msgs.msg import LegReference as LegReferenceMsg, LegState
 
+    # the sine starts 35 mm off the neutral pose: no re-entry path at the start (a switch is tested)
     h, proc, log = controller('-p', 'clock_mode:=lockstep', '-p', 'mode:=pid', '-p', 'switch_blend_s:=0.05',
+                              '-p', 'reentry.min_gap_m:=1.0',
                               '-p', f'controllers_file:={_pinned_config(tmp_path, ros_env)}')
     geom = hk.Geometry()
     plant = HexapodPlant(geom, hk.PlatformInertia(), load_profile('paper'), None, seed=0)

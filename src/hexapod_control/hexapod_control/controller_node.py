@@ -38,6 +38,7 @@ from .mode_switch import MODES, Supervisor, build_controllers
 from .node_config import (DYNAMIC_SECTIONS, LOOP_PARAMETERS, SECTIONS, build_section, choices,
                           default_controllers_file, flatten, parameter_range, start_config)
 from .params import ControllerConfig
+from .reentry import ReentryLimits
 from .sampling import SamplerConfig
 from .warmup import warm_up
 
@@ -76,7 +77,9 @@ class ControllerNode(Node):
             max_reference_shift_s=p['realtime.max_reference_shift_s']), stroke_m=self.config.hydraulics.stroke_m,
             state_writer=resolve_writer(p['state_writer'], self.get_namespace()),
             reference_writer=resolve_writer(p['reference_writer'], self.get_namespace()))
-        self.sup = Supervisor(build_controllers(self.config, geom), p['mode'], self.period_s, p['switch_blend_s'])
+        self.sup = Supervisor(build_controllers(self.config, geom), p['mode'], self.period_s, p['switch_blend_s'],
+                              ReentryLimits(*(p[f'reentry.{k}'] for k in ('max_leg_velocity_m_s',
+                                            'max_leg_acceleration_m_s2', 'max_leg_jerk_m_s3', 'min_gap_m'))))
         self.loop = ControllerLoop(settings, self.sup, ControllerParameters(flat), self,
                                    delay_compensation=p['realtime.delay_compensation'])
         self.diag = diagnostics.DiagnosticsReporter(self, 'controller', refresh=self._refresh)

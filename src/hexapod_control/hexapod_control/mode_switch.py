@@ -42,6 +42,7 @@ LegState sequence) and ``dt_s = period``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -49,6 +50,7 @@ import numpy as np
 
 from .interface import ControlOutput, LegReference, LegSensors, bumpless_switch, check_inputs, safe_output
 from .params import ControllerConfig, PIDParams, SlidingModeParams
+from .reentry import ReentryLimits, ReentryPath
 
 MODES = ('ncfs', 'ncfo', 'pid')
 SAFE = 'safe'
@@ -142,9 +144,13 @@ class Supervisor:
     mode : initial mode, one of :data:`MODES`
     period_s : nominal control period (s), > 0
     blend_s : blend duration into a sliding-mode law (s), >= 0
+    reentry : ReentryLimits or None
+        How the law rejoins the reference after a start or a safe state
+        (:class:`~hexapod_control.reentry.ReentryPath`); None: at once.
     """
 
-    def __init__(self, controllers: dict, mode: str, period_s: float, blend_s: float) -> None:
+    def __init__(self, controllers: dict, mode: str, period_s: float, blend_s: float,
+                 reentry: ReentryLimits | None = ReentryLimits()) -> None:
         if mode not in MODES:
             raise ValueError(f'mode {mode!r}: must be one of {", ".join(MODES)}')
         missing = [m for m in MODES if m not in controllers]
@@ -167,6 +173,7 @@ class Supervisor:
         self._pending_mode: Optional[str] = None
         self._pending_params: dict[str, object] = {}
         self.switches = 0
+        self.reentry = ReentryPath(ReentryLimits(min_gap_m=math.inf) if reentry is None else reentry)
 
     # --- requests (applied at the start of the next step) ----------------------
     def set_blend(self, blend_s: float) -> None:
@@ -275,6 +282,9 @@ class Supervisor:
         if self._pending_params:
             self._apply_params(sensors, ref)
         ctl = self.controllers[self.mode]
+        if not self.started or self.in_safe:   # resuming: the path from the legs to the reference
+            self.reentry.start(t_s, sensors.stroke_m, ref)
+        ref = self.reentry.apply(t_s, ref)
         if not self.started:
             for c in self.controllers.values():
                 c.reset(sensors.stroke_m)

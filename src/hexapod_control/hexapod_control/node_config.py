@@ -26,6 +26,7 @@ import numpy as np
 from .hydraulics import HydraulicConstants
 from .mode_switch import MODES
 from .params import EstimatorParams, PIDParams, SlidingModeParams
+from .reentry import ReentryLimits
 
 SECTIONS = {'hydraulics': HydraulicConstants, 'estimators': EstimatorParams,
             'ncfs': SlidingModeParams, 'ncfo': SlidingModeParams, 'pid': PIDParams}
@@ -126,6 +127,7 @@ def choices(field: str):
 CLOCK_MODES = ('realtime', 'lockstep')
 TRIGGERS = ('sample', 'timer')
 
+_REENTRY = ReentryLimits()
 #: (name, default, description, descriptor options) of the controller node's loop parameters.
 LOOP_PARAMETERS = (
     ('control_period_s', 0.002, 'Control period (s), 500 Hz.', dict(read_only=True, min_value=1e-4, max_value=1.0)),
@@ -147,6 +149,15 @@ LOOP_PARAMETERS = (
                                                                              max_value=1.0)),
     ('realtime.trigger', 'sample', 'realtime: step on each LegState as it arrives (sample) or on a timer with '
      'the newest one (timer).', dict(read_only=True, choices=TRIGGERS)),
+    ('reentry.max_leg_velocity_m_s', _REENTRY.max_leg_velocity_m_s, 'After a safe state or a restart the law rejoins the reference along a '
+     'path from the legs at rest: the gap closes at most this fast (m/s).', dict(read_only=True, min_value=1e-6,
+                                                                                  max_value=1.0)),
+    ('reentry.max_leg_acceleration_m_s2', _REENTRY.max_leg_acceleration_m_s2, 'The re-entry path\'s acceleration limit, per part (m/s^2).',
+     dict(read_only=True, min_value=1e-6, max_value=100.0)),
+    ('reentry.max_leg_jerk_m_s3', _REENTRY.max_leg_jerk_m_s3, 'The re-entry path\'s jerk limit, per part (m/s^3).',
+     dict(read_only=True, min_value=1e-6, max_value=1e5)),
+    ('reentry.min_gap_m', _REENTRY.min_gap_m, 'A gap below this needs no re-entry path (m).',
+     dict(read_only=True, min_value=0.0, max_value=1.0)),
     ('state_writer', 'plant_node', 'The plant this controller is bound to: LegStates from any other writer are '
      "refused and counted (a relative name is in this node's namespace; empty: any writer).", dict(read_only=True)),
     ('reference_writer', 'kinematics_node', 'The kinematics node this controller is bound to: LegReferences from '

@@ -56,7 +56,7 @@ def _loop(clock_mode='lockstep', trigger='sample', mode='pid', writers=('', ''),
                                    **sampler})
     loop = ControllerLoop(LoopSettings(T, clock_mode, trigger, sampler_cfg, state_writer=writers[0],
                                        reference_writer=writers[1]),
-                          Supervisor(build_controllers(cfg), mode, T, 0.05), ControllerParameters(flat), io,
+                          Supervisor(build_controllers(cfg), mode, T, 0.05, reentry=None), ControllerParameters(flat), io,
                           perf_s=lambda: clock.perf, wall_ns=lambda: clock.wall, monotonic_s=lambda: clock.mono)
     return loop, io, clock
 

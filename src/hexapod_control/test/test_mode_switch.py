@@ -28,7 +28,7 @@ def file_cfg():
 def test_start_reproduces_library(file_cfg):
     cfg = file_cfg
     rng = np.random.default_rng(3)
-    sup = Supervisor(build_controllers(cfg), 'ncfs', DT, 0.05)
+    sup = Supervisor(build_controllers(cfg), 'ncfs', DT, 0.05, reentry=None)   # the library has no path
     lib = NCFSController(cfg.ncfs, cfg.hydraulics, cfg.estimators)
     for k in range(50):
         s = LegSensors(0.25 + 1e-3 * rng.normal(size=6), 1e6 + 1e4 * rng.normal(size=6),
@@ -43,7 +43,7 @@ def test_start_reproduces_library(file_cfg):
 
 
 def test_safe_state_then_resume_without_kick(cfg):
-    sup = Supervisor(build_controllers(cfg), 'pid', DT, 0.05)
+    sup = Supervisor(build_controllers(cfg), 'pid', DT, 0.05, reentry=None)   # the 10 mm gap: no path
     s = LegSensors(np.full(6, 0.25), np.full(6, 1e6), np.full(6, 8e5), np.full(6, 2e3), 2e6)
     r = LegReference.hold(np.full(6, 0.26))       # 10 mm error: PID output 4 V
     for k in range(20):
@@ -112,7 +112,7 @@ def test_each_sample_is_checked_once_and_a_bad_one_still_refused(cfg, mode, monk
 def test_gain_updates_between_steps(cfg):
     s = LegSensors(np.full(6, 0.25), np.full(6, 1e6), np.full(6, 8e5), np.full(6, 2e3), 2e6)
     r = LegReference.hold(np.full(6, 0.251))
-    sup = Supervisor(build_controllers(cfg), 'pid', DT, 0.05)
+    sup = Supervisor(build_controllers(cfg), 'pid', DT, 0.05, reentry=None)
     for k in range(10):
         o = sup.step(k * DT, DT, s, r)
     sup.update_params('pid', dataclasses.replace(cfg.pid, kp_v_per_m=4 * cfg.pid.kp_v_per_m))

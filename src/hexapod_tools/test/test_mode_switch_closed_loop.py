@@ -14,6 +14,7 @@ DT = 0.002
 #: (paper values, placeholder PID): 6.6 (pid -> ncfs) and 7.8 (pid -> ncfo); an
 #: unblended switch gives > 100.
 BLEND_FACTOR = 10.0
+CONFIG = __import__('pathlib').Path(__file__).resolve().parents[3] / 'config' / 'controllers.yaml'
 
 
 
@@ -75,3 +76,49 @@ def test_switch_into_pid_exact(cfg):
     # the PID's first output is the last applied input, to rounding
     np.testing.assert_allclose(u[k1], u[k1 - 1], rtol=0, atol=1e-12)
     # afterwards the PID's own dynamics act on the state it was handed (not bounded here)
+
+
+def _outage_run(cfg, reentry, law, k_out=500, n_out=250, n_after=1000):
+    """Plant (paper profile) + supervisor tracking the sine; the valves safe (u = 0) for
+    ``n_out`` steps from ``k_out`` while the reference goes on; returns the true stroke
+    velocities (n, 6) m/s, the reference velocities and the step of the resume."""
+    import hexapod_kinematics as hk
+    from hexapod_plant import HexapodPlant, load_profile
+
+    geom, inertia = hk.Geometry(), hk.PlatformInertia()
+    plant = HexapodPlant(geom, inertia, load_profile('paper'), None, seed=0)
+    plant.reset()
+    sup = Supervisor(build_controllers(cfg, geom, inertia), law, DT, 0.05, reentry=reentry)
+    v, vref = [], []
+    for k in range(k_out + n_out + n_after):
+        m = plant.measure()
+        s = LegSensors(m.leg_length_m - geom.q0_m, m.cap_pressure_pa, m.rod_pressure_pa, m.load_force_n,
+                       m.supply_pressure_pa)
+        ref = sine_leg_reference(geom, k * DT)
+        o = sup.safe('watchdog: test') if k_out <= k < k_out + n_out else sup.step(k * DT, DT, s, ref)
+        plant.step(o.u, DT)
+        v.append(plant.truth().stroke_velocity_m_s)
+        vref.append(ref.velocity_m_s)
+    return np.array(v), np.array(vref), k_out + n_out
+
+
+@pytest.mark.parametrize('law', ['pid', 'ncfs'])
+def test_resume_after_an_outage_rejoins_along_the_rate_limited_path(law):
+    """After 0.5 s of safe state the legs lag the reference by centimetres; the law rejoins
+    it along the re-entry path: no leg faster than the reference's own speed plus the
+    path's limit (+10 % for the tracking error), where resuming onto the reference at
+    once is more than 1.5 times as fast."""
+    from hexapod_control.params import load_controller_config
+    from hexapod_control.reentry import ReentryLimits
+
+    cfg = load_controller_config(CONFIG)
+    limits = ReentryLimits()
+    v, vref, k1 = _outage_run(cfg, limits, law)
+    bound = np.abs(vref[k1:]).max() + 1.1 * limits.max_leg_velocity_m_s
+    fast = np.abs(v[k1:]).max()
+    v0, _, _ = _outage_run(cfg, None, law)
+    jump = np.abs(v0[k1:]).max()
+    print(f'{law}: after the outage max |x_L\'| {1e3 * fast:.1f} mm/s with the path (bound {1e3 * bound:.1f}), '
+          f'{1e3 * jump:.1f} mm/s without')
+    assert fast <= bound
+    assert jump > 1.5 * bound

@@ -1,0 +1,101 @@
+"""hexapod_control.reentry: the path from the legs back onto the reference, against its
+closed form (septic smoothstep), finite differences and the limits it promises."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hexapod_control.interface import LegReference
+from hexapod_control.reentry import ReentryLimits, ReentryPath
+
+GAP = np.array([0.03, -0.01, 0.0, 0.02, -0.03, 0.005])   # legs minus reference at the resume (m)
+
+
+def _moving_ref(t):
+    """A reference moving on its own (sine, 0.05 m/s peak), to check the offset adds to it."""
+    w = 2.0 * math.pi * 0.25
+    a = 0.05 / w
+    return LegReference(np.full(6, 0.25 + a * math.sin(w * t)), np.full(6, a * w * math.cos(w * t)),
+                        np.full(6, -a * w * w * math.sin(w * t)), np.full(6, -a * w ** 3 * math.cos(w * t)))
+
+
+FIELDS = ('stroke_m', 'velocity_m_s', 'acceleration_m_s2', 'jerk_m_s3')
+
+
+def _walk(limits, ref_at, t0=3.0, gap=GAP, n=4000):
+    """The path from legs at ``ref_at(t0).stroke_m + gap`` sampled on n + 200 points of its
+    duration: (T, offsets {field: (n + 200, 6)}, outputs, references)."""
+    path = ReentryPath(limits)
+    T = path.start(t0, ref_at(t0).stroke_m + gap, ref_at(t0))
+    dt = T / n
+    t = t0 + dt * np.arange(n + 200)
+    refs = [ref_at(ti) for ti in t]
+    out = [path.apply(ti, r) for ti, r in zip(t, refs)]
+    off = {f: np.array([getattr(o, f) - getattr(r, f) for o, r in zip(out, refs)]) for f in FIELDS}
+    return T, dt, off, out, refs, path
+
+
+@pytest.mark.parametrize('limits', [ReentryLimits(), ReentryLimits(0.002, 0.5, 50.0), ReentryLimits(1.0, 0.01, 50.0),
+                                    ReentryLimits(1.0, 10.0, 0.05)], ids=['default', 'velocity', 'acceleration', 'jerk'])
+def test_the_path_starts_at_the_legs_at_rest_and_joins_the_moving_reference(limits):
+    T, dt, off, out, refs, path = _walk(limits, _moving_ref)
+    ref0 = refs[0]
+    assert T == pytest.approx(max(limits.gap_duration_s(np.abs(GAP).max()),
+                                  limits.rate_duration_s(np.abs(ref0.velocity_m_s).max())))
+    np.testing.assert_allclose(out[0].stroke_m, ref0.stroke_m + GAP, rtol=0, atol=1e-15)   # at the legs
+    np.testing.assert_allclose(out[0].velocity_m_s, 0.0, atol=1e-15)                         # at rest
+    for f in FIELDS[2:]:
+        np.testing.assert_allclose(off[f][0], 0.0, atol=1e-12)        # no kick in acceleration or jerk
+    for lo, hi in zip(FIELDS, FIELDS[1:]):                            # each rate the derivative of the one before
+        fd = np.gradient(off[lo][:4000], dt, axis=0)
+        np.testing.assert_allclose(fd[2:-2], off[hi][2:3998], rtol=0, atol=2e-3 * np.abs(off[hi][:4000]).max())
+    v1 = np.abs(ref0.velocity_m_s).max()
+    assert np.abs(off['velocity_m_s']).max() <= v1 + limits.max_leg_velocity_m_s + 1e-12
+    assert np.abs(off['acceleration_m_s2']).max() <= 2 * limits.max_leg_acceleration_m_s2 + 1e-12
+    assert np.abs(off['jerk_m_s3']).max() <= 2 * limits.max_leg_jerk_m_s3 + 1e-12
+    assert all(out[k] is refs[k] for k in range(4001, 4200)) and not path.active   # joined at T
+
+
+@pytest.mark.parametrize('limits, field, limit', [
+    (ReentryLimits(0.002, 0.5, 50.0), 'velocity_m_s', 0.002),
+    (ReentryLimits(1.0, 0.01, 50.0), 'acceleration_m_s2', 0.01),
+    (ReentryLimits(1.0, 10.0, 0.05), 'jerk_m_s3', 0.05),
+])
+def test_closing_a_gap_to_a_reference_at_rest_reaches_the_binding_limit_and_no_other(limits, field, limit):
+    """The shortest duration: the binding limit is reached (within the sampling), none exceeded."""
+    at_rest = lambda t: LegReference.hold(np.full(6, 0.25))   # noqa: E731
+    T, dt, off, *_ = _walk(limits, at_rest)
+    lim = dict(velocity_m_s=limits.max_leg_velocity_m_s, acceleration_m_s2=limits.max_leg_acceleration_m_s2,
+               jerk_m_s3=limits.max_leg_jerk_m_s3)
+    for f, li in lim.items():
+        assert np.abs(off[f]).max() <= li * (1 + 1e-9), f
+    assert np.abs(off[field]).max() >= 0.99 * limit
+
+
+def test_matching_a_fast_reference_from_rest_stays_within_the_acceleration_limit():
+    """A 1 mm gap but a reference moving at 0.1 m/s: T_v sets the duration; the offset's
+    acceleration reaches the limit and stays within twice it (each part within it)."""
+    limits = ReentryLimits(0.02, 0.5, 1e6)
+    fast = lambda t: LegReference(np.full(6, 0.25 + 0.1 * t), np.full(6, 0.1), np.zeros(6), np.zeros(6))   # noqa
+    T, dt, off, out, *_ = _walk(limits, fast, gap=np.full(6, 1e-3))
+    assert T == pytest.approx(limits.rate_duration_s(0.1)) and T > limits.gap_duration_s(1e-3)
+    peak = np.abs(off['acceleration_m_s2']).max()
+    assert 0.99 * 0.5 <= peak <= 2 * 0.5 * (1 + 1e-9)
+    assert out[0].velocity_m_s[0] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_a_gap_below_min_gap_needs_no_path():
+    path = ReentryPath(ReentryLimits(min_gap_m=5e-4))
+    ref = _moving_ref(1.0)
+    assert path.start(1.0, ref.stroke_m + 4e-4, ref) == 0.0 and not path.active
+    assert path.apply(1.0, ref) is ref
+    assert ReentryPath(ReentryLimits(min_gap_m=math.inf)).start(1.0, ref.stroke_m + 1.0, ref) == 0.0
+
+
+@pytest.mark.parametrize('field, value', [('max_leg_velocity_m_s', 0.0), ('max_leg_acceleration_m_s2', -1.0),
+                                          ('max_leg_jerk_m_s3', math.nan), ('min_gap_m', -1e-3)])
+def test_limits_that_are_not_positive_are_refused(field, value):
+    with pytest.raises(ValueError, match=f'reentry.{field}'):
+        ReentryLimits(**{field: value})
