@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder_node = hexapod_tools.recorder_node:main',
+            'recover = hexapod_tools.recover:main',
             'report = hexapod_tools.report:main',
             'simulate = hexapod_tools.simulate:main',
         ],

@@ -1,12 +1,19 @@
 """Write serialized (CDR) messages into a rosbag2 bag with the ``rosbags`` library (ROS-free).
 
 The bag is rosbag2 format version 9 (``rosbags.rosbag2.Writer.VERSION_LATEST``) with the
-MCAP storage plugin: a directory holding ``<name>_0.mcap`` and ``metadata.yaml``.  Each
+MCAP storage plugin: a directory ``<name>`` holding ``<name>.mcap`` and ``metadata.yaml``.  Each
 connection carries its full message definition (``typestore.generate_msgdef``, the
 ``ros2msg`` concatenated format) and RIHS01 type hash, so ``ros2 bag info``/``play``,
 Foxglove, PlotJuggler and rosbags' ``AnyReader`` open it without the hexapod_msgs
 package.  ``metadata.yaml`` is written only by :meth:`BagWriter.close`; a bag whose writer
-was killed (SIGKILL) has an MCAP file without summary and no metadata.yaml.
+was killed (SIGKILL) has an MCAP file without summary and no metadata.yaml, which
+:mod:`.recover` turns into a readable bag.
+
+Chunks (MCAP): rosbags closes a chunk at 1 MiB (about 1 s of the graph's topics); a
+killed writer loses its open chunk, so :class:`BagWriter` also closes one before a
+message that would make it span ``max_chunk_s`` of bag time or more (default
+:data:`MAX_CHUNK_S`) and flushes it to the file: a SIGKILL loses less than
+``max_chunk_s`` of what reached the writer.
 
 Thread-safe: all methods take one lock, so a signal handler may close while callbacks run.
 """
@@ -23,10 +30,12 @@ from rosbags.typesys.store import Typestore
 
 from .typestore import hexapod_typestore
 
-__all__ = ['BagWriter', 'make_qos', 'qos_time', 'normalize_type', 'INFINITE_NS']
+__all__ = ['BagWriter', 'make_qos', 'qos_time', 'normalize_type', 'INFINITE_NS', 'MAX_CHUNK_S']
 
 #: RMW_DURATION_INFINITE of Jazzy's rmw (INT64_MAX ns), what ``ros2 bag record`` stores.
 INFINITE_NS = 2**63 - 1
+#: Longest bag-time span of one MCAP chunk (s): what a killed recorder loses at most.
+MAX_CHUNK_S = 0.25
 
 
 def qos_time(ns: int) -> QosTime:
@@ -62,19 +71,29 @@ class BagWriter:
     cdr_bytes)`` appends a message (CDR with its 4-byte encapsulation header, as rclpy's
     raw subscriptions deliver it), ``close()`` finalises MCAP and writes
     ``metadata.yaml`` (idempotent).  Also a context manager.
+
+    ``max_chunk_s`` (s, > 0; MCAP only): an open chunk is closed and flushed before a
+    message stamped ``max_chunk_s`` or more after the chunk's first message.
     """
 
     def __init__(self, path: str | pathlib.Path, *, typestore: Typestore | None = None,
                  version: int = Writer.VERSION_LATEST,
-                 storage: StoragePlugin = StoragePlugin.MCAP) -> None:
+                 storage: StoragePlugin = StoragePlugin.MCAP,
+                 max_chunk_s: float = MAX_CHUNK_S) -> None:
         self.path = pathlib.Path(path)
         if self.path.exists():
             raise FileExistsError(f'bag path {self.path} exists already; refusing to overwrite '
                                   '(choose a new bag_path or remove the old bag)')
+        if not max_chunk_s > 0.0:
+            raise ValueError(f'max_chunk_s must be > 0 s, got {max_chunk_s!r}')
+        self._max_chunk_ns = int(round(max_chunk_s * 1e9))
         self.typestore = typestore if typestore is not None else hexapod_typestore()
         self._lock = threading.Lock()
         self._writer = Writer(self.path, version=version, storage_plugin=storage)
         self._writer.open()
+        # rosbags' MCAP storage (its public attributes chunk, close_chunk, bio); sqlite: None
+        self._mcap = self._writer.storage if storage == StoragePlugin.MCAP else None
+        self._chunks = 0      # chunks closed by time
         self._connections: dict[str, object] = {}
         self._types: dict[str, str] = {}
         self._counts: dict[str, int] = {}
@@ -110,9 +129,22 @@ class BagWriter:
             conn = self._connections.get(topic)
             if conn is None:
                 raise KeyError(f'topic {topic} was not added to bag {self.path}')
-            self._writer.write(conn, int(timestamp_ns), data)
+            t_ns = int(timestamp_ns)
+            if self._mcap is not None:
+                chunk = self._mcap.chunk
+                if chunk.msgs and t_ns - chunk.message_start_time >= self._max_chunk_ns:
+                    self._mcap.close_chunk()
+                    self._mcap.bio.flush()   # to the OS: survives the process
+                    self._chunks += 1
+            self._writer.write(conn, t_ns, data)
             self._counts[topic] += 1
             return True
+
+    @property
+    def chunks_by_time(self) -> int:
+        """Chunks closed because they reached ``max_chunk_s`` (not counting close())."""
+        with self._lock:
+            return self._chunks
 
     @property
     def counts(self) -> dict[str, int]:
