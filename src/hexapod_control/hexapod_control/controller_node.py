@@ -29,6 +29,7 @@ from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.log import log_at
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
+from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
@@ -93,6 +94,7 @@ class ControllerNode(Node):
             self.create_timer(self.period_s, self.loop.on_tick)
         self.run_info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
         self._publish_run_info(self._run_info['controller'])
+        self.run_end = RunEnd(self, self.gate, run_info_pub=self.run_info_pub)
         self.get_logger().info(f'{p["mode"]} at {1.0 / self.period_s:.0f} Hz, {self.clock_mode}, gains from {path}')
 
     def _check(self, params):

@@ -29,6 +29,7 @@ from hexapod_ros import diagnostics, topics
 from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import step_input_qos, step_qos
+from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 
 from .geometry import DEFAULT_PARAMS, Geometry
@@ -83,6 +84,7 @@ class KinematicsNode(Node):
                                                        step_qos(lockstep))
             self.gate.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state,
                                           step_input_qos(lockstep))
+        self.run_end = RunEnd(self, self.gate)   # hexapod_ros.spin.run finishes it
         self.get_logger().info(
             f'q0 = {self.geom.q0_m:.4f} m, stroke {self.geom.stroke_m} m, margin {margin} m')
 

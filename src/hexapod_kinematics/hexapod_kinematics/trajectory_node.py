@@ -20,7 +20,7 @@ Clock modes (read-only parameter ``clock_mode``):
 The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when set,
 else from ``trajectory.spec_yaml``, else from ``trajectory.type`` and
 ``trajectory.ramp_s``. ``duration_s`` > 0 stops publishing after that time.
-(``/hexapod/run_info`` is the controller node's.)
+(``/hexapod/run_info``: only its published counts at the end, :mod:`hexapod_ros.run_end`.)
 """
 from __future__ import annotations
 
@@ -34,6 +34,7 @@ from hexapod_ros import topics
 from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import declare
 from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_qos
+from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -82,6 +83,7 @@ class TrajectoryNode(Node):
         self.gate = gate_from_parameters(self, self.mode == 'lockstep')
         self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT,
                                               step_qos(self.mode == 'lockstep'))
+        self.run_end = RunEnd(self, self.gate)   # hexapod_ros.spin.run finishes it
         self.schedule = SetpointSchedule(self.period_s, self.duration_s, self.preview)
         self._leg_state_seen = False
         self._leg_state_sub = None

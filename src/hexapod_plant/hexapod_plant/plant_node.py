@@ -12,10 +12,7 @@ tick, safe state, timed end, start gate, counts) is :mod:`.plant_loop`.
 """
 from __future__ import annotations
 
-import json
-
 from rclpy.clock import Clock as RclpyClock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -27,6 +24,7 @@ from hexapod_ros.gate import gate_from_parameters, parse_counts
 from hexapod_ros.log import log_at
 from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
+from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
@@ -53,9 +51,6 @@ class PlantNode(Node):
                                                   'Joint geometry (read-only)', read_only=True))
         self.plant, section = plant_from_parameters(p['scenario_file'], p['profile'], p['disturbance'], p['seed'],
                                                     geometry=geom)
-        # The rig's part of the run metadata (the controller publishes its own part).
-        self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS).publish(String(data=json.dumps(
-            {'plant_profile': self.plant.params.name, 'disturbance_onset_s': disturbance_onset_s(section)})))
         self.q0 = float(geom.q0_m)
         self.loop = make_loop(self.mode, self.plant, LoopConfig(
             self.period_s, p['duration_s'], float(self.plant.params.u_max), p['command_timeout_periods'],
@@ -67,6 +62,9 @@ class PlantNode(Node):
         self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, step_qos(lockstep))
                           if p['publish_truth'] else None)
         self.clock_pub = self.gate.create_publisher(Clock, topics.CLOCK, STEP_QOS) if lockstep else None
+        # the rig's part of the run metadata (the controller publishes its own part)
+        self.run_end = RunEnd(self, self.gate, info={'plant_profile': self.plant.params.name,
+                                                     'disturbance_onset_s': disturbance_onset_s(section)})
         # realtime: never apply a replayed history of old commands (VOLATILE)
         self.cmd_sub = self.create_subscription(
             ValveCommand, topics.VALVE_COMMAND,
@@ -144,13 +142,8 @@ class PlantNode(Node):
                 rod_pressure_pa=s.rod_pressure_pa, load_force_n=s.load_force_n, disturbance_n=s.disturbance_n))
 
     def _shutdown(self) -> None:
-        """End the run once every matched reliable reader acknowledged every sample (a
-        starved recorder otherwise lost the last ones with this process), at most 5 s."""
-        pubs = [p for p in (self.state_pub, self.truth_pub, self.clock_pub) if p is not None]
-        unacked = [p.topic_name for p in pubs
-                   if not p.publisher.wait_for_all_acked(Duration(seconds=5.0 / len(pubs)))]
-        if unacked:
-            self.get_logger().warning(f'exiting with samples not acknowledged on {", ".join(unacked)}')
+        """The end of a timed run: counts into run_info, last samples acknowledged, exit."""
+        self.run_end.finish()
         self.get_logger().info('exiting at the end of the run')
         self.context.try_shutdown()
 

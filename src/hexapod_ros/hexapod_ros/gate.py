@@ -26,7 +26,7 @@ from __future__ import annotations
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
-from hexapod_ros.counts import parse_counts
+from hexapod_ros.counts import PublishCounts, parse_counts
 from hexapod_ros.params import declare
 from hexapod_ros.qos import LATCHED_QOS
 
@@ -63,6 +63,8 @@ class MatchGate:
         self._pubs: list[tuple[object, int]] = []
         self._subs: list[tuple[object, int]] = []
         self._queue: list[tuple[object, object]] = []
+        self.published = PublishCounts()   # what reached DDS, per topic (queued: not yet)
+        self._names: dict[int, str] = {}   # id(publisher) -> topic, asked once (not per publish)
         self._on_open = on_open
         self._hold = hold
         self._announce_data = (node.get_fully_qualified_name() if announce_data is None
@@ -80,6 +82,7 @@ class MatchGate:
     def create_publisher(self, msg_type, topic: str, qos) -> 'GatedPublisher':
         pub = self._node.create_publisher(msg_type, topic, qos)
         self._pubs.append((pub, self._expected.get(topic, 0)))
+        self._names[id(pub)] = pub.topic_name
         return GatedPublisher(self, pub)
 
     def create_subscription(self, msg_type, topic: str, callback, qos, **kwargs):
@@ -88,6 +91,11 @@ class MatchGate:
         sub = self._node.create_subscription(msg_type, topic, callback, qos, **kwargs)
         self._subs.append((sub, self._expected_pubs.get(topic, 0)))
         return sub
+
+    @property
+    def publishers(self) -> list:
+        """The rclpy publishers made through the gate."""
+        return [p for p, _ in self._pubs]
 
     def waiting_for(self) -> list[str]:
         out = []   # each count queried once: the same numbers decide and are logged
@@ -115,6 +123,7 @@ class MatchGate:
         queued, self._queue = self._queue, []
         for pub, msg in queued:
             pub.publish(msg)
+            self.published.add(self._names[id(pub)])
         self._node.get_logger().info(
             f'all expected matches made; sent {len(queued)} queued messages')
         self._announce_open()
@@ -137,6 +146,8 @@ class MatchGate:
                 # reaching the executor, which logs it as FATAL.
                 if self._node.context.ok():
                     raise
+                return
+            self.published.add(self._names[id(pub)])
         else:
             self._queue.append((pub, msg))
 

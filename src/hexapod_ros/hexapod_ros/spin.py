@@ -2,11 +2,12 @@
 
 Jazzy's ``rclpy.init()`` is not a context manager (that arrived in Kilted), so this is
 the try/finally form of ros2/examples' minimal nodes: init, build, spin, and on
-Ctrl-C (KeyboardInterrupt), SIGTERM or an external shutdown (ExternalShutdownException)
-destroy the node and shut down cleanly. rclpy's own signal handlers (the default,
-SignalHandlerOptions.ALL) cover both SIGINT and SIGTERM: they shut the context down,
-the executor returns, and the ``finally`` below runs, so ``kill`` and process
-supervisors end nodes gracefully.
+SIGINT, SIGTERM or an external shutdown (ExternalShutdownException) destroy the node and
+shut down cleanly. The first SIGINT/SIGTERM only ends the spin loop
+(:class:`hexapod_ros.stop.StopSignal`; rclpy's own handlers are off, they would shut the
+context down at once): the node's ``run_end`` (:class:`hexapod_ros.run_end.RunEnd`),
+if it has one, then finishes with the context valid (its published counts, its last
+samples acknowledged); a second signal abandons it.
 
 The executor is rclpy.experimental.EventsExecutor: measured on this machine kind it
 keeps a 500 Hz timer tighter than SingleThreadedExecutor (scripts/bench.sh graph).
@@ -29,6 +30,9 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from hexapod_ros.stop import StopSignal
 
 
 def make_executor(kind: str = 'events'):
@@ -40,8 +44,8 @@ def make_executor(kind: str = 'events'):
     raise ValueError(f'executor {kind!r}: must be events or single')
 
 
-def spin_until_shutdown(ex, context=None) -> None:
-    """Spin until the context shuts down.
+def spin_until_shutdown(ex, context=None, stop: StopSignal | None = None) -> None:
+    """Spin until the context shuts down, or ``stop`` has a signal.
 
     ``EventsExecutor.spin()`` of rclpy 7.1 does not return when a signal shuts the
     context down (it keeps a core busy instead; seen here with SIGINT and SIGTERM),
@@ -49,7 +53,7 @@ def spin_until_shutdown(ex, context=None) -> None:
     The timeout only bounds how long a shutdown goes unnoticed, not the latency of
     callbacks, which run as soon as their events arrive.
     """
-    while rclpy.ok(context=context):
+    while rclpy.ok(context=context) and (stop is None or stop.signum is None):
         try:
             ex.spin_once(timeout_sec=0.1)
         except ExternalShutdownException:
@@ -96,16 +100,20 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
 
     ``warm_up`` (the node's packages' ``warmup.warm_up``) compiles or loads and runs the
     compiled kernels once, so none is compiled inside the node's loop; the node logs
-    ``ready`` with its start-up time before it spins. Returns the process exit code: 0 on
-    a clean stop, 1 if the node could not be built (its error is printed, not a
-    traceback: bad parameters are a user error).
+    ``ready`` with its start-up time before it spins; after a SIGINT/SIGTERM it calls the
+    node's ``run_end.finish()`` if it has one. Returns the process exit code: 0 on a clean stop,
+    1 if the node could not be built (its error is printed, not a traceback: bad
+    parameters are a user error).
     """
     try:
-        rclpy.init(args=args if args is not None else sys.argv)
+        rclpy.init(args=args if args is not None else sys.argv,
+                   signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rcl's parse errors are RCLError, not a ValueError subclass
         print(f'[hexapod] cannot start: invalid ROS arguments ({exc}); '
               'check the --ros-args part of the command line', file=sys.stderr)
         return 1
+    stop = StopSignal()
+    stop.install()
     node = None
     kernels_at_start = None
     code = 0
@@ -125,7 +133,10 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
         kernels_at_start = _compiled_kernels()
         node.get_logger().info(f'ready: {process_age_s():.2f} s after process start '
                                f'(compiled kernels {kernels_s:.2f} s)')
-        spin_until_shutdown(ex)
+        spin_until_shutdown(ex, stop=stop)
+        run_end = getattr(node, 'run_end', None)
+        if run_end is not None and stop.signum is not None and rclpy.ok():
+            run_end.finish()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

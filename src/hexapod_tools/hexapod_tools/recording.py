@@ -25,7 +25,7 @@ publisher (as ``ros2 bag record`` does, so ``ros2 bag play`` republishes run_inf
 transient-local), else of the subscription.  Join a bag on the messages' ``sequence``,
 not on bag time (the receive time).
 
-Shutdown (:class:`StopSignal`, :func:`spin_then_drain`): the first SIGINT/SIGTERM ends the spin
+Shutdown (:class:`hexapod_ros.stop.StopSignal`, :func:`spin_then_drain`): the first SIGINT/SIGTERM ends the spin
 loop, queued messages are taken until the subscriptions are idle or
 ``drain_timeout_s`` passes, then the bag is closed (MCAP summary + metadata.yaml) and
 :meth:`Recording.summary` logged.  A second signal abandons the drain; the bag is still
@@ -36,7 +36,6 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import pathlib
-import signal
 import time
 from collections.abc import Callable, Iterable, Mapping
 
@@ -46,6 +45,7 @@ from rosbags.typesys.store import Typestore
 from hexapod_ros.topics import (CLOCK, CONTROLLER_STATUS, DIAGNOSTICS, LEG_REFERENCE, LEG_STATE, PLANT_TRUTH,
                                  POSE_ESTIMATE, RUN_INFO, SETPOINT, VALVE_COMMAND)
 from hexapod_ros.counts import parse_counts
+from hexapod_ros.stop import StopSignal
 
 from .bag_writer import BagWriter, make_qos, normalize_type
 
@@ -191,24 +191,6 @@ class Recording:
         """The closing log line: bag path, total, then ``  /topic: n`` per planned topic."""
         lines = [f'  {t}: {counts.get(t, 0)}' for t in self._topics]
         return f'bag {self.path} closed, {sum(counts.values())} messages:\n' + '\n'.join(lines)
-
-
-class StopSignal:
-    """SIGINT/SIGTERM handler: the first signal asks the loop to stop (and drain), a second
-    one raises KeyboardInterrupt to abandon the drain."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None   # the first signal received, None before
-
-    def __call__(self, signum: int, frame: object = None) -> None:  # noqa: ARG002
-        if self.signum is not None:
-            raise KeyboardInterrupt
-        self.signum = signum
-
-    def install(self) -> None:
-        """Handle SIGINT and SIGTERM with this object (main thread only)."""
-        signal.signal(signal.SIGINT, self)
-        signal.signal(signal.SIGTERM, self)
 
 
 def spin_then_drain(spin_once: Callable[[float], object], ok: Callable[[], bool],

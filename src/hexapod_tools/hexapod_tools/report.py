@@ -66,6 +66,13 @@ them; the report merges them, the first value of each key winning::
      "disturbance_onset_s": float | null, "theta_min": [4 floats], "theta_max": [4 floats],
      "clock_mode": "realtime" | "lockstep"}
 
+Completeness: each writer of per-step topics states at the end of its run what it
+published, ``"published_by_<node>": {topic: count}`` (:mod:`hexapod_ros.run_end`); the
+report compares their sums with the bag's message count per topic and prints
+``complete``, or the missing count of each topic short of it, or that it cannot tell
+(no such key: a bag of writers that did not state them, or whose last message the
+recorder did not get).
+
 Other keys are ignored.  Command-line flags override it; without either,
 ``control_period_s`` defaults to 0.002 s, ``controller`` to the ControllerStatus
 ``mode``, ``scenario`` to the bag's name, and ``disturbance_onset_s`` to the first step
@@ -99,10 +106,11 @@ from typing import Any
 
 import numpy as np
 
+from hexapod_ros.counts import published_counts
 from hexapod_tools.results import RunRecord, compute_metrics, save_npz
 
 __all__ = ['STEP_TOPICS', 'RUN_INFO_TOPIC', 'ReportError', 'read_bag', 'bag_message_count',
-           'record_from_bag', 'main']
+           'completeness', 'record_from_bag', 'main']
 
 RUN_INFO_TOPIC = '/hexapod/run_info'
 STEP_TOPICS: dict[str, str] = {
@@ -151,6 +159,7 @@ class BagData:
         self.run_info: dict[str, Any] | None = None
         self.modes: list[str] = []
         self.topics_present: dict[str, str] = {}
+        self.message_counts: dict[str, int] = {}  # topic -> messages in the bag (all of them)
         self.safe_repeats: dict[str, int] = {}  # topic -> watchdog repeats skipped
 
 
@@ -215,6 +224,8 @@ def read_bag(path: str | pathlib.Path, progress: Callable[[int], None] | None = 
     data = BagData()
     try:
         data.topics_present = {c.topic: c.msgtype for c in reader.connections}
+        for c in reader.connections:
+            data.message_counts[c.topic] = data.message_counts.get(c.topic, 0) + int(c.msgcount)
         missing = [t for t in STEP_TOPICS if t not in data.topics_present]
         if missing:
             raise ReportError(
@@ -411,6 +422,26 @@ def _join_by_stamp(path: pathlib.Path, data: BagData, dt: float,
     return steps[keep], index, notes
 
 
+def completeness(path: pathlib.Path, data: BagData) -> tuple[bool | None, str]:
+    """Whether the bag holds every message its writers said they published:
+    ``(True, 'complete ...')``, ``(False, 'incomplete: <topic>: <n> of <m> missing, ...')``
+    or ``(None, ...)`` when no writer stated its counts in run_info."""
+    try:
+        published = published_counts(data.run_info or {})
+    except ValueError as exc:
+        raise ReportError(f'{path}: {RUN_INFO_TOPIC}: {exc}') from None
+    if published is None:
+        return None, ('completeness unknown: no published_by_* counts in '
+                      f'{RUN_INFO_TOPIC} (writers that do not state them, or their last '
+                      'message not recorded)')
+    short = {t: (n - data.message_counts.get(t, 0), n) for t, n in sorted(published.items())
+             if data.message_counts.get(t, 0) < n}
+    if not short:
+        return True, f'complete: every message published on {len(published)} topics is in the bag'
+    return False, 'incomplete: ' + ', '.join(f'{t}: {miss} of {n} missing'
+                                            for t, (miss, n) in short.items())
+
+
 def _vec4(name: str, value: Any) -> np.ndarray:
     try:
         a = np.array(value, dtype=float).reshape(-1)
@@ -440,6 +471,7 @@ def record_from_bag(path: str | pathlib.Path, overrides: dict[str, Any] | None =
     if join not in JOINS:
         raise ReportError(f'join {join!r}: must be one of {", ".join(JOINS)}')
     data = read_bag(path, progress)
+    notes.append(completeness(path, data)[1])
     info = dict(data.run_info or {})
     if data.run_info is None:
         notes.append(f'no {RUN_INFO_TOPIC} message in the bag; metadata from flags/defaults')
@@ -577,6 +609,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             record, wall = record_from_bag(bag, overrides, notes,
                                            progress=None if args.quiet else (lambda n: bar.update(before + n)))
         except ReportError as exc:
+            for n in notes:     # completeness among them: it explains most holes
+                bar.write(f'report: {bag}: {n}', file=sys.stderr)
             bar.write(f'report: error: {exc}', file=sys.stderr)
             failed += 1
             continue

@@ -291,3 +291,46 @@ def test_report_progress_runs_over_the_bags(tmp_path, record_factory, capsys):
     assert main(bags + ['--out', str(tmp_path / 'out3'), '--wall-time', '1', '--quiet']) == 1
     err = capsys.readouterr().err
     assert 'no such bag' in err and ' % (' not in err
+
+
+def _published(n: int, **short) -> dict:
+    """run_info keys of two writers stating n messages on each per-step topic."""
+    plant = {'/hexapod/leg_state': n, '/hexapod/plant/truth': n}
+    other = {'/hexapod/setpoint': n, '/hexapod/leg_reference': n, '/hexapod/valve_command': n,
+             '/hexapod/controller/status': n}
+    for topic, extra in short.items():
+        (plant if topic in plant else other)[topic] += extra
+    return {'published_by_plant_node': plant, 'published_by_others': other}
+
+
+def test_report_says_complete_when_every_published_message_is_there(tmp_path, record_factory, capsys):
+    rec = record_factory(n=120, seed=3)
+    write_record_bag(rec, tmp_path / 'bag', run_info_extra=_published(120))
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--quiet']) == 0
+    assert 'complete: every message published on 6 topics is in the bag' in capsys.readouterr().err
+
+
+def test_report_counts_what_is_missing_per_topic(tmp_path, record_factory, capsys):
+    rec = record_factory(n=120, seed=3)
+    # the tail of the valve commands lost (the report's join trims it), and two writers
+    # that published more than the bag holds
+    skip = [('/hexapod/valve_command', k) for k in range(100, 120)]
+    write_record_bag(rec, tmp_path / 'bag', skip=skip,
+                     run_info_extra=_published(120, **{'/hexapod/leg_state': 3}))
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--quiet']) == 0
+    err = capsys.readouterr().err
+    assert ('incomplete: /hexapod/leg_state: 3 of 123 missing, '
+            '/hexapod/valve_command: 20 of 120 missing') in err
+
+
+def test_report_says_when_it_cannot_tell(tmp_path, record_factory, capsys):
+    write_record_bag(record_factory(n=60, seed=3), tmp_path / 'bag')
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--quiet']) == 0
+    assert 'completeness unknown' in capsys.readouterr().err
+
+
+def test_report_refuses_a_malformed_published_count(tmp_path, record_factory, capsys):
+    write_record_bag(record_factory(n=60, seed=3), tmp_path / 'bag',
+                     run_info_extra={'published_by_x': {'/hexapod/leg_state': -1}})
+    assert main([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out'), '--quiet']) == 1
+    assert 'published_by_x: count of /hexapod/leg_state is -1' in capsys.readouterr().err

@@ -1,0 +1,63 @@
+"""The end of a node's run: its published counts into run_info, its last samples acknowledged.
+
+Why: a recorder can only tell whether its bag holds everything if each writer states what
+it published (``published_by_<node>`` in ``/hexapod/run_info``, which the report compares
+with the bag), and a process that exits with samples its readers have not acknowledged
+takes them along (a bag lacked the last 349 ValveCommands the plant had received: the
+controller had exited before a starved recorder caught up).  :func:`hexapod_ros.spin.run`
+calls a node's ``run_end.finish()`` after the first SIGINT/SIGTERM, while the context is
+valid; the plant calls it at the end of a timed run.
+"""
+from __future__ import annotations
+
+import json
+
+from rclpy.duration import Duration
+from std_msgs.msg import String
+
+from hexapod_ros.gate import MatchGate
+from hexapod_ros.qos import LATCHED_QOS
+from hexapod_ros.topics import RUN_INFO
+
+__all__ = ['RunEnd', 'ACK_TIMEOUT_S']
+
+#: Longest wait for the readers' acknowledgements at the end of a run, all writers (s).
+ACK_TIMEOUT_S = 5.0
+
+
+class RunEnd:
+    """A node's latched ``/hexapod/run_info`` writer and its end of run.
+
+    Parameters
+    ----------
+    node : rclpy Node
+    gate : MatchGate
+        Made the node's per-step publishers; counts what they published.
+    run_info_pub : rclpy Publisher, optional
+        The node's run_info publisher (latched); default: one made here (made at start,
+        so DDS matches it to the recorder during the run, not as the node exits).
+    info : dict, optional
+        Published on run_info at once: the node's part of the run metadata.
+    """
+
+    def __init__(self, node, gate: MatchGate, run_info_pub=None, info: dict | None = None,
+                 ack_timeout_s: float = ACK_TIMEOUT_S) -> None:
+        self._node, self._gate, self._timeout_s = node, gate, float(ack_timeout_s)
+        self.run_info_pub = run_info_pub or node.create_publisher(String, RUN_INFO, LATCHED_QOS)
+        if info is not None:
+            self.run_info_pub.publish(String(data=json.dumps(info)))
+
+    def finish(self) -> list[str]:
+        """Publish ``published_by_<node>`` on run_info, then wait (at most ``ack_timeout_s``
+        in all) until every matched reliable reader acknowledged every sample of the
+        gate's publishers and of run_info; returns the topics left unacknowledged (logged)."""
+        counts = self._gate.published.run_info(self._node.get_name())
+        self.run_info_pub.publish(String(data=json.dumps(counts)))
+        pubs = [*self._gate.publishers, self.run_info_pub]
+        share = Duration(seconds=self._timeout_s / len(pubs))
+        unacked = [p.topic_name for p in pubs if not p.wait_for_all_acked(share)]
+        log = self._node.get_logger()
+        if unacked:
+            log.warning(f'finishing with samples not acknowledged on {", ".join(unacked)}')
+        log.info(f'finished: published {json.dumps(counts)}')
+        return unacked
