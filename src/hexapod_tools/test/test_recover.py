@@ -23,7 +23,8 @@ def _leg_state(store, k: int) -> bytes:
     hdr = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=k // 500, nanosec=0),
                                    frame_id='base')
     msg = T['hexapod_msgs/msg/LegState'](
-        header=hdr, sequence=k, stroke_m=np.full(6, 0.25 + 1e-6 * k), cap_pressure_pa=np.full(6, 1e6),
+        header=hdr, sequence=k, writer='/plant_node', stroke_m=np.full(6, 0.25 + 1e-6 * k),
+        cap_pressure_pa=np.full(6, 1e6),
         rod_pressure_pa=np.full(6, 2e6), load_force_n=np.full(6, float(k)), supply_pressure_pa=2.1e7,
         command_offset_s=-1.0)
     return bytes(store.serialize_cdr(msg, 'hexapod_msgs/msg/LegState'))
