@@ -13,8 +13,13 @@
 
   - into ``pid`` it is exact: the integrator is set so that the PID's first output is
     the last applied input, and later outputs continue from there (no blend needed);
-  - into ``ncfs``/``ncfo`` the law has no integrator (its output is fixed by the
-    state), so the supervisor **blends**: with ``N = round(blend_s / period)`` steps
+  - into ``ncfs``/``ncfo``, with warm standby (the default), the inactive laws' estimators
+    have followed every sample (``shadow``; output and ``theta_hat`` untouched), so the
+    law takes over estimators that agree with the legs (``take_over``); without it
+    (``warm_standby=False``, or the first sample after a safe state) they restart at the
+    switch (``initialize_from``). The law has no integrator (its output is fixed by the
+    state), so where the two laws disagree about u (a large tracking error, restarted
+    estimators) the supervisor **blends**: with ``N = round(blend_s / period)`` steps
     and the new law's output ``u_law,k``, it applies
     ``u_k = (1 - w_k) u_from + w_k u_law,k`` with ``w_k = min(1, k / N)``, ``k = 1..N``,
     ``u_from`` the input applied just before the switch.  A gap ``D = u_law - u_from``
@@ -147,10 +152,14 @@ class Supervisor:
     reentry : ReentryLimits or None
         How the law rejoins the reference after a start or a safe state
         (:class:`~hexapod_control.reentry.ReentryPath`); None: at once.
+    warm_standby : bool
+        Step the inactive sliding-mode laws' estimators on every sample (``shadow``), so
+        that a switch into one takes over warm estimators; False: they restart at the
+        switch.
     """
 
     def __init__(self, controllers: dict, mode: str, period_s: float, blend_s: float,
-                 reentry: ReentryLimits | None = ReentryLimits()) -> None:
+                 reentry: ReentryLimits | None = ReentryLimits(), warm_standby: bool = True) -> None:
         if mode not in MODES:
             raise ValueError(f'mode {mode!r}: must be one of {", ".join(MODES)}')
         missing = [m for m in MODES if m not in controllers]
@@ -173,6 +182,8 @@ class Supervisor:
         self._pending_mode: Optional[str] = None
         self._pending_params: dict[str, object] = {}
         self.switches = 0
+        self.warm_standby = bool(warm_standby)
+        self._warm: set[str] = set()   # inactive laws shadowed on every sample since the start or a safe state
         self.reentry = ReentryPath(ReentryLimits(min_gap_m=math.inf) if reentry is None else reentry)
 
     # --- requests (applied at the start of the next step) ----------------------
@@ -214,11 +225,14 @@ class Supervisor:
 
     # --- internals ---------------------------------------------------------------
     def _handover(self, mode: str, sensors: LegSensors, ref: LegReference, from_u: np.ndarray) -> None:
-        """Hand the valves (last input ``from_u``) to ``mode``; start a blend if needed."""
+        """Hand the valves (last input ``from_u``) to ``mode``; start a blend if needed. A
+        law shadowed on every sample so far keeps its warm estimators (``take_over``)."""
         ctl = self.controllers[mode]
-        base = self.last_output if self.last_output is not None else safe_output(mode, 'hand-over')
-        last = dataclasses.replace(base, u=np.asarray(from_u, float).copy())
-        bumpless_switch(ctl, last, sensors, ref)
+        if mode in self._warm:
+            ctl.take_over(np.asarray(from_u, float))
+        else:
+            base = self.last_output if self.last_output is not None else safe_output(mode, 'hand-over')
+            bumpless_switch(ctl, dataclasses.replace(base, u=np.asarray(from_u, float).copy()), sensors, ref)
         if mode != 'pid' and self.blend_steps > 0:
             self._blend_from = np.asarray(from_u, float).copy()
             self._blend_k, self._blend_n = 0, self.blend_steps
@@ -248,10 +262,22 @@ class Supervisor:
                     ctl.theta_hat = np.clip(th, params.adaptation.theta_min, params.adaptation.theta_max)
         self._pending_params.clear()
 
+    def _shadow(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> None:
+        """Warm standby of the inactive sliding-mode laws on this (accepted) sample, so that
+        a switch into one starts from estimators that followed the legs."""
+        if not self.warm_standby:
+            return
+        for mode, ctl in self.controllers.items():
+            if mode != self.mode and hasattr(ctl, 'shadow'):
+                ctl.shadow(t_s, dt_s, sensors, ref)
+                self._warm.add(mode)
+        self._warm.discard(self.mode)
+
     def restart(self) -> None:
         """A new run: the next good sample resets every controller, as at start."""
         self.started = False
         self.in_safe = False
+        self._warm.clear()
         self.u_applied = np.zeros(6)
         self.last_output = None
         self._blend_from = None
@@ -265,6 +291,7 @@ class Supervisor:
         out = safe_output(self.target_mode, reason, th)
         if self.started:
             self.in_safe = True
+        self._warm.clear()           # a sample missed: the standby estimators are stale
         self.u_applied = np.zeros(6)
         self._blend_from = None
         return SupervisedOutput(u=np.zeros(6), controller=SAFE, mode=self.target_mode, output=out,
@@ -311,5 +338,6 @@ class Supervisor:
                 self._blend_from = None
         self.u_applied = u.copy()
         self.last_output = out
+        self._shadow(t_s, dt_s, sensors, ref)
         return SupervisedOutput(u=u, controller=self.mode, mode=self.mode, output=out, safe_state=False,
                                 reason='', blend_weight=w)

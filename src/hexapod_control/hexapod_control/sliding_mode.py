@@ -393,6 +393,21 @@ class _SlidingModeController:
                               v is not None, _v.legs(u_prev), True)
         self._reset_extra(sensors.stroke_m)
 
+    def shadow(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> None:
+        """Warm standby while another controller drives the valves: the step on a checked
+        sample, for its estimators (and NCFO's observer) only; ``theta_hat`` and the
+        adaptation's switch-on are left as they were and the output is dropped."""
+        theta, switched_on = self._theta.copy(), self._state[_k.S_MISC, 0]
+        self._step(t_s, dt_s, sensors, ref, False)
+        self._theta[...] = theta
+        self._state[_k.S_MISC, 0] = switched_on
+
+    def take_over(self, u_prev) -> None:
+        """Hand-over after :meth:`shadow` ran on every sample so far: the estimators are
+        warm, only the last applied input ``u_prev`` (V, (6,)) is taken."""
+        umax = self._p[_k.P_GAINS + _k.G_UMAX]
+        self._state[_k.S_LAST_U] = np.clip(np.nan_to_num(_v.legs(u_prev), nan=0.0), -umax, umax)
+
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """One control period; see :class:`~hexapod_control.interface.LegController`.
 

@@ -137,3 +137,39 @@ def test_reference_buffer():
     for k in range(10):
         b.put(k, k)
     assert len(b) == 3 and b.dropped == 7
+
+
+@pytest.mark.parametrize('law', ['ncfs', 'ncfo'])
+def test_warm_standby_reproduces_the_law_that_ran_all_along(cfg, law):
+    """A law shadowed on every sample and then taken over gives, to the bit, the output of
+    the same law stepped all along (adaptation off: theta_hat is the only state a shadow
+    leaves alone); a shadow changes neither theta_hat nor the adaptation's switch-on."""
+    rng = np.random.default_rng(5)
+    samples = []
+    for k in range(40):
+        x = 0.25 + 0.002 * np.sin(0.3 * k) + 1e-4 * rng.normal(size=6)
+        samples.append((LegSensors(x, 1e6 + 1e4 * rng.normal(size=6), 8e5 + 1e4 * rng.normal(size=6),
+                                   2e3 + 50 * rng.normal(size=6), 2e6),
+                        LegReference(0.25 + 0.002 * np.sin(0.3 * k + 0.1) * np.ones(6), np.full(6, 0.001),
+                                     np.zeros(6), np.zeros(6))))
+    off = dataclasses.replace(getattr(cfg, law), adaptation=dataclasses.replace(
+        getattr(cfg, law).adaptation, enabled=False))
+    on = dataclasses.replace(getattr(cfg, law), adaptation=dataclasses.replace(
+        getattr(cfg, law).adaptation, enabled=True, start_time_s=0.0))
+    for params, check in ((off, 'output'), (on, 'theta')):
+        c = dataclasses.replace(cfg, **{law: params})
+        running, standby = build_controllers(c)[law], build_controllers(c)[law]
+        for ctl in (running, standby):
+            ctl.reset(samples[0][0].stroke_m)
+        theta0 = standby.theta_hat.copy()
+        for k, (s, r) in enumerate(samples[:-1]):
+            u = running.step(k * DT, DT, s, r).u
+            standby.shadow(k * DT, DT, s, r)
+        if check == 'theta':
+            np.testing.assert_array_equal(standby.theta_hat, theta0)
+            assert not np.array_equal(running.theta_hat, theta0)       # the running law adapted
+            continue
+        standby.take_over(u)
+        k = len(samples) - 1
+        np.testing.assert_array_equal(standby.step(k * DT, DT, *samples[-1]).u,
+                                      running.step(k * DT, DT, *samples[-1]).u)

@@ -1,5 +1,6 @@
-"""The supervisor's switches on the simulated plant (paper profile): the blend into a
-sliding-mode law bounded, the switch into the PID exact."""
+"""The supervisor's switches on the simulated plant (paper profile): into a sliding-mode
+law from warm standby without a bump, the blend of a cold hand-over bounded, the switch
+into the PID exact, the re-entry after an outage rate-limited."""
 import numpy as np
 import pytest
 
@@ -26,7 +27,7 @@ def cfg():
     return ControllerConfig()
 
 
-def _closed_loop(cfg, schedule, n, blend_s, first='pid'):
+def _closed_loop(cfg, schedule, n, blend_s, first='pid', warm_standby=False):
     """Plant (paper profile) + supervisor; schedule {step: mode}; returns u (n, 6), names."""
     import hexapod_kinematics as hk
     from hexapod_plant import HexapodPlant, load_profile
@@ -34,7 +35,7 @@ def _closed_loop(cfg, schedule, n, blend_s, first='pid'):
     geom, inertia = hk.Geometry(), hk.PlatformInertia()
     plant = HexapodPlant(geom, inertia, load_profile('paper'), None, seed=0)
     plant.reset()
-    sup = Supervisor(build_controllers(cfg, geom, inertia), first, DT, blend_s)
+    sup = Supervisor(build_controllers(cfg, geom, inertia), first, DT, blend_s, warm_standby=warm_standby)
     us, names = [], []
     for k in range(n):
         if k in schedule:
@@ -67,6 +68,33 @@ def test_blend_into_sliding_mode_bounded(cfg, target):
     # Without the blend the same switch jumps: the bound above is not vacuous.
     u0, _ = _closed_loop(cfg, {k0: target}, k0 + 5, 0.0)
     assert switch_ratio(u0, k0, 0) > 5 * BLEND_FACTOR
+
+
+#: A switch from warm standby is bumpless: no step-to-step change around it beyond this
+#: multiple of the largest in the 0.2 s before (the running motion's own steps).
+WARM_FACTOR = 1.5
+
+
+@pytest.mark.parametrize('target', ['ncfs', 'ncfo'])
+def test_switch_from_warm_standby_into_sliding_mode_is_bumpless(target):
+    """pid -> ncfs/ncfo with the tuned gains while tracking: with the inactive laws'
+    estimators kept on the samples the switch changes u about as much as the running
+    motion does (with or without the blend); restarted at the switch, the unblended
+    switch jumps by far more."""
+    from hexapod_control.params import load_controller_config
+
+    cfg = load_controller_config(CONFIG)
+    k0 = 600
+    u, names = _closed_loop(cfg, {k0: target}, k0 + 60, 0.0, warm_standby=True)
+    assert names[k0 - 1] == 'pid' and names[k0] == target
+    warm = switch_ratio(u, k0, 0)
+    blended = switch_ratio(_closed_loop(cfg, {k0: target}, k0 + 60, 0.05, warm_standby=True)[0], k0, 25)
+    u0, _ = _closed_loop(cfg, {k0: target}, k0 + 60, 0.0, warm_standby=False)
+    cold = switch_ratio(u0, k0, 0)
+    print(f'pid -> {target}: max |du| around the switch {warm:.2f} x the running one warm '
+          f'({blended:.2f} blended), {cold:.1f} x cold')
+    assert warm <= WARM_FACTOR and blended <= WARM_FACTOR
+    assert cold > 20 * WARM_FACTOR
 
 
 def test_switch_into_pid_exact(cfg):
