@@ -18,8 +18,15 @@ others and exits 1; with ``--keep-going`` it leaves them running (the plant and 
 controller hold their safe states on missing input) until Ctrl-C or the end of the run.
 
 End of a run: with ``--duration`` and a plant here, when the plant exits by itself
-after the last step; realtime host side only, after the duration (wall time); otherwise
-on Ctrl-C or SIGTERM. Then every node gets SIGINT (SIGKILL after 10 s; a second Ctrl-C
+after the last step; on the host side (``--role host``), when the trajectory node exits
+by itself, which it does once the target's nodes have stated the end of their run on
+``/hexapod/run_info`` (realtime with ``--duration``: exit status 1 if that has not come
+60 s after the duration); otherwise on Ctrl-C or SIGTERM.
+
+``--peer ADDRESS`` (two machines, or two network namespaces): DDS only on this side's
+address towards ADDRESS (found from the routing table), discovery by unicast to both;
+the Fast-DDS profile is written to ``fastdds_peer.xml`` in the log directory
+(:func:`hexapod_ros.dds.peer_profile_xml`). Then every node gets SIGINT (SIGKILL after 10 s; a second Ctrl-C
 kills at once), the recorder last so that it sees all the others sent. The recorder
 runs in a process group of its own so that a terminal's Ctrl-C reaches it only through
 the runner; every node gets SIGTERM if the runner itself dies.
@@ -38,6 +45,7 @@ import re
 import shlex
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -84,15 +92,44 @@ def resolve_scenario(arg: str) -> pathlib.Path:
         raise GraphError(str(exc)) from None
 
 
-def node_environment(root: pathlib.Path, environ=None) -> dict[str, str]:
+def local_address_towards(peer: str) -> str:
+    """This machine's IPv4 address on the route to ``peer`` (a connected UDP socket
+    sends nothing); GraphError when there is no route, or it is the peer itself."""
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.connect((peer, 7400))
+            local = s.getsockname()[0]
+    except OSError as exc:
+        raise GraphError(f'--peer {peer}: no route to it from here ({exc.strerror or exc})') from None
+    if local == peer or local.startswith('127.'):
+        raise GraphError(f'--peer {peer} is an address of this machine: give the other side\'s')
+    return local
+
+
+def write_peer_profile(peer: str, directory: pathlib.Path) -> pathlib.Path:
+    """``directory/fastdds_peer.xml``: the Fast-DDS profile of this side of a split
+    towards ``peer`` (:func:`hexapod_ros.dds.peer_profile_xml`)."""
+    from hexapod_ros.dds import peer_profile_xml
+
+    path = pathlib.Path(directory) / 'fastdds_peer.xml'
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(peer_profile_xml(local_address_towards(peer), peer))
+    return path
+
+
+def node_environment(root: pathlib.Path, environ=None, peer: str | None = None,
+                     peer_profile: pathlib.Path | None = None) -> dict[str, str]:
     """The nodes' environment: ROS_DOMAIN_ID 42 unless set, unbuffered Python output,
     and DDS kept on this machine unless the user chose a discovery range (the rule of
-    scripts/env.sh, for a shell that did not source it)."""
-    from hexapod_ros.dds import FASTDDS_RMW, localhost_env, ros_localhost_env
+    scripts/env.sh, for a shell that did not source it), or, with ``peer``, on the link
+    to it (:func:`hexapod_ros.dds.peer_env`)."""
+    from hexapod_ros.dds import FASTDDS_RMW, localhost_env, peer_env, ros_localhost_env
 
     env = dict(os.environ if environ is None else environ)
     env.setdefault('ROS_DOMAIN_ID', '42')
     env['PYTHONUNBUFFERED'] = '1'
+    if peer is not None:
+        return peer_env(env, peer, peer_profile)
     if not env.get('ROS_AUTOMATIC_DISCOVERY_RANGE'):
         if (env.get('RMW_IMPLEMENTATION', FASTDDS_RMW) == FASTDDS_RMW
                 and not env.get('FASTRTPS_DEFAULT_PROFILES_FILE')):
@@ -276,7 +313,7 @@ class Runner:
     # --- watch -----------------------------------------------------------------
     def watch(self) -> int:
         """Follow the run until it ends; returns the exit status (0, 1 or 130)."""
-        t_end = (time.monotonic() + self.plan.duration_s) if self.plan.ends_when == 'duration' else None
+        t_end = None if self.plan.give_up_s is None else time.monotonic() + self.plan.give_up_s
         while True:
             self.follow_logs()
             if self.signal is not None:
@@ -294,6 +331,9 @@ class Runner:
                         self._progress.update(self.plan.duration_s)
                     self.say('[graph] run finished')
                     return 1 if self.failed else 0
+                if self.plan.ends_when == 'target' and p.name == 'trajectory_node' and rc == 0:
+                    self.say('[graph] run finished: the target\'s nodes ended their run')
+                    return 1 if self.failed else 0
                 self.report(p, 'exited early')
                 self.failed = True
                 if not self.keep_going:
@@ -304,7 +344,9 @@ class Runner:
                     return 1
                 self.say('[graph] --keep-going: the other nodes keep running (Ctrl-C ends them)')
             if t_end is not None and time.monotonic() >= t_end:
-                return 1 if self.failed else 0
+                self.say(f'[graph] ERROR: the target\'s end of run did not come within '
+                         f'{self.plan.give_up_s:.0f} s: stopping (is the target running, the link up?)')
+                return 1
             time.sleep(POLL_S)
 
     def report(self, p: NodeProcess, what: str) -> None:
@@ -407,6 +449,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument('--rt-priority', default='auto', metavar='auto|off|N',
                     help='realtime: SCHED_FIFO priority N (3..99) of the plant, controller N-1, kinematics '
                          'N-2, trajectory N-3 with --role all; auto = 50 where permitted (default auto)')
+    ap.add_argument('--peer', default=None, metavar='ADDRESS',
+                    help='the other side\'s IPv4 address (target and host on two machines): DDS only '
+                         'on the link to it, discovery by unicast to both sides')
     ap.add_argument('--keep-going', action='store_true',
                     help='when a node dies early, report it and leave the others running')
     ap.add_argument('--quiet', action='store_true', help='no progress output')
@@ -432,7 +477,7 @@ def _main(argv=None) -> int:
                                duration_s=args.duration, bag=args.bag and args.bag.absolute(), role=args.role,
                                expect_recorder=args.expect_recorder,
                                log_dir=args.log_dir and args.log_dir.absolute(), rt_priority=args.rt_priority,
-                               keep_going=args.keep_going)
+                               keep_going=args.keep_going, peer=args.peer)
         options = dataclasses.replace(options, scenario=resolve_scenario(args.scenario))
     except (ValueError, GraphError) as exc:
         print(f'[graph] ERROR: {exc}', file=stream)
@@ -443,18 +488,22 @@ def _main(argv=None) -> int:
         print(f'[graph] ERROR: {exc}', file=stream)
         return 2
     ros2 = shutil.which('ros2')
+    tmp = None if options.log_dir else tempfile.mkdtemp(prefix='hexapod-graph-')
+    log_dir = options.log_dir or pathlib.Path(tmp)
     try:
         graph_plan = plan(options, root=root, rt_priority=permitted_rt_priority(options, stream))
         commands = [command(n, root, ros2) for n in graph_plan.nodes]
-        env = node_environment(root)
-    except (GraphError, FileNotFoundError) as exc:
+        profile = write_peer_profile(options.peer, log_dir) if options.peer else None
+        env = node_environment(root, peer=options.peer, peer_profile=profile)
+    except (GraphError, FileNotFoundError, OSError) as exc:
         print(f'[graph] ERROR: {exc}', file=stream)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
         return 2
     if options.bag is not None:
         options.bag.parent.mkdir(parents=True, exist_ok=True)
-    tmp = None if options.log_dir else tempfile.mkdtemp(prefix='hexapod-graph-')
     progress = graph_plan.ends_when == 'plant' and options.mode == 'lockstep'
-    runner = Runner(graph_plan, commands, log_dir=options.log_dir or pathlib.Path(tmp), env=env, cwd=root,
+    runner = Runner(graph_plan, commands, log_dir=log_dir, env=env, cwd=root,
                     echo=tmp is not None, quiet=args.quiet, keep_going=options.keep_going, stream=stream,
                     progress_label=f'{options.scenario.stem}/{options.controller}' if progress else None)
     previous = {s: signal.signal(s, runner.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -465,7 +514,8 @@ def _main(argv=None) -> int:
             runner.say(f'[graph] ERROR: cannot start a node: {exc}')
             return 1
         runner.say(f'[graph] scenario {options.scenario.stem}, controller {options.controller}, {options.mode}, '
-                   f'role {options.role}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}')
+                   f'role {options.role}, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}'
+                   + (f', DDS on the link to {options.peer} ({profile or "ROS_STATIC_PEERS"})' if options.peer else ''))
         status = runner.watch()
     finally:
         runner.stop()

@@ -16,6 +16,7 @@ machines of the same ROS domain.
 """
 from __future__ import annotations
 
+import ipaddress
 import math
 import pathlib
 from dataclasses import dataclass, fields
@@ -39,6 +40,13 @@ VALVE_COMMAND = '/hexapod/valve_command'
 CONTROLLER_STATUS = '/hexapod/controller/status'
 RUN_INFO = '/hexapod/run_info'
 CLOCK = '/clock'
+#: The target side's nodes, each of which states the end of its run on run_info
+#: (``published_by_<node>``): the host side's run ends once all three have.
+TARGET_NODES = ('plant_node', 'kinematics_node', 'controller_node')
+#: Realtime host side with ``--duration``: how long after the duration (from the runner's
+#: start) the host waits for the target's end of run before it gives up (start-up, start
+#: gates and the target's acknowledgement waits fit in it).
+TARGET_END_GRACE_S = 60.0
 #: Every topic the recorder records, in its order.
 RECORDED_TOPICS = (RUN_INFO, SETPOINT, LEG_REFERENCE, LEG_STATE, PLANT_TRUTH, VALVE_COMMAND,
                    CONTROLLER_STATUS, POSE_ESTIMATE, CLOCK)
@@ -68,9 +76,13 @@ class GraphOptions:
     log_dir : path or None
         Directory for one ``<executable>.log`` per node.
     rt_priority : 'auto', 'off' or int in 3..99
-        The plant's SCHED_FIFO priority in realtime mode (controller N-1, kinematics N-2).
+        The plant's SCHED_FIFO priority in realtime mode (controller N-1, kinematics N-2,
+        trajectory N-3).
     keep_going : bool
         When a node dies early, report it and leave the others running.
+    peer : str or None
+        The other side's IPv4 address (a graph split over one link): DDS on this side's
+        end of that link only, discovery by unicast to both (hexapod_ros.dds.peer_env).
     """
 
     scenario: pathlib.Path
@@ -83,6 +95,7 @@ class GraphOptions:
     log_dir: pathlib.Path | None = None
     rt_priority: str | int = 'auto'
     keep_going: bool = False
+    peer: str | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__           # frozen: normalise once, here
@@ -107,6 +120,8 @@ class GraphOptions:
                 raise ValueError(f'--bag: bag directory {self.bag} already exists')
         if self.log_dir is not None:
             set_(self, 'log_dir', pathlib.Path(self.log_dir))
+        if self.peer is not None:
+            set_(self, 'peer', _peer_address(self.peer))
         for name in ('expect_recorder', 'keep_going'):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f'--{name.replace("_", "-")} is a flag (bool), got {getattr(self, name)!r}')
@@ -115,6 +130,18 @@ class GraphOptions:
     def recording(self) -> bool:
         """A recorder is part of the graph (here or on the host): the gates count it."""
         return self.bag is not None or self.expect_recorder
+
+
+def _peer_address(value) -> str:
+    """A unicast IPv4 address of another machine, normalised; ValueError otherwise."""
+    try:
+        address = ipaddress.IPv4Address(str(value).strip())
+    except ValueError:
+        raise ValueError(f'--peer must be the other side\'s IPv4 address, got {value!r}') from None
+    if address.is_loopback or address.is_unspecified or address.is_multicast:
+        raise ValueError(f'--peer must be the unicast address of another machine, got {value!r} '
+                         '(not loopback, unspecified or multicast)')
+    return str(address)
 
 
 def _rt_priority(value) -> str | int:
@@ -221,13 +248,16 @@ class GraphPlan:
     """The processes to start, in order, and how the run ends.
 
     ``ends_when``: ``'plant'`` (the plant exits by itself after ``duration_s``),
-    ``'duration'`` (realtime host side: after ``duration_s`` of wall time) or
-    ``'interrupt'`` (Ctrl-C or SIGTERM).
+    ``'target'`` (host side: the trajectory node exits by itself once every target node
+    stated the end of its run) or ``'interrupt'`` (Ctrl-C or SIGTERM).
+    ``give_up_s``: host side, realtime, with a duration: wall time from the start after
+    which the runner stops waiting for the target's end (None: no limit).
     """
 
     nodes: tuple[NodeLaunch, ...]
     ends_when: str
     duration_s: float | None = None
+    give_up_s: float | None = None
 
     def node(self, executable: str) -> NodeLaunch:
         """The launch of ``executable``; KeyError if it is not in the plan."""
@@ -321,12 +351,17 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
     if options.role != 'target':
         # Realtime: the plant's clock ends the run; the reference keeps going until then.
         traj_duration = duration if lockstep else []
-        # With role all the reference source feeds the loop from the same machine: just
-        # below the target nodes, so a normal process starting up cannot starve it.
-        traj_priority = max(0, n - 3) if options.role == 'all' else 0
+        # The reference source feeds the loop, from this machine (role all) or the host: just
+        # below the target nodes, so a normal process starting up cannot starve it (seen in a
+        # split over two namespaces of one 2-core machine: 2166 setpoints in a 15 s run).
+        traj_priority = max(0, n - 3)
+        # Host side: the host's run ends with the target's (the target's nodes state their
+        # end on run_info; a runner of its own cannot know when the target's clock started).
+        end_with = (_params(('end_with_writers', '[' + ','.join(f"'{w}'" for w in TARGET_NODES) + ']'))
+                    if options.role == 'host' else [])
         nodes.append(NodeLaunch('hexapod_kinematics', 'trajectory_node', _gated(
-            _params(('use_sim_time', sim), ('clock_mode', mode), ('scenario_file', scenario)) + traj_duration,
-            traj_gates), priority=traj_priority, gates=traj_gates))
+            _params(('use_sim_time', sim), ('clock_mode', mode), ('scenario_file', scenario)) + traj_duration
+            + end_with, traj_gates), priority=traj_priority, gates=traj_gates))
         if options.bag is not None:
             # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
             # report's real-time factor (simulated span / bag span) means something in lockstep.
@@ -334,10 +369,13 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
                 _params(('use_sim_time', 'false'), ('bag_path', str(options.bag))), rec_gates),
                 gates=rec_gates, stop_last=True))
 
-    if options.duration_s is not None and options.role != 'host':
+    give_up = None
+    if options.role == 'host':
+        ends_when = 'target'
+        if options.duration_s is not None and mode == 'realtime':
+            give_up = options.duration_s + TARGET_END_GRACE_S
+    elif options.duration_s is not None:
         ends_when = 'plant'                  # it exits by itself after the last step (exit_at_end)
-    elif options.duration_s is not None and mode == 'realtime':
-        ends_when = 'duration'
     else:
         ends_when = 'interrupt'
-    return GraphPlan(tuple(nodes), ends_when, options.duration_s)
+    return GraphPlan(tuple(nodes), ends_when, options.duration_s, give_up)

@@ -173,7 +173,7 @@ def test_realtime_arguments_keep_the_reference_running():
     ('all', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48, 'trajectory_node': 47}),
     ('all', '/nonexistent/bag', {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48,
                                  'trajectory_node': 47, 'recorder_node': 0}),
-    ('host', '/nonexistent/bag', {'trajectory_node': 0, 'recorder_node': 0}),
+    ('host', '/nonexistent/bag', {'trajectory_node': 47, 'recorder_node': 0}),
     ('target', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48}),
 ])
 def test_fifo_priorities(role, bag, expected):
@@ -197,13 +197,68 @@ def test_requested_rt_priority(kw, n):
     ({'mode': 'lockstep', 'duration_s': 3.0}, 'plant'),
     ({'mode': 'realtime', 'duration_s': 3.0}, 'plant'),
     ({'mode': 'realtime', 'duration_s': 3.0, 'role': 'target'}, 'plant'),
-    ({'mode': 'realtime', 'duration_s': 3.0, 'role': 'host'}, 'duration'),
-    ({'mode': 'lockstep', 'duration_s': 3.0, 'role': 'host'}, 'interrupt'),
+    ({'mode': 'realtime', 'duration_s': 3.0, 'role': 'host'}, 'target'),
+    ({'mode': 'lockstep', 'duration_s': 3.0, 'role': 'host'}, 'target'),
+    ({'mode': 'realtime', 'role': 'host'}, 'target'),
     ({'mode': 'lockstep'}, 'interrupt'),
     ({'mode': 'realtime'}, 'interrupt'),
 ])
 def test_how_a_run_ends(kw, ends_when):
     assert _plan(**kw).ends_when == ends_when
+
+
+def test_the_host_ends_with_the_target():
+    """Host side: the trajectory node ends once the three target nodes stated their end;
+    realtime with a duration the runner gives up 60 s after it; nowhere else."""
+    host = _plan(mode='realtime', duration_s=3.0, role='host')
+    assert "end_with_writers:=['plant_node','kinematics_node','controller_node']" in \
+        host.node('trajectory_node').ros_args
+    assert host.give_up_s == 63.0
+    assert _plan(mode='realtime', role='host').give_up_s is None        # no duration: the target's end only
+    assert _plan(mode='lockstep', duration_s=3.0, role='host').give_up_s is None   # simulated time
+    for role in ('all', 'target'):
+        p = _plan(mode='realtime', duration_s=3.0, role=role)
+        assert p.give_up_s is None
+        assert not any('end_with_writers' in a for n in p.nodes for a in n.ros_args)
+
+
+def test_peer_is_an_ipv4_address_of_another_machine():
+    assert GraphOptions(SCENARIO, peer=' 10.77.0.2 ').peer == '10.77.0.2'
+    assert GraphOptions(SCENARIO).peer is None
+    with pytest.raises(ValueError, match="--peer must be the other side's IPv4 address, got 'host-b'"):
+        GraphOptions(SCENARIO, peer='host-b')
+    for bad in ('127.0.0.1', '0.0.0.0', '239.255.0.1'):
+        with pytest.raises(ValueError, match=f"--peer must be the unicast address of another machine, got '{bad}'"):
+            GraphOptions(SCENARIO, peer=bad)
+
+
+def test_peer_environment_and_profile(tmp_path):
+    """--peer: Fast-DDS gets the generated profile under SYSTEM_DEFAULT (the range under
+    which rmw_fastrtps leaves a profile's discovery alone); another RMW gets SUBNET and
+    ROS_STATIC_PEERS; the local address is the one on the route to the peer."""
+    import xml.etree.ElementTree as ET
+
+    from hexapod_bringup.graph import GraphError, local_address_towards, node_environment
+    from hexapod_ros.dds import peer_profile_xml
+
+    base = {'ROS_STATIC_PEERS': '1.2.3.4', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    env = node_environment(ROOT, base, peer='10.77.0.2', peer_profile=tmp_path / 'p.xml')
+    assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(tmp_path / 'p.xml')
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SYSTEM_DEFAULT' and 'ROS_STATIC_PEERS' not in env
+    other = node_environment(ROOT, {**base, 'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp',
+                                    'FASTRTPS_DEFAULT_PROFILES_FILE': '/x.xml'}, peer='10.77.0.2')
+    assert other['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET' and other['ROS_STATIC_PEERS'] == '10.77.0.2'
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in other
+    ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.fromstring(peer_profile_xml('10.77.0.1', '10.77.0.2'))
+    addr = lambda path: [a.text for a in root.findall(path + '//d:address', ns)]   # noqa: E731
+    assert addr('.//d:interfaceWhiteList') == ['10.77.0.1']
+    assert addr('.//d:initialPeersList') == ['10.77.0.1', '10.77.0.2']
+    assert addr('.//d:metatrafficUnicastLocatorList') == ['10.77.0.1']
+    assert addr('.//d:defaultUnicastLocatorList') == ['10.77.0.1']
+    assert root.find('.//d:useBuiltinTransports', ns).text == 'false'      # no shared memory
+    with pytest.raises(GraphError, match='is an address of this machine'):
+        local_address_towards('127.0.0.2')
 
 
 @pytest.mark.parametrize('kw, message', [

@@ -21,6 +21,8 @@ The trajectory comes from ``scenario_file`` (its ``trajectory:`` section) when s
 else from ``trajectory.spec_yaml``, else from ``trajectory.type`` and
 ``trajectory.ramp_s``. ``duration_s`` > 0 stops publishing after that time.
 (``/hexapod/run_info``: only its published counts at the end, :mod:`hexapod_ros.run_end`.)
+``end_with_writers`` (node names; the host side of a split graph: the target's nodes):
+once each has stated the end of its run on run_info, the node ends its run and exits.
 """
 from __future__ import annotations
 
@@ -28,12 +30,14 @@ import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from hexapod_msgs.msg import CartesianSetpoint, LegState
 from hexapod_ros import topics
+from hexapod_ros.counts import WritersEnded
 from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import declare
-from hexapod_ros.qos import REALTIME_INPUT_QOS, STEP_QOS, step_qos
+from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
@@ -84,6 +88,12 @@ class TrajectoryNode(Node):
         self.pub = self.gate.create_publisher(CartesianSetpoint, topics.SETPOINT,
                                               step_qos(self.mode == 'lockstep'))
         self.run_end = RunEnd(self, self.gate)   # hexapod_ros.spin.run finishes it
+        self.end_with = WritersEnded(declare(
+            self, 'end_with_writers', [''], 'End the run once each of these nodes stated the end of '
+            'its run on /hexapod/run_info ([\'\']: never).', read_only=True))
+        self._ending = False
+        if self.end_with.names:
+            self.create_subscription(String, topics.RUN_INFO, self._on_run_info, LATCHED_QOS)
         self.schedule = SetpointSchedule(self.period_s, self.duration_s, self.preview)
         self._leg_state_seen = False
         self._leg_state_sub = None
@@ -111,6 +121,17 @@ class TrajectoryNode(Node):
         msg.sequence, msg.writer = k, self.get_fully_qualified_name()
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
         self.pub.publish(msg)
+
+    def _on_run_info(self, msg: String) -> None:
+        if self.end_with.on_run_info(msg.data) and self.end_with.all_ended and not self._ending:
+            self._ending = True
+            self.get_logger().info(f'{", ".join(self.end_with.names)} ended their run: ending mine')
+            self.create_timer(0.05, self._shutdown)
+
+    def _shutdown(self) -> None:
+        """The end of the run with the target's: counts into run_info, acknowledged, exit."""
+        self.run_end.finish()
+        self.context.try_shutdown()
 
     def _on_leg_state(self, msg) -> None:
         self._leg_state_seen = True

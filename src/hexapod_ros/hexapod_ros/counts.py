@@ -62,3 +62,43 @@ def published_counts(run_info: Mapping[str, object]) -> dict[str, int] | None:
                 raise ValueError(f'run_info {key}: count of {topic} is {n!r}, not an integer >= 0')
             total[topic] = total.get(topic, 0) + n
     return total if found else None
+
+
+class WritersEnded:
+    """Which of the named nodes have stated the end of their run on run_info.
+
+    A writer ends its run by publishing ``published_by_<node>`` (:mod:`hexapod_ros.run_end`);
+    a node that must end with others (the host side's trajectory node, with the target's
+    nodes) feeds every run_info message's data here and ends once :attr:`all_ended`.
+    """
+
+    def __init__(self, names: Iterable[str]) -> None:
+        self.names = tuple(dict.fromkeys(str(n).strip() for n in names if str(n).strip()))
+        for n in self.names:
+            if '/' in n:
+                raise ValueError(f'end_with_writers: {n!r}: a node name, without namespace')
+        self.ended: set[str] = set()
+
+    def on_run_info(self, data: str) -> bool:
+        """Take one run_info message's JSON text; True when it ended one of the names
+        (text that is not a JSON object, e.g. a foreign writer's, is ignored)."""
+        import json
+        try:
+            info = json.loads(data)
+        except ValueError:
+            return False
+        if not isinstance(info, Mapping):
+            return False
+        new = {n for n in self.names if PUBLISHED_PREFIX + n in info} - self.ended
+        self.ended |= new
+        return bool(new)
+
+    @property
+    def all_ended(self) -> bool:
+        """Every named node has ended (False when none is named: never)."""
+        return bool(self.names) and self.ended >= set(self.names)
+
+    @property
+    def waiting_for(self) -> list[str]:
+        """The names that have not ended yet, in their order."""
+        return [n for n in self.names if n not in self.ended]

@@ -36,3 +36,20 @@ def test_published_counts_sums_the_writers_and_ignores_other_keys():
 def test_published_counts_refuses_malformed_entries(entry):
     with pytest.raises(ValueError, match='published_by_x'):
         published_counts({'published_by_x': entry})
+
+
+def test_writers_ended_once_each_named_writer_stated_its_counts():
+    from hexapod_ros.counts import WritersEnded
+
+    w = WritersEnded(['plant_node', '', 'controller_node', 'plant_node'])
+    assert w.names == ('plant_node', 'controller_node') and not w.all_ended
+    assert not w.on_run_info('{"scenario": "s", "controller": "ncfs"}')     # a start message
+    assert not w.on_run_info('not json') and not w.on_run_info('[1, 2]')
+    assert w.on_run_info('{"published_by_plant_node": {"/a": 3}}')
+    assert not w.on_run_info('{"published_by_plant_node": {"/a": 3}}')      # already ended
+    assert not w.on_run_info('{"published_by_trajectory_node": {}}')        # not one of them
+    assert w.waiting_for == ['controller_node'] and not w.all_ended
+    assert w.on_run_info('{"published_by_controller_node": {}}') and w.all_ended
+    assert not WritersEnded(['']).all_ended                                  # none named: never
+    with pytest.raises(ValueError, match="'/ns/plant_node': a node name"):
+        WritersEnded(['/ns/plant_node'])
