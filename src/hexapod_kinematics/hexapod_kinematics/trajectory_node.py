@@ -29,6 +29,7 @@ from __future__ import annotations
 import time
 
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
@@ -93,7 +94,11 @@ class TrajectoryNode(Node):
             'its run on /hexapod/run_info ([\'\']: never).', read_only=True))
         self._ending = False
         if self.end_with.names:
-            self.create_subscription(String, topics.RUN_INFO, self._on_run_info, LATCHED_QOS)
+            # latched writers, but a reader's keep-last 1 history holds one sample of all of them
+            # (one instance): two ends 1.5 ms apart left one, and the run never ended
+            self.create_subscription(String, topics.RUN_INFO, self._on_run_info,
+                                     QoSProfile(depth=50, reliability=LATCHED_QOS.reliability,
+                                                durability=LATCHED_QOS.durability))
         self.schedule = SetpointSchedule(self.period_s, self.duration_s, self.preview)
         self._leg_state_seen = False
         self._leg_state_sub = None

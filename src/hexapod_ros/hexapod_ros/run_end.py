@@ -11,6 +11,7 @@ valid; the plant calls it at the end of a timed run.
 from __future__ import annotations
 
 import json
+import time
 
 from rclpy.duration import Duration
 from std_msgs.msg import String
@@ -49,13 +50,19 @@ class RunEnd:
 
     def finish(self) -> list[str]:
         """Publish ``published_by_<node>`` on run_info, then wait (at most ``ack_timeout_s``
-        in all) until every matched reliable reader acknowledged every sample of the
-        gate's publishers and of run_info; returns the topics left unacknowledged (logged)."""
+        in all) until every matched reliable reader acknowledged every sample of run_info,
+        then of the gate's publishers; returns the topics left unacknowledged (logged)."""
         counts = self._gate.published.run_info(self._node.get_name())
         self.run_info_pub.publish(String(data=json.dumps(counts)))
-        pubs = [*self._gate.publishers, self.run_info_pub]
-        share = Duration(seconds=self._timeout_s / len(pubs))
-        unacked = [p.topic_name for p in pubs if not p.wait_for_all_acked(share)]
+        # run_info first, the per-step topics in the time left: a starved reader of a per-step
+        # topic used the share of run_info too, and the counts (the report's completeness, the
+        # host's end of run) left with the process (seen in a split over two namespaces)
+        deadline = time.monotonic() + self._timeout_s
+        unacked = []
+        for p in (self.run_info_pub, *self._gate.publishers):
+            left = Duration(seconds=max(0.0, deadline - time.monotonic()))
+            if not p.wait_for_all_acked(left):
+                unacked.append(p.topic_name)
         log = self._node.get_logger()
         if unacked:
             log.warning(f'finishing with samples not acknowledged on {", ".join(unacked)}')
