@@ -172,16 +172,17 @@ def test_realtime_arguments_keep_the_reference_running():
 @pytest.mark.parametrize('role, bag, expected', [
     ('all', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48, 'trajectory_node': 47}),
     ('all', '/nonexistent/bag', {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48,
-                                 'trajectory_node': 47, 'recorder_node': 0}),
-    ('host', '/nonexistent/bag', {'trajectory_node': 47, 'recorder_node': 0}),
+                                 'trajectory_node': 47, 'recorder_node': 46}),
+    ('host', '/nonexistent/bag', {'trajectory_node': 47, 'recorder_node': 46}),
     ('target', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48}),
 ])
 def test_fifo_priorities(role, bag, expected):
     p = _plan(rt_priority=50, mode='realtime', role=role, bag=bag)
     assert {n.executable: n.priority for n in p.nodes} == expected
     assert all(n.priority == 0 for n in _plan(mode='realtime', role=role, bag=bag).nodes)
-    # the lowest priority: the reference source at 3 - 3 = 0, the normal policy
-    assert _plan(rt_priority=3, mode='realtime').node('trajectory_node').priority == 0
+    # the lowest priority: the reference source at 3 - 3 = 0, the normal policy, the recorder too
+    low = _plan(rt_priority=3, mode='realtime', bag='/nonexistent/bag')
+    assert low.node('trajectory_node').priority == 0 and low.node('recorder_node').priority == 0
 
 
 @pytest.mark.parametrize('kw, n', [
