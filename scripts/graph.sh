@@ -5,7 +5,7 @@
 #   scripts/graph.sh [--scenario NAME|FILE] [--controller ncfs|ncfo|pid]
 #                    [--mode lockstep|realtime] [--duration S] [--bag DIR]
 #                    [--role all|target|host] [--expect-recorder] [--log-dir DIR]
-#                    [--rt-priority auto|off|N] [--keep-going] [--quiet]
+#                    [--rt-priority auto|off|N] [--peer ADDRESS] [--keep-going] [--quiet]
 #
 # target: plant_node, kinematics_node, controller_node; host: trajectory_node and, with
 # --bag, recorder_node. With --duration the run ends when the plant has stepped that long
@@ -13,7 +13,8 @@
 # node dies early the graph names it, its exit status and its last log lines, then ends
 # (with --keep-going the others keep running). Realtime: the target nodes run under
 # SCHED_FIFO where permitted (--rt-priority). ROS_DOMAIN_ID defaults to 42; DDS stays on
-# this machine (scripts/env.sh). Relative paths are relative to the repository.
+# this machine (scripts/env.sh), or, with --peer, on the link to the other side (a host/
+# target split). Relative paths are relative to the repository.
 # `scripts/graph.sh --help` lists every option.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -78,6 +78,8 @@ def test_malformed_scenario_fails_before_any_node(case, edit, needle, ros_env, t
 @pytest.mark.parametrize('args, needle', [
     (['--scenario', '/nonexistent/missing.yaml'], "/nonexistent/missing.yaml: no such file"),
     (['--rt-priority', '2'], '--rt-priority must be auto, off or 3..99, got 2'),
+    (['--peer', 'host-b'], "--peer must be the other side's IPv4 address, got 'host-b'"),
+    (['--peer', '127.0.0.1'], "--peer must be the unicast address of another machine, got '127.0.0.1'"),
 ])
 def test_missing_scenario_or_bad_option_fails_before_any_node(args, needle, ros_env, tmp_path):
     logs = tmp_path / 'logs'
