@@ -352,8 +352,7 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
         # Realtime: the plant's clock ends the run; the reference keeps going until then.
         traj_duration = duration if lockstep else []
         # The reference source feeds the loop, from this machine (role all) or the host: just
-        # below the target nodes, so a normal process starting up cannot starve it (seen in a
-        # split over two namespaces of one 2-core machine: 2166 setpoints in a 15 s run).
+        # below the target nodes, so a normal process starting up cannot starve it.
         traj_priority = max(0, n - 3)
         # Host side: the host's run ends with the target's (the target's nodes state their
         # end on run_info; a runner of its own cannot know when the target's clock started).
@@ -366,9 +365,8 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
             # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
             # report's real-time factor (simulated span / bag span) means something in lockstep.
             # Realtime: under SCHED_FIFO below every loop node, so that it cannot delay them but
-            # is not starved by normal processes either: at the normal policy beside the loop's
-            # FIFO nodes on a loaded 2-core machine it took 1010 of 7777 LegStates (the writers'
-            # 1000-sample histories overflow while it waits).
+            # is not starved by normal processes either (the writers' 1000-sample histories
+            # overflow while it waits; docs/FINDINGS.md).
             nodes.append(NodeLaunch('hexapod_tools', 'recorder_node', _gated(
                 _params(('use_sim_time', 'false'), ('bag_path', str(options.bag))), rec_gates),
                 priority=max(0, n - 4), gates=rec_gates, stop_last=True))

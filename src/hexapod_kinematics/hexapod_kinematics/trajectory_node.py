@@ -94,8 +94,8 @@ class TrajectoryNode(Node):
             'its run on /hexapod/run_info ([\'\']: never).', read_only=True))
         self._ending = False
         if self.end_with.names:
-            # latched writers, but a reader's keep-last 1 history holds one sample of all of them
-            # (one instance): two ends 1.5 ms apart left one, and the run never ended
+            # several latched writers share one instance: a keep-last 1 reader would hold one
+            # sample of them all and lose an end that came just after another
             self.create_subscription(String, topics.RUN_INFO, self._on_run_info,
                                      QoSProfile(depth=50, reliability=LATCHED_QOS.reliability,
                                                 durability=LATCHED_QOS.durability))

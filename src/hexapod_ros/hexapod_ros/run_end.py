@@ -3,8 +3,7 @@
 Why: a recorder can only tell whether its bag holds everything if each writer states what
 it published (``published_by_<node>`` in ``/hexapod/run_info``, which the report compares
 with the bag), and a process that exits with samples its readers have not acknowledged
-takes them along (a bag lacked the last 349 ValveCommands the plant had received: the
-controller had exited before a starved recorder caught up).  :func:`hexapod_ros.spin.run`
+takes them along (a starved recorder then misses the run's last messages).  :func:`hexapod_ros.spin.run`
 calls a node's ``run_end.finish()`` after the first SIGINT/SIGTERM, while the context is
 valid; the plant calls it at the end of a timed run.
 """
@@ -54,9 +53,8 @@ class RunEnd:
         then of the gate's publishers; returns the topics left unacknowledged (logged)."""
         counts = self._gate.published.run_info(self._node.get_name())
         self.run_info_pub.publish(String(data=json.dumps(counts)))
-        # run_info first, the per-step topics in the time left: a starved reader of a per-step
-        # topic used the share of run_info too, and the counts (the report's completeness, the
-        # host's end of run) left with the process (seen in a split over two namespaces)
+        # run_info first, the per-step topics in the time left: a starved per-step reader must
+        # not use up the wait the counts need (the report's completeness, the host's end)
         deadline = time.monotonic() + self._timeout_s
         unacked = []
         for p in (self.run_info_pub, *self._gate.publishers):
