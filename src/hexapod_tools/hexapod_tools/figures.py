@@ -11,6 +11,10 @@ no display needed).  Every figure marks the disturbance onset with a dashed line
 * ``valve_inputs.png``      servo-valve inputs u, V
 * ``adaptation_ratios.png`` (:func:`write_ratio_figure`, runs that know the true theta)
   theta_hat1/theta_hat4 and theta_hat3/theta_hat4 of all legs against the true ratios
+
+:func:`write_comparison_figure` overlays the controllers of one scenario;
+:func:`write_paper_figure` draws one of the paper's comparison figures (Figs. 4-11, 13-16,
+18): the quantities it shows, one panel each, every run given overlaid.
 """
 from __future__ import annotations
 
@@ -25,7 +29,8 @@ from matplotlib.figure import Figure
 
 from .results import POSE_AXES, RATIO_NAMES, RunRecord, estimate_ratios, pose_error
 
-__all__ = ['write_figures', 'write_comparison_markdown', 'write_ratio_figure', 'FIGURE_NAMES', 'RATIO_FIGURE']
+__all__ = ['write_figures', 'write_comparison_figure', 'write_paper_figure', 'write_ratio_figure',
+           'write_comparison_markdown', 'FIGURE_NAMES', 'PAPER_QUANTITIES', 'RATIO_FIGURE']
 
 FIGURE_NAMES = (
     'position_errors.png',
@@ -150,6 +155,21 @@ def write_ratio_figure(record: RunRecord, theta_true, out_dir: str | os.PathLike
 COMPARISON_NAME = 'comparison.png'
 
 
+def _error_unit(key: str, factor: float) -> tuple[float, str]:
+    """Scale from record units and unit of a POSE_AXES error in the figures: mm, deg."""
+    return (1e3, 'mm') if key.endswith('_m') else (factor, 'deg')
+
+
+#: panel name -> (POSE_AXES key or theta index, y label): what write_paper_figure draws
+PAPER_QUANTITIES: dict[str, tuple[str | int, str]] = {
+    'x': ('x_m', 'x error (mm)'), 'y': ('y_m', 'y error (mm)'), 'z': ('z_m', 'z error (mm)'),
+    'psi_x': ('roll_deg', 'psi_x error (deg)'), 'psi_y': ('pitch_deg', 'psi_y error (deg)'),
+    'psi_z': ('yaw_deg', 'psi_z error (deg)'),
+    'theta_1': (0, 'theta_hat_1'), 'theta_2': (1, 'theta_hat_2'),
+    'theta_3': (2, 'theta_hat_3'), 'theta_4': (3, 'theta_hat_4'),
+}
+
+
 def write_comparison_figure(records, path: str | os.PathLike) -> pathlib.Path:
     """The controllers of one scenario overlaid: x, y, z errors (mm) and roll, pitch, yaw
     errors (deg) against time, the disturbance onset dashed (the paper's comparison
@@ -172,7 +192,7 @@ def write_comparison_figure(records, path: str | os.PathLike) -> pathlib.Path:
         err = pose_error(r)[sl]
         for k, (key, idx, factor) in enumerate(POSE_AXES):
             ax = grid[k % 3, k // 3]
-            scale, unit = (1e3, 'mm') if k < 3 else (factor, 'deg')
+            scale, unit = _error_unit(key, factor)
             ax.plot(t, err[:, idx] * scale, lw=0.7, label=r.controller)
             ax.set_ylabel(f'{key.split("_")[0]} ({unit})')
     for ax in grid.ravel():
@@ -187,6 +207,71 @@ def write_comparison_figure(records, path: str | os.PathLike) -> pathlib.Path:
     return path
 
 
+def write_paper_figure(records: Sequence[RunRecord], quantities: Sequence[str], title: str,
+                       path: str | os.PathLike, labels: Sequence[str] | None = None) -> pathlib.Path:
+    """One of the paper's comparison figures: a panel per quantity against time (s), every
+    record overlaid, each record's disturbance onset dashed.
+
+    Parameters
+    ----------
+    records : sequence of RunRecord
+        The runs, each drawn against its own ``t_s`` (they need not be of one length).
+    quantities : sequence of str
+        Keys of :data:`PAPER_QUANTITIES`: pose errors (true - desired; mm for x, y, z, deg
+        for psi_x, psi_y, psi_z), or ``theta_j`` (the estimate of every leg, the record's
+        bounds dotted).
+    title : str
+        The figure's title.
+    path : str or os.PathLike
+        The PNG written.
+    labels : sequence of str, optional
+        The legend name of each record (default: its controller).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.  ValueError for no records or an unknown quantity.
+    """
+    records = list(records)
+    if not records:
+        raise ValueError('no records to draw')
+    unknown = [q for q in quantities if q not in PAPER_QUANTITIES]
+    if unknown or not quantities:
+        raise ValueError(f'quantities must be among {", ".join(PAPER_QUANTITIES)}, got {list(quantities)}')
+    labels = [r.controller for r in records] if labels is None else list(labels)
+    if len(labels) != len(records):
+        raise ValueError(f'{len(labels)} labels for {len(records)} records')
+    fig, axes = _new(len(quantities), title, height=1.9)
+    factors = {key: factor for key, _, factor in POSE_AXES}
+    index = {key: idx for key, idx, _ in POSE_AXES}
+    onsets = sorted({r.disturbance_onset_s for r in records if r.disturbance_onset_s is not None})
+    for ax, q in zip(axes, quantities):
+        what, ylabel = PAPER_QUANTITIES[q]
+        for n, (r, label) in enumerate(zip(records, labels)):
+            sl = _decimate(r.n_steps)
+            t = r.t_s[sl]
+            if isinstance(what, str):
+                scale, _ = _error_unit(what, factors[what])
+                ax.plot(t, pose_error(r)[sl, index[what]] * scale, lw=0.7, label=label,
+                        color=f'C{n}')
+            else:
+                for i in range(6):
+                    ax.plot(t, r.theta_hat[sl, i, what], lw=0.7, color=_LEG_COLOURS[i],
+                            label=f'leg {i + 1}' if len(records) == 1 else f'{label}, leg {i + 1}')
+                for bound in (r.theta_min[what], r.theta_max[what]):
+                    ax.axhline(bound, color='r', ls=':', lw=0.8)
+        ax.set_ylabel(ylabel)
+        for onset in onsets:
+            ax.axvline(onset, color='k', ls='--', lw=0.8)
+        ax.grid(True, lw=0.3)
+    axes[0].legend(ncol=6, fontsize='small', loc='upper left')
+    axes[-1].set_xlabel('time (s)')
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    return path
+
+
 def _fmt(stats: Mapping[str, Any] | None, key: str, scale: float) -> str:
     if stats is None:
         return '-'
@@ -197,8 +282,11 @@ def write_comparison_markdown(
     metrics_list: Sequence[Mapping[str, Any]],
     figure_paths: Sequence[Sequence[str | os.PathLike]] | Mapping[str, Sequence[str | os.PathLike]],
     path: str | os.PathLike,
+    preamble: str = '',
 ) -> pathlib.Path:
     """Write ``report.md`` comparing runs (one row per run: controller, scenario).
+
+    ``preamble`` (Markdown, e.g. the claims table) opens the file when given.
 
     Two tables, max |error| and RMS error, with a column per axis and side of the
     disturbance onset (positions in mm, angles in degrees; '-' where a side is empty or
@@ -221,7 +309,8 @@ def write_comparison_markdown(
     header = '| controller | scenario | ' + ' | '.join(
         f'{name} {side}' for _, _, name in axes for side in ('before', 'after')) + ' |'
     sep = '|' + '---|' * (2 + 2 * len(axes))
-    lines = ['# Controller comparison', '',
+    lines = [preamble.rstrip('\n'), ''] if preamble else []
+    lines += ['# Controller comparison', '',
              'Errors are true minus desired platform pose; "before"/"after" split at the '
              'disturbance onset ("before" is the whole run without a disturbance).', '']
     for stat, title in (('max_abs', 'Maximum absolute error'), ('rms', 'RMS error')):
