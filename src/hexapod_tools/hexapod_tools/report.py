@@ -87,7 +87,10 @@ a factor of ~1, and a graph under ``use_sim_time`` gives 1 by construction; pass
 Outputs in DIR: ``metrics.json`` (``compute_metrics``, as the offline simulator writes),
 ``record.npz`` (``save_npz``), the figures of ``write_figures``, and ``report.md``
 (``write_comparison_markdown``).  With several bags each gets a subdirectory named after
-the bag and ``report.md`` in DIR compares them.
+the bag and ``report.md`` in DIR compares them.  In DIR also: ``claims.md`` and
+``claims.json``, the paper's claims checked against these runs, and ``figures/``, the
+paper-layout figures they refer to (:mod:`hexapod_tools.claims`); ``report.md`` opens with
+the claims table.
 
 Progress of the reading on stderr (:class:`hexapod_tools.progress.Progress`), over the
 messages of all the bags (their counts from the bags' metadata) with the bag being read
@@ -599,6 +602,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     counts = [] if args.quiet else [bag_message_count(b) for b in args.bags]
     bar = Progress(sum(counts), 'report', quiet=args.quiet, unit='messages', decimals=0)
     metrics_list, figure_lists = [], []
+    record_paths: dict[tuple[str, str], pathlib.Path] = {}
     failed = 0
     for i, (bag, name) in enumerate(zip(args.bags, names)):
         notes: list[str] = []
@@ -624,12 +628,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         figs = write_figures(record, d)
         metrics_list.append(metrics)
         figure_lists.append(figs)
+        record_paths.setdefault((record.scenario, record.controller), d / 'record.npz')
         bar.write(f'report: {bag}: {record.n_steps} steps, {record.controller}/{record.scenario} '
                   f'-> {d / "metrics.json"}', file=sys.stdout)
     bar.close()
     if metrics_list:
-        path = write_comparison_markdown(metrics_list, figure_lists, out / 'report.md')
-        print(f'report: wrote {path}')
+        from hexapod_tools.claims import runs_by_key, write_claims
+        for note in runs_by_key(metrics_list)[1]:
+            print(f'report: claims: {note}', file=sys.stderr)
+        claims_path, claims_text = write_claims(metrics_list, record_paths, out)
+        path = write_comparison_markdown(metrics_list, figure_lists, out / 'report.md',
+                                         preamble=claims_text)
+        print(f'report: wrote {claims_path} and {path}')
     return 1 if failed else 0
 
 
