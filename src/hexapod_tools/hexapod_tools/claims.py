@@ -217,7 +217,7 @@ def _max_over(m: Mapping[str, Any], keys: Sequence[str]) -> tuple[float, str]:
 def _ncfs_smallest(runs: Runs) -> tuple[list[Check], str]:
     checks = [_ranked(runs, NOMINAL, 'ncfs', ('ncfo', 'pid'), k, side, True)
               for side in ('before', 'after') for k in _AXES]
-    return checks, f'NCFS smallest max error on {_count(checks)} (axis, side of the 60 s onset)'
+    return checks, f'NCFS smallest max error on {_count(checks)} (axis, side of the onset)'
 
 
 def _ncfs_under_load(runs: Runs) -> tuple[list[Check], str]:
@@ -520,8 +520,8 @@ def readme_block(doc: Mapping[str, Any]) -> str:
     """The README's summary of the claims table of a committed runs file (``save``)."""
     rows = evaluate(doc['runs'])
     lines = [README_BEGIN, '',
-             f'From {doc["produced_by"]} (`docs/claims/runs.json`); the full table with the reasons and '
-             'the figures is `claims.md` beside a report (`results/demo/claims.md`).', '',
+             f'From {doc["produced_by"]} (`docs/claims/runs.json`); with the reasons and the figures: '
+             '`claims.md` beside a report (`results/demo/claims.md`).', '',
              '| the paper says | figs. | ours | verdict |', '|---|---|---|---|']
     for r in rows:
         lines.append(f'| {_cell(r.claim.paper)} | {_figs(r.claim.figures)} | {_cell(r.ours)} | {r.verdict} |')
@@ -556,7 +556,8 @@ def save_runs(dirs: Sequence[str | os.PathLike], produced_by: str) -> dict[str, 
 
 
 def _default_root() -> pathlib.Path:
-    return pathlib.Path(__file__).resolve().parents[3]
+    root = os.environ.get('HEXAPOD_ROOT')
+    return pathlib.Path(root) if root else pathlib.Path.cwd()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -568,8 +569,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     s.add_argument('--produced-by', default='the runs under the DIRs',
                    help='how the runs were made (one phrase, shown in the README)')
     r = sub.add_parser('readme', help="rewrite (or --check) the README's claims block")
-    r.add_argument('--runs', type=pathlib.Path, default=None, help='default docs/claims/runs.json')
-    r.add_argument('--readme', type=pathlib.Path, default=None, help='default README.md')
+    r.add_argument('--runs', type=pathlib.Path, default=None,
+                   help='default docs/claims/runs.json of the repository ($HEXAPOD_ROOT, else the working directory)')
+    r.add_argument('--readme', type=pathlib.Path, default=None, help='default its README.md')
     r.add_argument('--check', action='store_true', help='exit 1 when the block differs')
     args = p.parse_args(argv)
     if args.cmd == 'save':

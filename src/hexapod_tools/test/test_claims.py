@@ -227,6 +227,11 @@ def test_report_opens_with_the_claims(tmp_path, record_factory):
     assert '**' + NOT_RUN + '**' not in row                      # both runs of the circle are there
 
 
+def test_readme_block_is_the_committed_runs_table():
+    assert claims.main(['readme', '--runs', str(_REPO / 'docs' / 'claims' / 'runs.json'),
+                        '--readme', str(_REPO / 'README.md'), '--check']) == 0
+
+
 def test_readme_check_sees_a_changed_run(tmp_path, capsys):
     doc = {'produced_by': 'a test', 'runs': paper_like()}
     runs = tmp_path / 'runs.json'
