@@ -243,20 +243,32 @@ def _pid_worst(runs: Runs) -> tuple[list[Check], str]:
 
 
 def _tracks_as_nominal(scenario: str) -> Callable[[Runs], tuple[list[Check], str]]:
+    """NCFS on ``scenario`` against NCFS with nominal theta, after the load onset (where
+    the adaptation of the paper's run and the load act together)."""
     def rule(runs: Runs) -> tuple[list[Check], str]:
-        checks, ratios = _ratio_checks(runs, (scenario, 'ncfs'), (NOMINAL, 'ncfs'), _AXES, None,
+        checks, ratios = _ratio_checks(runs, (scenario, 'ncfs'), (NOMINAL, 'ncfs'), _AXES, 'after',
                                        lambda r: r <= SAME_FACTOR)
-        e, axis = _max_over(runs[(scenario, 'ncfs')], _POSITION)
-        e0, _ = _max_over(runs[(NOMINAL, 'ncfs')], _POSITION)
-        return checks, (f'NCFS max position error {_g(e)} mm ({axis}) with the adaptation, '
-                        f'{_g(e0)} mm without: {_span(ratios)} over the six axes '
-                        f'(within {SAME_FACTOR:g}x on {_count(checks)})')
+        if not ratios:
+            return checks, '-'
+        e = {k: _err(runs[(scenario, 'ncfs')], k, 'after') for k in _POSITION}
+        e0 = {k: _err(runs[(NOMINAL, 'ncfs')], k, 'after') for k in _POSITION}
+        if any(v is None for v in (*e.values(), *e0.values())):
+            return checks, '-'
+        key = max(e, key=e.get)
+        return checks, (f'NCFS max position error after the onset {_g(e[key])} mm ({_NAMES[key]}) with '
+                        f'the adaptation, {_g(max(e0.values()))} mm without: {_span(ratios)} over the '
+                        f'six axes (within {SAME_FACTOR:g}x on {_count(checks)})')
     return rule
 
 
 def _at_bounds(scenario: str) -> Callable[[Runs], tuple[list[Check], str]]:
+    """theta_hat1 and theta_hat4 of NCFS on a bound during part of a run that reaches the
+    load onset (the paper's run: adaptation from 40 s, load from 60 s)."""
     def rule(runs: Runs) -> tuple[list[Check], str]:
-        frac = runs[(scenario, 'ncfs')]['theta_fraction_on_bound']    # [leg][j]
+        m = runs[(scenario, 'ncfs')]
+        if m['pose_error']['x_m']['after'] is None:
+            return [Check('the run', None, 'no data after the onset')], '-'
+        frac = m['theta_fraction_on_bound']    # [leg][j]
         checks, parts = [], []
         for j in (0, 3):
             f = [float(leg[j]) for leg in frac]

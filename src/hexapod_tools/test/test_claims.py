@@ -111,7 +111,7 @@ def test_the_literal_adaptation_test_as_measured_does_not_hold():
         _set(runs, 'paper_sim', 'ncfs', key, 'after', 94.0)
     row = next(r for r in evaluate(runs) if r.claim.id == 'adaptation_literal_tracking')
     assert row.verdict == FAILS
-    assert 'NCFS max position error 94 mm (x) with the adaptation, 0.2 mm without: 470x' in row.ours
+    assert 'NCFS max position error after the onset 94 mm (x) with the adaptation, 0.2 mm without: 470x' in row.ours
     assert 'chatter' in row.why
 
 
@@ -143,6 +143,13 @@ def test_a_run_that_ends_before_the_onset_cannot_judge_the_after_side():
     assert rows['ncfs_under_load'].verdict == NOT_RUN
     assert 'no data after the onset' in rows['ncfs_under_load'].why
     assert rows['ncfs_smallest'].verdict == NOT_RUN
+    # A shortened literal test (the demo's --duration 20) never switches the adaptation on:
+    # not run, not "holds".
+    for key in _AXES:
+        runs[3]['pose_error'][key]['after'] = None
+    rows = {r.claim.id: r for r in evaluate(runs)}
+    assert rows['adaptation_literal_tracking'].verdict == NOT_RUN
+    assert rows['adaptation_literal_bounds'].verdict == NOT_RUN
 
 
 def test_bounds_rule_reads_theta1_and_theta4():
