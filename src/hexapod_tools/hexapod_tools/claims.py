@@ -316,8 +316,9 @@ def _guo(runs: Runs) -> tuple[list[Check], str]:
 
 def _conclusion(runs: Runs) -> tuple[list[Check], str]:
     load, _ = _ncfs_under_load(runs)
-    sim = Check('simulation, under the load: NCFS smallest', all(c.passed for c in load)
-                if all(c.passed is not None for c in load) else None, _failed(load))
+    known = all(c.passed is not None for c in load)
+    sim = Check('simulation, under the load: NCFS smallest', all(c.passed for c in load) if known else None,
+                _failed(load) if known else 'no data after the onset')
     circle, ec, pc, _ = _beats(runs, CIRCLE, _POSITION)
     rot, er, pr, _ = _beats(runs, ROTATION, ('roll_deg',))
     checks = [sim, circle, rot]
@@ -446,7 +447,7 @@ def evaluate(metrics_list: Sequence[Mapping[str, Any]],
             continue
         if any(ch.passed is None for ch in checks):
             unknown = [ch for ch in checks if ch.passed is None]
-            rows.append(Row(c, NOT_RUN, ours, f'{unknown[0].label}: {unknown[0].detail}'))
+            rows.append(Row(c, NOT_RUN, '-', f'{unknown[0].label}: {unknown[0].detail}'))
             continue
         n = sum(bool(ch.passed) for ch in checks)
         verdict = HOLDS if n == len(checks) else IN_PART if n else FAILS

@@ -140,9 +140,10 @@ def test_a_run_that_ends_before_the_onset_cannot_judge_the_after_side():
         for key in _AXES:
             m['pose_error'][key]['after'] = None
     rows = {r.claim.id: r for r in evaluate(runs)}
-    assert rows['ncfs_under_load'].verdict == NOT_RUN
-    assert 'no data after the onset' in rows['ncfs_under_load'].why
-    assert rows['ncfs_smallest'].verdict == NOT_RUN
+    for cid in ('ncfs_under_load', 'ncfs_smallest', 'ncfo_close_then_worse', 'pid_worst', 'conclusion'):
+        assert rows[cid].verdict == NOT_RUN and rows[cid].ours == '-', cid
+        assert 'no data after the onset' in rows[cid].why, cid
+    assert rows['rig_circle'].verdict == HOLDS
     # A shortened literal test (the demo's --duration 20) never switches the adaptation on:
     # not run, not "holds".
     for key in _AXES:
