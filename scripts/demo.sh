@@ -1,20 +1,27 @@
 #!/usr/bin/env bash
-# The main job: set up if needed, then run the paper's simulation (paper_sim: reference
-# eq. 42, load disturbance eq. 43 from 60 s, adaptation from 40 s) through the ROS 2
-# node graph in lockstep, once per controller (NCFS, NCFO, PID), each recorded to a
-# rosbag2 bag, and write the comparison report from the bags alone.
+# The main job: set up if needed, then run what the paper's claims need through the ROS 2
+# node graph in lockstep, each run recorded to a rosbag2 bag, and write the report from
+# the bags alone, opening with the claims table and the figures in the paper's layout:
+#   paper_sim_nominal (Section 4: reference eq. 42, load eq. 43 from 60 s) with NCFS, NCFO, PID;
+#   paper_sim (the paper's adaptation test from 40 s, as printed) with NCFS;
+#   paper_sim_adaptive with NCFS, when config/scenarios/paper_sim_adaptive.yaml exists;
+#   the rig (Section 5): paper_circle with NCFS, NCFO, PID; paper_rot and guo_rot with NCFS, PID.
 #
 #   scripts/demo.sh [--duration S] [--scenario NAME] [--out DIR] [--quiet]
 #
-# Each run shows its progress (simulated time, real-time factor, time left); --quiet: none.
+# --duration S: each run at most S simulated seconds (a quicker look; the claims that need
+# the load after 60 s then read "not run"). --scenario NAME: only NAME, with NCFS, NCFO
+# and PID. Each run shows its progress (simulated time, real-time factor, time left);
+# --quiet: none.
 #
-# Results: DIR/<controller>/bag (rosbag2, MCAP), DIR/<controller>/metrics.json and
-# figures, DIR/report.md (the comparison table). DIR defaults to results/demo.
+# Results in DIR (default results/demo): DIR/<scenario>-<controller>/bag (rosbag2, MCAP),
+# metrics.json and figures; DIR/claims.md, DIR/figures/ (the paper-layout figures),
+# DIR/report.md; DIR/demo_timing.txt (simulated s per wall s, bags and report included).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 DURATION=""
-SCENARIO=paper_sim
+SCENARIO=""
 OUT="$ROOT/results/demo"
 QUIET=()
 while [[ $# -gt 0 ]]; do
@@ -23,34 +30,46 @@ while [[ $# -gt 0 ]]; do
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
     --out) OUT="${2:?}"; shift 2 ;;
     --quiet) QUIET=(--quiet); shift ;;
-    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
+if [[ -n "$SCENARIO" ]]; then
+  RUNS=("$SCENARIO:ncfs" "$SCENARIO:ncfo" "$SCENARIO:pid")
+else
+  RUNS=(paper_sim_nominal:ncfs paper_sim_nominal:ncfo paper_sim_nominal:pid paper_sim:ncfs)
+  if [[ -f config/scenarios/paper_sim_adaptive.yaml ]]; then RUNS+=(paper_sim_adaptive:ncfs); fi
+  RUNS+=(paper_circle:ncfs paper_circle:ncfo paper_circle:pid paper_rot:ncfs paper_rot:pid
+         guo_rot:ncfs guo_rot:pid)
+fi
 scripts/setup.sh
 # shellcheck source=env.sh
 source scripts/env.sh
-if [[ -z "$DURATION" ]]; then
-  DURATION="$(python -c "import yaml,sys; print(yaml.safe_load(open(sys.argv[1]))['duration_s'])" "config/scenarios/$SCENARIO.yaml")"
-fi
 rm -rf "$OUT"
 mkdir -p "$OUT"
 BAGS=()
+SIMULATED=0
 demo_start=$(date +%s.%N)
-for controller in ncfs ncfo pid; do
-  echo "[demo] $SCENARIO with $controller: ${DURATION} s simulated, lockstep graph, bag $OUT/$controller/bag" >&2
+for run in "${RUNS[@]}"; do
+  scenario="${run%%:*}"
+  controller="${run##*:}"
+  # the scenario's duration, or --duration when shorter
+  duration="$(python -c "import sys, yaml; d = float(yaml.safe_load(open(sys.argv[1]))['duration_s']); print(f'{min(d, float(sys.argv[2])) if sys.argv[2] else d:g}')" "config/scenarios/$scenario.yaml" "$DURATION")"
+  dir="$OUT/$scenario-$controller"
+  echo "[demo] $scenario with $controller: ${duration} s simulated, lockstep graph, bag $dir/bag" >&2
   start=$(date +%s)
-  scripts/graph.sh --mode lockstep --scenario "$SCENARIO" --controller "$controller" \
-    --duration "$DURATION" --bag "$OUT/$controller/bag" --log-dir "$OUT/$controller/logs" "${QUIET[@]}"
-  echo "[demo] $controller done in $(( $(date +%s) - start )) s" >&2
-  BAGS+=("$OUT/$controller/bag")
+  scripts/graph.sh --mode lockstep --scenario "$scenario" --controller "$controller" \
+    --duration "$duration" --bag "$dir/bag" --log-dir "$dir/logs" "${QUIET[@]}"
+  echo "[demo] $scenario with $controller done in $(( $(date +%s) - start )) s" >&2
+  BAGS+=("$dir/bag")
+  SIMULATED="$(python -c "import sys; print(float(sys.argv[1]) + float(sys.argv[2]))" "$SIMULATED" "$duration")"
 done
-"$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[@]}" --out "$OUT"
+"$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[@]}" --out "$OUT" "${QUIET[@]}"
 wall=$(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$demo_start")
-python -c "import sys; s, w = 3 * float(sys.argv[1]), float(sys.argv[2]); print(f'[demo] {s:g} s simulated (3 controllers, bags and report included) in {w:.1f} s wall: {s / w:.2f} simulated s per wall s')" "$DURATION" "$wall" | tee "$OUT/demo_timing.txt" >&2
+python -c "import sys; s, w, n = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]); print(f'[demo] {s:g} s simulated ({n} runs, bags and report included) in {w:.1f} s wall: {s / w:.2f} simulated s per wall s')" "$SIMULATED" "$wall" "${#RUNS[@]}" | tee "$OUT/demo_timing.txt" >&2
 echo
-cat "$OUT/report.md" | sed -n '1,40p'
+sed -n '/^| # |/,/^$/p' "$OUT/claims.md"
 echo
-echo "[demo] bags:    $OUT/<controller>/bag   (ros2 bag info / play, Foxglove, PlotJuggler)"
-echo "[demo] figures: $OUT/<controller>/*.png"
+echo "[demo] claims:  $OUT/claims.md   (figures in the paper's layout: $OUT/figures/)"
 echo "[demo] report:  $OUT/report.md"
+echo "[demo] bags:    $OUT/<scenario>-<controller>/bag   (ros2 bag info / play, Foxglove, PlotJuggler)"
