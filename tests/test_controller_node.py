@@ -519,8 +519,10 @@ def test_realtime_answers_each_sample_and_aligns_the_reference(controller):
     derivatives (tracking_error_m = x - (x_d + v dt)), also a reference delayed beyond
     the watchdog's 3 periods; stamps further apart than realtime.max_reference_shift_s
     give the safe output, counted. Each exchange waits for its answer over DDS, so the
-    state watchdog is set to 10 periods here (the watchdog has tests of its own)."""
-    h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=pid', '-p', 'watchdog_periods:=10')
+    state watchdog is set to 10 periods here (the watchdog has tests of its own), and the
+    legs 10 mm off the reference need no re-entry path (the path has tests of its own)."""
+    h, proc, log = controller('-p', 'clock_mode:=realtime', '-p', 'mode:=pid', '-p', 'watchdog_periods:=10',
+                              '-p', 'reentry.min_gap_m:=1.0')
     st = dict(stroke=np.full((1, 6), 0.25), P1=np.full((1, 6), 1.2e6), P2=np.full((1, 6), 8e5),
               F=np.full((1, 6), 3e3), Ps=np.full(1, 2e6))
     rf = dict(stroke=np.full((1, 6), 0.26), vel=np.full((1, 6), 0.1), acc=np.zeros((1, 6)),
