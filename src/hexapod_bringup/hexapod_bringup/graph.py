@@ -448,7 +448,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help='one <executable>.log per node here (else their output on stderr)')
     ap.add_argument('--rt-priority', default='auto', metavar='auto|off|N',
                     help='realtime: SCHED_FIFO priority N (3..99) of the plant, controller N-1, kinematics '
-                         'N-2, trajectory N-3, recorder N-4; auto = 50 where permitted (default auto)')
+                         'N-2, trajectory N-3 (the recorder: normal policy); auto = 50 where permitted (default auto)')
     ap.add_argument('--peer', default=None, metavar='ADDRESS',
                     help='the other side\'s IPv4 address (target and host on two machines): DDS only '
                          'on the link to it, discovery by unicast to both sides')

@@ -77,7 +77,7 @@ class GraphOptions:
         Directory for one ``<executable>.log`` per node.
     rt_priority : 'auto', 'off' or int in 3..99
         The plant's SCHED_FIFO priority in realtime mode (controller N-1, kinematics N-2,
-        trajectory N-3, recorder N-4).
+        trajectory N-3; the recorder keeps the normal policy).
     keep_going : bool
         When a node dies early, report it and leave the others running.
     peer : str or None
@@ -364,12 +364,11 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
         if options.bag is not None:
             # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
             # report's real-time factor (simulated span / bag span) means something in lockstep.
-            # Realtime: under SCHED_FIFO below every loop node, so that it cannot delay them but
-            # is not starved by normal processes either (the writers' 1000-sample histories
-            # overflow while it waits; docs/FINDINGS.md).
+            # The normal policy: under SCHED_FIFO its CPU time would count against the kernel's
+            # RT budget (95 % of each second), which, once spent, holds the loop's FIFO nodes.
             nodes.append(NodeLaunch('hexapod_tools', 'recorder_node', _gated(
                 _params(('use_sim_time', 'false'), ('bag_path', str(options.bag))), rec_gates),
-                priority=max(0, n - 4), gates=rec_gates, stop_last=True))
+                gates=rec_gates, stop_last=True))
 
     give_up = None
     if options.role == 'host':

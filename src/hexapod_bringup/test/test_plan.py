@@ -172,8 +172,8 @@ def test_realtime_arguments_keep_the_reference_running():
 @pytest.mark.parametrize('role, bag, expected', [
     ('all', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48, 'trajectory_node': 47}),
     ('all', '/nonexistent/bag', {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48,
-                                 'trajectory_node': 47, 'recorder_node': 46}),
-    ('host', '/nonexistent/bag', {'trajectory_node': 47, 'recorder_node': 46}),
+                                 'trajectory_node': 47, 'recorder_node': 0}),
+    ('host', '/nonexistent/bag', {'trajectory_node': 47, 'recorder_node': 0}),
     ('target', None, {'plant_node': 50, 'controller_node': 49, 'kinematics_node': 48}),
 ])
 def test_fifo_priorities(role, bag, expected):
