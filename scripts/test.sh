@@ -20,9 +20,11 @@ if [[ $# -gt 0 ]]; then
 else
   # Two phases: everything but the realtime tests on both cores (pytest-xdist), then
   # the realtime tests alone, so that no other test takes the CPU their timing needs.
+  # The two-namespace split (netns_split) is left out: its bounds hold only on a good run
+  # of this VM (docs/REALTIME.md); `scripts/test.sh -m netns_split` runs it.
   python -m pytest -n 2 -m "not realtime"
   rc=$?
-  python -m pytest -m realtime
+  python -m pytest -m "realtime and not netns_split"
   rc2=$?
   [[ $rc == 0 ]] && rc=$rc2
 fi

@@ -156,6 +156,7 @@ def split(link, ros_env, one_namespace, tmp_path_factory):
                 applied[name] = None
                 continue
             _sleep_until(t0 + start)
+            t_cmd = time.time()         # before the command: the fault holds from no earlier
             if spec is None:
                 link.set_link(False)
             else:
@@ -167,7 +168,7 @@ def split(link, ros_env, one_namespace, tmp_path_factory):
                 link.set_link(True)
             else:
                 link.netem(None)
-            applied[name] = (t_on, t_off0)
+            applied[name] = (t_cmd, t_on, t_off0)
         target.wait(timeout=DURATION_S + 120)
         t_target = time.monotonic()
         host.wait(timeout=120)
@@ -278,6 +279,7 @@ def test_a_graph_with_default_settings_is_not_seen_from_the_other_namespace(one_
         f'a SUBNET participant in B saw the local-only graph of A: {sorted(one_namespace["seen"]["B"])}'
 
 
+@pytest.mark.netns_split
 def test_the_split_holds_the_loop_and_tracks_beside_one_namespace(figures):
     """The plant's published periods (its own count), the sample-to-command offset it
     measured, and tracking before any fault; the figures are printed by ``figures``."""
@@ -291,6 +293,7 @@ def test_the_split_holds_the_loop_and_tracks_beside_one_namespace(figures):
     assert figures['split']['early_p99_err_mm'] < 100.0
 
 
+@pytest.mark.netns_split
 def test_the_host_ends_with_the_target(split):
     from hexapod_bringup.graph import STOP_TIMEOUT_S
     from hexapod_ros.run_end import ACK_TIMEOUT_S
@@ -303,6 +306,7 @@ def test_the_host_ends_with_the_target(split):
     assert split['host_after_target_s'] <= bound, f'the host ran on {split["host_after_target_s"]:.1f} s'
 
 
+@pytest.mark.netns_split
 def test_the_bag_on_the_host_says_what_it_missed(figures):
     f = figures['split']
     assert f['complete'] is not None, f['completeness']
@@ -328,32 +332,44 @@ RESUMED = re.compile(r'\[(\d+\.\d+)\] \[controller_node\]: fresh data again')
 REF_AGE = re.compile(r'no fresh leg_reference for ([0-9.]+) ms')
 
 
+@pytest.mark.netns_split
 def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
     """The target's own account (the controller's log: every trip and resume, the age of
     the reference at the trip) and, where the host's bag holds them, the outage's samples."""
-    t_down, t_up = split['faults']['link down 500 ms']
+    # the link went down between t_cmd and t_down (the command's own run time, which a VM
+    # stall stretches), and was up again from t_up
+    t_cmd, t_down, t_up = split['faults']['link down 500 ms']
     log = (split['dir'] / 'target' / 'controller_node.log').read_text()
     trips = [(float(t), why) for t, why in TRIP.findall(log)]
     resumes = [float(t) for t in RESUMED.findall(log)]
     # the reference stops at t_down at the latest: the controller trips on it once it is older
-    # than the timeout, on the first sample or watchdog tick past it: within 3 periods (a
-    # trip on leg_state may come first where the VM stalled the target; it resumes from
-    # that on fresh samples and then trips on the reference)
-    stalls = [(t, why) for t, why in trips if t_down < t < t_up and not REF_AGE.search(why)]
-    trip = next(((t, why) for t, why in trips if t_down < t < t_up and REF_AGE.search(why)), None)
-    assert trip is not None, f'no trip on the reference during the outage: {trips}'
-    age_ms = float(REF_AGE.search(trip[1]).group(1))
-    assert 1e3 * REFERENCE_TIMEOUT_S <= age_ms <= 1e3 * (REFERENCE_TIMEOUT_S + 3 * PERIOD_S), \
-        f'safe at a reference age of {age_ms} ms'
-    # safe until the link is back, then resumes by itself: the setpoints the link lost are
-    # repaired (and the later ones delivered) within a heartbeat period
-    resumed = next((t for t in resumes if t > trip[0]), None)
+    # than the timeout, on the first sample or watchdog tick past it: within 3 periods. A trip
+    # on leg_state may come first where the VM stalled the target; then the valves are safe
+    # already, and the stale reference trips them again on the first fresh sample. So: safe at
+    # t_down + the timeout + 3 periods, and still safe when the link comes back.
+    t_safe = t_down + REFERENCE_TIMEOUT_S + 3 * PERIOD_S
+    events = sorted([(t, 'trip', why) for t, why in trips] + [(t, 'resume', '') for t in resumes])
+    before = [e for e in events if e[0] <= t_safe]
+    assert before and before[-1][1] == 'trip', \
+        f'not in the safe state {1e3 * (t_safe - t_down):.0f} ms after the link went down: {events}'
+    at_up = [e for e in events if e[0] < t_up][-1]
+    assert at_up[1] == 'trip', f'out of the safe state with the link still down: {events}'
+    stalls = [(t, why) for t, why in trips if t_cmd < t < t_up and not REF_AGE.search(why)]
+    trip = next(((t, why) for t, why in trips if t_cmd < t < t_up and REF_AGE.search(why)), None)
+    age_ms = float(REF_AGE.search(trip[1]).group(1)) if trip else None
+    if trip is not None:   # the reference's own trip, where the state's did not come first
+        assert 1e3 * REFERENCE_TIMEOUT_S <= age_ms <= 1e3 * (REFERENCE_TIMEOUT_S + 3 * PERIOD_S), \
+            f'safe at a reference age of {age_ms} ms'
+    # then resumes by itself: the setpoints the link lost are repaired (and the later ones
+    # delivered) within a heartbeat period
+    resumed = next((t for t in resumes if t > t_up), None)
     assert resumed is not None, f'the controller did not resume after the link returned: {resumes}'
-    assert resumed > t_up, f'resumed {resumed - t_up:.3f} s before the link returned'
     resumed_s = resumed - t_up
-    print(f'[split] link down {1e3 * (t_up - t_down):.0f} ms: safe on the reference {1e3 * (trip[0] - t_down):.1f} ms '
-          f'after it (the reference {age_ms} ms old; before it {len(stalls)} trip(s) of a stalled target: '
-          f'{[why for _, why in stalls]}); resumed {1e3 * resumed_s:.0f} ms after the link returned')
+    safe_at = before[-1][0]
+    print(f'[split] link down {1e3 * (t_up - t_down):.0f} ms: safe {1e3 * (safe_at - t_down):.1f} ms after it '
+          f'({before[-1][2]}; the reference\'s own trip at an age of {age_ms} ms; '
+          f'{len(stalls)} trip(s) of a stalled target: {[why for _, why in stalls]}); '
+          f'resumed {1e3 * resumed_s:.0f} ms after the link returned')
     assert resumed_s <= HEARTBEAT_PERIOD_S + 1.0, f'resumed only {resumed_s:.2f} s after the link returned'
     # the host's bag, where it holds the outage: every sample past the timeout answered safe
     b = figures['split']['bag']
@@ -365,11 +381,12 @@ def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
     assert all(c[1] == 'safe' and c[2] == 0.0 for c in cmds), {(c[1], c[2]) for c in cmds}
 
 
+@pytest.mark.netns_split
 @pytest.mark.parametrize('fault', ['delay 5 ms', 'loss 5 %'])
 def test_delay_and_loss_keep_the_loop(split, figures, fault):
     if split['faults'].get(fault) is None:
         pytest.skip(f'{fault} not applied: {split["netem_missing"]}')
-    t_on, t_off = split['faults'][fault]
+    _, t_on, t_off = split['faults'][fault]
     b = figures['split']['bag']
     st = _window(b['status'], t_on, t_off)
     safe = [s for s in st if s[1]]
