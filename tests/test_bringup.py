@@ -211,10 +211,13 @@ def _read_nonblocking(p) -> str:
     return _READ.get(p.pid, '')
 
 
-#: Ctrl-C to the end of the graph, every node included (issue 15: 3 s in every phase).
+#: Ctrl-C to the end of the graph, every node included (issue 15: 3 s in every phase); each
+#: node waits at most hexapod_ros.run_end.INTERRUPT_ACK_TIMEOUT_S (0.5 s) for its readers;
+#: a timing bound, so the test runs in the realtime phase, alone.
 CTRL_C_BOUND_S = 3.0
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize('phase', ['checking', 'starting', 'gates', 'running'])
 def test_ctrl_c_ends_the_graph_in_every_phase(phase, ros_env, tmp_path):
     """A terminal's Ctrl-C (SIGINT to the process group) while the scenario is checked,

@@ -19,10 +19,13 @@ from hexapod_ros.gate import MatchGate
 from hexapod_ros.qos import LATCHED_QOS
 from hexapod_ros.topics import RUN_INFO
 
-__all__ = ['RunEnd', 'ACK_TIMEOUT_S']
+__all__ = ['RunEnd', 'ACK_TIMEOUT_S', 'INTERRUPT_ACK_TIMEOUT_S']
 
 #: Longest wait for the readers' acknowledgements at the end of a run, all writers (s).
 ACK_TIMEOUT_S = 5.0
+#: The same after a SIGINT/SIGTERM: the graph ends within 3 s of a Ctrl-C (the recorder,
+#: stopped last, is still there to acknowledge).
+INTERRUPT_ACK_TIMEOUT_S = 0.5
 
 
 class RunEnd:
@@ -47,15 +50,16 @@ class RunEnd:
         if info is not None:
             self.run_info_pub.publish(String(data=json.dumps(info)))
 
-    def finish(self) -> list[str]:
-        """Publish ``published_by_<node>`` on run_info, then wait (at most ``ack_timeout_s``
-        in all) until every matched reliable reader acknowledged every sample of run_info,
-        then of the gate's publishers; returns the topics left unacknowledged (logged)."""
+    def finish(self, timeout_s: float | None = None) -> list[str]:
+        """Publish ``published_by_<node>`` on run_info, then wait (at most ``timeout_s``,
+        default ``ack_timeout_s``, in all) until every matched reliable reader acknowledged
+        every sample of run_info, then of the gate's publishers; returns the topics left
+        unacknowledged (logged)."""
         counts = self._gate.published.run_info(self._node.get_name())
         self.run_info_pub.publish(String(data=json.dumps(counts)))
         # run_info first, the per-step topics in the time left: a starved per-step reader must
         # not use up the wait the counts need (the report's completeness, the host's end)
-        deadline = time.monotonic() + self._timeout_s
+        deadline = time.monotonic() + (self._timeout_s if timeout_s is None else float(timeout_s))
         unacked = []
         for p in (self.run_info_pub, *self._gate.publishers):
             left = Duration(seconds=max(0.0, deadline - time.monotonic()))

@@ -32,6 +32,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from hexapod_ros.run_end import INTERRUPT_ACK_TIMEOUT_S
 from hexapod_ros.stop import StopSignal
 
 
@@ -101,7 +102,8 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
     ``warm_up`` (the node's packages' ``warmup.warm_up``) compiles or loads and runs the
     compiled kernels once, so none is compiled inside the node's loop; the node logs
     ``ready`` with its start-up time before it spins; after a SIGINT/SIGTERM it calls the
-    node's ``run_end.finish()`` if it has one. Returns the process exit code: 0 on a clean stop,
+    node's ``run_end.finish()`` if it has one (waiting at most ``INTERRUPT_ACK_TIMEOUT_S``
+    for its readers). Returns the process exit code: 0 on a clean stop,
     1 if the node could not be built (its error is printed, not a traceback: bad
     parameters are a user error).
     """
@@ -136,7 +138,7 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
         spin_until_shutdown(ex, stop=stop)
         run_end = getattr(node, 'run_end', None)
         if run_end is not None and stop.signum is not None and rclpy.ok():
-            run_end.finish()
+            run_end.finish(INTERRUPT_ACK_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
