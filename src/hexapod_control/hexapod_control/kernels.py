@@ -818,18 +818,26 @@ def sliding_mode_reset(p, st, theta, x0, v0, has_v0, u_prev, handover):
         tracker_reset(st[S_BIAS:S_BIAS + 6], x0, v0, has_v0)
     st[S_ACC + 1, 0] = 0.0
     st[S_FR + 2, 0] = 0.0
-    umax = p[P_GAINS + G_UMAX]
     th0 = P_THETA_BEFORE if p[P_AD_HAS_BEFORE] != 0.0 else P_THETA_HAT0
     for i in range(6):
         st[S_LAST_RAW, i] = 0.0
-        if handover:
-            st[S_LAST_U, i] = min(max(_finite(u_prev[i]), -umax), umax)
-        else:
+        if not handover:
             st[S_LAST_U, i] = 0.0
             for j in range(4):
                 theta[i, j] = p[th0 + j]
-    if not handover:
+    if handover:
+        take_last_u(p, st, u_prev)
+    else:
         st[S_MISC, 0] = 0.0
+
+
+@njit
+def take_last_u(p, st, u_prev):
+    """The last applied input of a hand-over: ``u_prev`` (V, (6,)) clipped to ``u_max``
+    (NaN -> 0), the estimators untouched."""
+    umax = p[P_GAINS + G_UMAX]
+    for i in range(6):
+        st[S_LAST_U, i] = min(max(_finite(u_prev[i]), -umax), umax)
 
 
 @njit

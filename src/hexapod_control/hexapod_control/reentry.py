@@ -113,9 +113,6 @@ class ReentryPath:
         self.rate_s = self.limits.rate_duration_s(float(np.max(np.abs(self._o1))))
         return self.duration_s
 
-    def cancel(self) -> None:
-        self._o0 = None
-
     def apply(self, t_s: float, ref: LegReference) -> LegReference:
         """``ref`` with the offset at ``t_s`` (s) added (its derivatives too); ``ref`` itself
         when no path is active, and once the path has joined it."""

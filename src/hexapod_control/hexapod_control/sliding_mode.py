@@ -373,6 +373,7 @@ class _SlidingModeController:
         self.reset(x)
         self.step(0.0, 0.002, sens, LegReference.hold(x))
         self.initialize_from(np.zeros(6), sens, LegReference.hold(x))
+        self.take_over(np.zeros(6))
         self._state[...], self._theta[...] = saved
         self._reset_extra(None)
 
@@ -405,8 +406,7 @@ class _SlidingModeController:
     def take_over(self, u_prev) -> None:
         """Hand-over after :meth:`shadow` ran on every sample so far: the estimators are
         warm, only the last applied input ``u_prev`` (V, (6,)) is taken."""
-        umax = self._p[_k.P_GAINS + _k.G_UMAX]
-        self._state[_k.S_LAST_U] = np.clip(np.nan_to_num(_v.legs(u_prev), nan=0.0), -umax, umax)
+        _k.take_last_u(self._p, self._state, _v.legs(u_prev))
 
     def step(self, t_s: float, dt_s: float, sensors: LegSensors, ref: LegReference) -> ControlOutput:
         """One control period; see :class:`~hexapod_control.interface.LegController`.
