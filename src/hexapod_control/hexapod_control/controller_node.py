@@ -46,6 +46,7 @@ from .warmup import warm_up
 class ControllerNode(Node):
     def __init__(self):
         super().__init__('controller_node')
+        self.fqn = self.get_fully_qualified_name()   # the messages' writer, asked once
         try:
             self._setup()
         except ParameterException as exc:   # a value out of range / of the wrong type at start
@@ -129,7 +130,7 @@ class ControllerNode(Node):
         cmd = ValveCommand()   # a new one: a closed MatchGate queues the object itself
         cmd.header.stamp = self.get_clock().now().to_msg() if step.stamp is None else step.stamp
         cmd.sequence, cmd.input, cmd.controller = step.sequence, step.output.u, step.output.controller
-        cmd.writer = self.get_fully_qualified_name()
+        cmd.writer = self.fqn
         self._stamp = cmd.header.stamp
         self.cmd_pub.publish(cmd)
 

@@ -42,6 +42,7 @@ from .warmup import warm_up
 class KinematicsNode(Node):
     def __init__(self):
         super().__init__('kinematics_node')
+        self.fqn = self.get_fully_qualified_name()   # the messages' writer, asked once
         self.geom = Geometry.from_params(declare_group(
             self, 'geometry', DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
         margin = declare(self, 'stroke_margin_m', 0.01,
@@ -126,7 +127,7 @@ class KinematicsNode(Node):
                 f'{res.reason}', throttle_duration_sec=1.0)
         out = LegReference()
         out.header = msg.header
-        out.sequence, out.writer = msg.sequence, self.get_fully_qualified_name()
+        out.sequence, out.writer = msg.sequence, self.fqn
         out.length_m = res.length_m
         out.stroke_m = res.stroke_m
         out.velocity_m_s = res.velocity_m_s

@@ -53,6 +53,7 @@ CLOCK_MODES = ('realtime', 'lockstep')
 class TrajectoryNode(Node):
     def __init__(self):
         super().__init__('trajectory_node')
+        self.fqn = self.get_fully_qualified_name()   # the messages' writer, asked once
         self.period_s = declare(self, 'control_period_s', 0.002, 'Setpoint period (s).',
                                 read_only=True, min_value=1e-4, max_value=0.1)
         self.mode = declare(self, 'clock_mode', 'realtime', 'How time advances.',
@@ -123,7 +124,7 @@ class TrajectoryNode(Node):
             msg.header.stamp = self.get_clock().now().to_msg()
         X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
         msg.header.frame_id = 'base'
-        msg.sequence, msg.writer = k, self.get_fully_qualified_name()
+        msg.sequence, msg.writer = k, self.fqn
         msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
         self.pub.publish(msg)
 

@@ -38,6 +38,7 @@ from .warmup import warm_up
 class PlantNode(Node):
     def __init__(self):
         super().__init__('plant_node')
+        self.fqn = self.get_fully_qualified_name()   # the messages' writer, asked once
         p = {name: declare(self, name, default, text, read_only=True, **kw) for name, default, text, kw in PARAMS}
         self.period_s, self.mode, self.exit_at_end = p['control_period_s'], p['clock_mode'], p['exit_at_end']
         self.lockstep = lockstep = self.mode == 'lockstep'
@@ -125,8 +126,8 @@ class PlantNode(Node):
     def _publish(self) -> None:
         k = self.loop.k
         m, t_s = self.plant.measure(), k * self.period_s
-        msg = LegState(sequence=k, writer=self.get_fully_qualified_name(), stroke_m=m.leg_length_m - self.q0, cap_pressure_pa=m.cap_pressure_pa,
-                       rod_pressure_pa=m.rod_pressure_pa, load_force_n=m.load_force_n,
+        msg = LegState(sequence=k, writer=self.fqn, stroke_m=m.leg_length_m - self.q0,
+                       cap_pressure_pa=m.cap_pressure_pa, rod_pressure_pa=m.rod_pressure_pa, load_force_n=m.load_force_n,
                        supply_pressure_pa=float(m.supply_pressure_pa))
         msg.header.frame_id = 'base'
         if self.lockstep:
