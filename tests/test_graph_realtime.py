@@ -177,18 +177,21 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         assert before and after, f'commands did not change controller: {labels}'
         seq = [m for _, m in lis.cmds if m.controller in (START, SWITCH_TO)]
         u = np.array([m.input for m in seq])
+        # per sampled period: a stalled loop or this listener may skip sequences, and over
+        # g periods the law's input moves g times as far
+        gap = np.maximum(np.diff([m.sequence for m in seq]), 1)
         du = np.abs(np.diff(u, axis=0)).max(axis=1)
         k = next(i for i, m in enumerate(seq) if m.controller == SWITCH_TO)
-        typical = du[max(0, k - 200):k - 1].max()
-        print(f'[realtime] switch {START}->{SWITCH_TO}: |du| at switch {du[k - 1]:.4f} V, '
-              f'largest before {typical:.4f} V')
+        typical = (du / gap)[max(0, k - 200):k - 1].max()
+        print(f'[realtime] switch {START}->{SWITCH_TO}: |du| at switch {du[k - 1]:.4f} V over '
+              f'{gap[k - 1]} period(s), largest per period before {typical:.4f} V')
         # Into the PID the hand-over is exact (its integrator takes the last input): the
         # step at the switch is the law's own variation, bounded by 10 x the largest
-        # step-to-step change before it. Into a sliding-mode law the blend (a linear ramp
-        # from the last input over N = switch_blend_s / period steps) adds at most
-        # 2 u_max / N (the widest possible gap, spread).
+        # per-period change before it times the periods between the two commands. Into a
+        # sliding-mode law the blend (a linear ramp from the last input over
+        # N = switch_blend_s / period steps) adds at most 2 u_max / N (the widest gap, spread).
         blend_step = 0.0 if SWITCH_TO == 'pid' else 2 * 10.0 / round(0.05 / 0.002)
-        assert du[k - 1] <= blend_step + 10.0 * typical + 1e-3, 'the valve command jumped at the switch'
+        assert du[k - 1] <= blend_step + 10.0 * typical * gap[k - 1] + 1e-3, 'the valve command jumped at the switch'
 
         # --- 3. watchdog: stop the plant, then continue it ------------------------
         plant = _plant_pid(os.getpgid(graph.pid))

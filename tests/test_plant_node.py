@@ -126,8 +126,10 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
                 ref.step(applied[k - 1], 0.002)
             np.testing.assert_array_equal(msg.stroke_m, ref.measure().leg_length_m - Geometry().q0_m)
             np.testing.assert_array_equal(msg.cap_pressure_pa, ref.measure().cap_pressure_pa)
-        rig.spin_until(lambda: rig.counters().get('out_of_sequence') == '2', 5, 'diagnostics')
+        # /diagnostics is periodic: the newest one received may predate the last steps
+        rig.spin_until(lambda: rig.counters().get('steps') == str(n_cmd), 5, 'diagnostics after the last step')
         c = rig.counters()
+        assert c['out_of_sequence'] == '2'
         assert c['rejected_nonfinite'] == '1' and c['rejected_out_of_range'] == '1'
         assert c['rejected_writer'] == '2' and c['commands'] == str(n_cmd + 2)
         assert c['steps'] == str(n_cmd)
