@@ -19,6 +19,7 @@ from typing import Any, Callable, Mapping, Protocol
 import numpy as np
 
 from hexapod_kinematics.reference import LegRateLimits
+from hexapod_ros.log import Throttle
 from hexapod_ros.stamps import stamp_ns
 from hexapod_ros.writers import accepts
 
@@ -179,7 +180,7 @@ class ControllerLoop:
         self.safe_reason = ''
         self._perf_s, self._wall_ns, self._monotonic = perf_s, wall_ns, monotonic_s
         self._ref_bounds = reference_bounds(settings.stroke_m, settings.reference_limits)
-        self._logged: dict[str, float] = {}
+        self._throttle = Throttle()
         self._state_wall_ns = 0
 
     # --- inputs -----------------------------------------------------------------
@@ -270,11 +271,8 @@ class ControllerLoop:
 
     def _note(self, note: Note) -> None:
         level, throttle_s = NOTE_LOG.get(note.kind, ('warning', 1.0))
-        now = self._monotonic()
-        if throttle_s and now - self._logged.get(note.kind, -math.inf) < throttle_s:
-            return
-        self._logged[note.kind] = now
-        self.io.log(level, note.message)
+        if self._throttle.due(note.kind, self._monotonic(), throttle_s):
+            self.io.log(level, note.message)
 
     def _step(self, s) -> None:
         self.timer.start(self._perf_s())

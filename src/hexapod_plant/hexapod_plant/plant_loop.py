@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexapod_ros.log import Throttle
 from hexapod_ros.writers import accepts
 
 from .command_hold import CommandHold, validate_command
@@ -153,7 +154,7 @@ class PlantLoop:
         self._progress_steps = (max(1, self.last_k // 100)
                                 if self.progress and config.duration_s > 0 else 0)
         self._published_s: dict[int, float] = {}
-        self._noted_s: dict[str, float] = {}
+        self._throttle = Throttle()
         self._latency = _Window('command_latency', {'p50': 50, 'p99': 99})
 
     @property
@@ -178,10 +179,7 @@ class PlantLoop:
 
     def _due(self, kind: str, now_s: float) -> bool:
         """True when a note of problem ``kind`` may be logged at ``now_s`` (throttle)."""
-        if now_s - self._noted_s.get(kind, -math.inf) < THROTTLE_S:
-            return False
-        self._noted_s[kind] = now_s
-        return True
+        return self._throttle.due(kind, now_s, THROTTLE_S)
 
     def _validated(self, sequence: int, u, now_s: float, notes: list,
                    held: str = 'valves held at u = 0 for this period') -> tuple[np.ndarray, bool]:

@@ -1,5 +1,8 @@
-"""Logging a message whose severity is data (the loop classes' notes)."""
+"""Logging without rclpy's per-call cost: a message whose severity is data (the loop
+classes' notes), and a per-kind throttle cheap enough for a per-message path."""
 from __future__ import annotations
+
+import math
 
 
 def log_at(logger, level: str, message: str) -> None:
@@ -12,3 +15,23 @@ def log_at(logger, level: str, message: str) -> None:
         logger.warning(message)
     else:
         logger.error(message)
+
+
+class Throttle:
+    """At most one event of each kind per interval.
+
+    rclpy's own ``throttle_duration_sec`` looks up its caller's frame and source line on
+    every call (~0.5 ms here), too slow for a callback that a flood calls at kHz rates;
+    this is a dict lookup. Per kind, so one kind of problem cannot hide another.
+    """
+
+    def __init__(self) -> None:
+        self._last_s: dict[str, float] = {}
+
+    def due(self, kind: str, now_s: float, interval_s: float) -> bool:
+        """True (and the kind's time restarts) if no event of ``kind`` was due in the
+        ``interval_s`` (s, 0: every one) before ``now_s`` (s, any monotonic clock)."""
+        if interval_s > 0.0 and now_s - self._last_s.get(kind, -math.inf) < interval_s:
+            return False
+        self._last_s[kind] = now_s
+        return True
