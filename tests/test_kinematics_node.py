@@ -89,16 +89,22 @@ def test_references_exact_refusals_held(kin_node):
     geom = Geometry()
     rng = np.random.default_rng(7)
     good = []
+    # one at a time, as a 500 Hz source is answered (the realtime node keeps only the
+    # newest setpoints when it falls behind: test_a_burst_is_answered_newest_first)
+    def send(k, msg):
+        h.sp_pub.publish(msg)
+        h.wait(lambda: len(h.refs) == k + 1, what=f'reference {k}')
+
     for k in range(20):
         X = geom.neutral_pose + rng.uniform(-1, 1, 6) * [0.05, 0.05, 0.05, 0.03, 0.03, 0.03]
         good.append((X, rng.normal(size=6) * 0.03, rng.normal(size=6), rng.normal(size=6) * 10))   # within the leg rate limits
-        h.sp_pub.publish(_setpoint(k, *good[-1]))
+        send(k, _setpoint(k, *good[-1]))
     # Refused: NaN, Inf, a pose pushing the legs past the end stops, and a reachable pose
     # with a velocity no valve can follow (`ros2 topic pub` with velocity 1e6).
-    h.sp_pub.publish(_setpoint(20, [math.nan, 0, 1.6, 0, 0, 0]))
-    h.sp_pub.publish(_setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0]))
-    h.sp_pub.publish(_setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0]))
-    h.sp_pub.publish(_setpoint(23, geom.neutral_pose, Xd=[1e6, 0, 0, 0, 0, 0]))
+    send(20, _setpoint(20, [math.nan, 0, 1.6, 0, 0, 0]))
+    send(21, _setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0]))
+    send(22, _setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0]))
+    send(23, _setpoint(23, geom.neutral_pose, Xd=[1e6, 0, 0, 0, 0, 0]))
     rogue = _setpoint(24, geom.neutral_pose + [0.05, 0, 0, 0, 0, 0])   # reachable, not the trajectory's
     rogue.writer = ''
     h.sp_pub.publish(rogue)
@@ -125,6 +131,29 @@ def test_references_exact_refusals_held(kin_node):
     assert (c['refused_nonfinite'], c['refused_unreachable'], c['refused_too_fast']) == ('2', '1', '1'), c
     h.wait(lambda: h.counters().get('refused_writer') == '1', what='the foreign setpoint counted')
     assert len(h.refs) == 24 and h.refs[-1].writer == '/kinematics_node', 'the foreign setpoint was not answered'
+    assert h.counters()['setpoint_sequence_gaps'] == '0'
+
+
+def test_a_burst_is_answered_newest_first(kin_node):
+    """A burst of setpoints faster than the realtime node answers them: its shallow queue
+    drops the oldest, never the newest; every setpoint is answered or counted as a gap."""
+    from hexapod_kinematics import Geometry
+
+    h, proc, _ = kin_node
+    n = 300
+    for k in range(n):
+        h.sp_pub.publish(_setpoint(k, Geometry().neutral_pose))
+    h.wait(lambda: h.refs and h.refs[-1].sequence == n - 1, what='the last setpoint answered')
+    seq = [r.sequence for r in h.refs]
+    assert seq == sorted(set(seq)), 'answered out of order or twice'
+    h.wait(lambda: int(h.counters().get('setpoints', 0)) == len(seq), what='the counts in /diagnostics')
+    gaps = int(h.counters()['setpoint_sequence_gaps'])
+    print(f'[kinematics] burst of {n}: {len(seq)} answered, {gaps} dropped by the queue')
+    assert seq[0] + len(seq) + gaps == n   # a gap is counted from the first one answered
+    # answering one (IK, a publish) takes longer than publishing one: a deep queue would
+    # answer all n, late
+    assert gaps > 0, 'no setpoint of the burst was dropped: the realtime queue is deep'
+    assert proc.poll() is None
 
 
 def test_pose_estimate_and_fk_failure_reported(kin_node):

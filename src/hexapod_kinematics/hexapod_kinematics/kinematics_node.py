@@ -20,13 +20,16 @@ Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic), ``max_leg
 from __future__ import annotations
 
 import math
+import time
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
 from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
 from hexapod_ros import diagnostics, topics
+from hexapod_ros.counts import SequenceGaps
 from hexapod_ros.gate import gate_from_parameters
+from hexapod_ros.log import Throttle
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
@@ -75,16 +78,18 @@ class KinematicsNode(Node):
 
         self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
         for key in ('setpoints', 'setpoints_refused', 'refused_nonfinite', 'refused_unreachable',
-                    'refused_too_fast', 'refused_writer', 'fk_solves', 'fk_failures'):
+                    'refused_too_fast', 'refused_writer', 'setpoint_sequence_gaps', 'fk_solves', 'fk_failures'):
             self.diag.set(key, 0)
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
         self.gate = gate_from_parameters(self, lockstep, topics.KINEMATICS_READY)
         self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE,
                                                   step_qos(lockstep))
-        # every setpoint is answered, in realtime too (a deep queue, no history)
+        # realtime: a shallow queue, so that a late setpoint is dropped (and counted as a
+        # sequence gap), never answered behind a backlog (a flood from another writer)
         self.gate.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint,
-                                      step_qos(lockstep))
+                                      step_input_qos(lockstep))
+        self.gaps, self.throttle = SequenceGaps(), Throttle()
         if self.publish_pose:
             self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE,
                                                        step_qos(lockstep))
@@ -109,22 +114,27 @@ class KinematicsNode(Node):
             if p.name == 'stroke_margin_m':
                 self.refgen.set_margin(p.value)
 
+    def _error(self, kind: str, message: str) -> None:
+        """Log an error at most once a second per kind (cheap under a flood: :class:`Throttle`)."""
+        if self.throttle.due(kind, time.monotonic(), 1.0):
+            self.get_logger().error(message)
+
     def _on_setpoint(self, msg: CartesianSetpoint):
         if not accepts(self.setpoint_writer, msg.writer):   # not answered: another writer's sequence
             n = self.diag.increment('refused_writer')
             self.diag.warn(f'setpoint from {msg.writer!r} dropped')
-            self.get_logger().error(f'setpoint {msg.sequence} from {msg.writer or "an unnamed writer"!r}, not '
-                                    f'{self.setpoint_writer!r}: dropped ({n} so far)', throttle_duration_sec=1.0)
+            self._error('writer', f'setpoint {msg.sequence} from {msg.writer or "an unnamed writer"!r}, not '
+                                  f'{self.setpoint_writer!r}: dropped ({n} so far)')
             return
         self.diag.increment('setpoints')
+        self.diag.increment('setpoint_sequence_gaps', self.gaps.add(msg.sequence))
         res = self.refgen.update(msg.pose, msg.velocity, msg.acceleration, msg.jerk)
         if not res.accepted:
             n = self.diag.increment('setpoints_refused')
             self.diag.increment(f'refused_{refusal_kind(res.reason)}')
             self.diag.warn(f'setpoint refused: {res.reason}')
-            self.get_logger().error(
-                f'setpoint {msg.sequence} refused ({n} so far), holding last valid reference: '
-                f'{res.reason}', throttle_duration_sec=1.0)
+            self._error('refused', f'setpoint {msg.sequence} refused ({n} so far), holding last valid '
+                                   f'reference: {res.reason}')
         out = LegReference()
         out.header = msg.header
         out.sequence, out.writer = msg.sequence, self.fqn
@@ -141,8 +151,7 @@ class KinematicsNode(Node):
         if not res.success:
             n = self.diag.increment('fk_failures')
             self.diag.warn(f'forward kinematics failed: {res.message}')
-            self.get_logger().error(f'FK failed for leg state {msg.sequence} ({n} so far): '
-                                    f'{res.message}', throttle_duration_sec=1.0)
+            self._error('fk', f'FK failed for leg state {msg.sequence} ({n} so far): {res.message}')
             return
         X = res.pose
         out = PoseStamped()

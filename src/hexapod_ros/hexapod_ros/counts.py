@@ -102,3 +102,19 @@ class WritersEnded:
     def waiting_for(self) -> list[str]:
         """The names that have not ended yet, in their order."""
         return [n for n in self.names if n not in self.ended]
+
+
+class SequenceGaps:
+    """Sequences missing from a stream numbered one by one (a realtime reader with a
+    shallow queue drops the oldest samples when it falls behind): :meth:`add` returns how
+    many were skipped just before ``sequence``."""
+
+    def __init__(self) -> None:
+        self._last: int | None = None
+
+    def add(self, sequence: int) -> int:
+        """Skipped before ``sequence``: 0 for the first, the next, a repeat or an older one."""
+        last = self._last
+        if last is None or sequence > last:
+            self._last = sequence
+        return 0 if last is None or sequence <= last else sequence - last - 1

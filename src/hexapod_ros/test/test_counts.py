@@ -53,3 +53,10 @@ def test_writers_ended_once_each_named_writer_stated_its_counts():
     assert not WritersEnded(['']).all_ended                                  # none named: never
     with pytest.raises(ValueError, match="'/ns/plant_node': a node name"):
         WritersEnded(['/ns/plant_node'])
+
+
+def test_sequence_gaps_counts_only_what_was_skipped():
+    from hexapod_ros.counts import SequenceGaps
+
+    g = SequenceGaps()
+    assert [g.add(s) for s in (5, 6, 7, 10, 10, 8, 11, 20)] == [0, 0, 0, 2, 0, 0, 0, 8]
