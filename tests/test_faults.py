@@ -129,3 +129,100 @@ def _chunk_spans_ns(mcap: pathlib.Path) -> list[int]:
                 spans.append(end_ns - start_ns)
             pos += 9 + length
     return spans
+
+
+FLOOD_S = 2.0
+FLOOD_RATE_HZ = 5000.0     # 10x the loop rate
+
+
+@pytest.mark.realtime
+def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_env, rclpy_context):
+    """The realtime graph under a flood on each of its four inputs in turn from a writer
+    that is not the bound one, as ``ros2 topic pub -r`` would send them (``writer``
+    empty), at up to 10x the loop rate (the rate the flooder reaches is printed):
+    full-scale (+10 V, in range) ValveCommands, then LegStates, LegReferences and
+    CartesianSetpoints (all zero). Each is refused before it is sampled, stepped or
+    tracked, and counted; had the plant applied the commands the legs would run to their
+    end stops (~250 mm). The timing figures under a flood are scripts/bench.sh flood's."""
+    import os
+    import sys
+
+    import numpy as np
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+
+    from hexapod_msgs.msg import ControllerStatus
+    from hexapod_ros import topics
+    from hexapod_ros.qos import VOLATILE_STEP_QOS
+    from hexapod_testing import REPO, spin_for, spin_until
+
+    sys.path.insert(0, str(REPO / 'scripts'))
+    from bench_flood import FLOODER
+
+    node = rclpy.create_node('flood_test', context=rclpy_context)
+    status, diag = [], {}
+    node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
+                             lambda m: status.append((time.monotonic(), m.safe_state,
+                                                      float(np.abs(m.tracking_error_m).max()))),
+                             VOLATILE_STEP_QOS)
+
+    def on_diag(arr):
+        for st in arr.status:
+            for who in ('plant', 'controller', 'kinematics'):
+                if st.name.endswith(who):
+                    diag[who] = {kv.key: int(kv.value) for kv in st.values if kv.value.lstrip('-').isdigit()}
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, 50)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    graph = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',
+                              '--scenario', 'paper_sim_nominal', '--controller', 'ncfs',
+                              '--log-dir', str(tmp_path / 'logs')], env=ros_env, start_new_session=True,
+                             stdout=open(tmp_path / 'graph.out', 'w'), stderr=subprocess.STDOUT)
+    try:
+        spin_until(ex, lambda: sum(not s for _, s, _ in status) > 500 and len(diag) == 3, 60,
+                   'the controller running out of its safe state')
+        sent = {}
+        for topic, counter in ((topics.VALVE_COMMAND, ('plant', 'rejected_writer')),
+                               (topics.LEG_STATE, ('controller', 'rejected_writer_states')),
+                               (topics.LEG_REFERENCE, ('controller', 'rejected_writer_references')),
+                               (topics.SETPOINT, ('kinematics', 'refused_writer'))):
+            before = dict(diag[counter[0]])
+            t0 = time.monotonic()
+            flooder = subprocess.Popen([sys.executable, '-c', FLOODER, topic, str(FLOOD_RATE_HZ), str(FLOOD_S),
+                                        'full'], env=ros_env, stdout=subprocess.PIPE, text=True)
+            while flooder.poll() is None:
+                spin_for(ex, 0.1)
+            words = flooder.stdout.read().split()
+            assert flooder.returncode == 0 and words[:1] == ['start'] and 'end' in words, words
+            n = sent[topic] = int(words[words.index('end') + 1])
+            t_end = time.monotonic()
+            # counts from /diagnostics (once a second): wait for the refusals to show
+            spin_until(ex, lambda: diag[counter[0]].get(counter[1], 0) > before.get(counter[1], 0), 5,
+                       f'{counter[1]} counted')
+            spin_for(ex, 1.5)
+            after = diag[counter[0]]
+            refused = after.get(counter[1], 0) - before.get(counter[1], 0)
+            window = [(s, e) for t, s, e in status if t0 <= t <= t_end + 1.0]
+            err_mm = 1e3 * max(e for s, e in window if not s)
+            print(f'[flood] {topic}: {n} sent at {n / FLOOD_S:.0f} Hz, {refused} refused as another writer\'s; '
+                  f'max leg error {err_mm:.3f} mm, safe-state fraction {np.mean([s for s, _ in window]):.4f}')
+            # every refusal is one of the flood's: at most what was sent (the QoS depth
+            # may drop the rest before the callback); none was used
+            assert 0 < refused <= n
+            for k in ('rejected_nonfinite', 'rejected_out_of_range', 'rejected_inputs', 'rejected_references',
+                      'refused_nonfinite', 'refused_unreachable', 'refused_too_fast'):
+                assert after.get(k, 0) == before.get(k, 0), f'{k}: a rogue message got past the writer check'
+            assert err_mm < 100.0, 'the platform moved: a rogue command was applied'
+        # the plant stepped only the controller's commands: at most one per controller step
+        spin_for(ex, 1.5)
+        assert diag['plant']['commands'] <= diag['controller']['steps'] + 5
+        assert graph.poll() is None, 'a node of the graph ended under the flood'
+    finally:
+        os.killpg(graph.pid, signal.SIGINT)
+        try:
+            graph.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(graph.pid, signal.SIGKILL)
+        ex.shutdown()
+        node.destroy_node()
