@@ -53,6 +53,9 @@ REALTIME_INPUT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+"""A realtime loop input (the plant's commands, the controller's states and references, the
+kinematics node's setpoints): a reader that falls behind keeps the newest 10 samples and
+drops older ones, so a flood on the topic cannot build a backlog the valid samples wait behind."""
 
 VOLATILE_STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -61,7 +64,7 @@ VOLATILE_STEP_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 """Per-step QoS without history: the realtime writers, and a reader that must see every
-sample in either mode (the realtime kinematics node, tests, benchmarks): compatible with
+sample in either mode (the recorder, tests, benchmarks): compatible with
 the transient-local lockstep writers and the volatile realtime ones, with the writers'
 depth of slack; it gets no history, so it must be matched before the data it needs."""
 
