@@ -229,7 +229,8 @@ def flood_run(domain: int, topic: str, rate_hz: float, flood_s: float, window_s:
         out[name] = {**_window(sel, offline), 'counters': _delta(snaps[i], snaps[i + 1]),
                      'cpu_cores': c['cpu_cores'], 'cpu_cores_by_process': c['cpu_cores_by_process']}
     for i, name in enumerate(('before', 'flood', 'after')):
-        out[name]['bins_off_figures'] = _bins_off(rows, marks[i], marks[i + 1])
+        off = out[name]['bins_off_figures'] = _bins_off(rows, marks[i], marks[i + 1])
+        out[name]['bins_off'] = len(off)
     bad = _bins_off(rows, t_flood_end, marks[3])
     out['recovery_s'] = bad[-1] + BIN_S if bad else 0.0
     return out

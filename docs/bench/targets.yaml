@@ -291,3 +291,44 @@ benchmarks:
         key: warm_load_s
         unit: s
         format: '.1f'
+  - name: flood
+    title: the realtime graph under a flood
+    description: >-
+      A rogue process floods one input of the realtime graph (ValveCommands with `writer`
+      empty, as `ros2 topic pub -r` sends them; `--topic` for the others) at up to 10x the
+      loop rate for 5 s; the controller's timing and the counters in the 5 s before (the
+      machine's own noise), during and after the flood.
+    figures:
+      - label: flood rate reached
+        key: sent_rate_hz
+        unit: Hz
+        format: '.0f'
+        target: {op: '>=', value: 4750}
+      - label: controller rate during the flood
+        key: flood.mean_rate_hz
+        unit: Hz
+        format: '.2f'
+        baseline: before.mean_rate_hz
+        baseline_label: before the flood
+      - label: period error p99 during the flood
+        key: flood.period_error_p99_ms
+        unit: ms
+        format: '.3f'
+        baseline: before.period_error_p99_ms
+        baseline_label: before the flood
+      - label: safe-state fraction during the flood
+        key: flood.safe_state_fraction
+        format: '.4f'
+        baseline: before.safe_state_fraction
+        baseline_label: before the flood
+        target: {op: '<=', value: 0}
+      - label: back on the figures after the flood
+        key: recovery_s
+        unit: s
+        format: '.2f'
+        target: {op: '<=', value: 1}
+      - label: plant CPU during the flood
+        key: flood.cpu_cores_by_process.plant_node
+        unit: cores
+        baseline: before.cpu_cores_by_process.plant_node
+        baseline_label: before the flood
