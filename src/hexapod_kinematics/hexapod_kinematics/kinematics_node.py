@@ -38,6 +38,7 @@ from hexapod_ros.writers import accepts, resolve_writer
 
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import quaternion_from_rotation, rotation_matrix
+from .node_params import PARAMS
 from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator, refusal_kind
 from .warmup import warm_up
 
@@ -51,28 +52,12 @@ class KinematicsNode(Node):
         margin = declare(self, 'stroke_margin_m', 0.01,
                          'Setpoints putting a leg within this distance of an end stop are refused (m).',
                          min_value=0.0, max_value=0.5 * self.geom.stroke_m)
-        tol = declare(self, 'fk.tol_m', 1e-10, 'Forward-kinematics tolerance on leg lengths (m).',
-                      read_only=True, min_value=1e-14, max_value=1e-3)
-        max_iter = declare(self, 'fk.max_iter', 20, 'Forward-kinematics Newton iteration cap.',
-                           read_only=True, min_value=1, max_value=1000)
-        self.publish_pose = declare(self, 'publish_pose_estimate', True,
-                                    'Publish the forward-kinematics pose of each LegState.',
-                                    read_only=True)
-        defaults = LegRateLimits()
-        limits = LegRateLimits(
-            declare(self, 'max_leg_velocity_m_s', defaults.velocity_m_s,
-                    'Setpoints asking a leg for a larger |velocity| are refused (m/s).', read_only=True, min_value=1e-9),
-            declare(self, 'max_leg_acceleration_m_s2', defaults.acceleration_m_s2,
-                    'Setpoints asking a leg for a larger |acceleration| are refused (m/s^2).', read_only=True,
-                    min_value=1e-9),
-            declare(self, 'max_leg_jerk_m_s3', defaults.jerk_m_s3,
-                    'Setpoints asking a leg for a larger |jerk| are refused (m/s^3).', read_only=True, min_value=1e-9))
-        self.setpoint_writer = resolve_writer(declare(
-            self, 'setpoint_writer', 'trajectory_node', 'The trajectory source this node is bound to: setpoints '
-            "from any other writer are dropped and counted (relative: in this node's namespace; empty: any).",
-            read_only=True), self.get_namespace())
+        p = {name: declare(self, name, default, text, read_only=True, **kw) for name, default, text, kw in PARAMS}
+        self.publish_pose = p['publish_pose_estimate']
+        limits = LegRateLimits(p['max_leg_velocity_m_s'], p['max_leg_acceleration_m_s2'], p['max_leg_jerk_m_s3'])
+        self.setpoint_writer = resolve_writer(p['setpoint_writer'], self.get_namespace())
         self.refgen = LegReferenceGenerator(self.geom, margin, limits)
-        self.fk = PoseEstimator(self.geom, tol, max_iter)
+        self.fk = PoseEstimator(self.geom, p['fk.tol_m'], p['fk.max_iter'])
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
