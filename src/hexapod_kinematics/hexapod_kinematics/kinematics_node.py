@@ -38,7 +38,7 @@ from hexapod_ros.writers import accepts, resolve_writer
 
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import quaternion_from_rotation, rotation_matrix
-from .node_params import PARAMS
+from .node_params import KINEMATICS_PARAMS
 from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator, refusal_kind
 from .warmup import warm_up
 
@@ -52,7 +52,7 @@ class KinematicsNode(Node):
         margin = declare(self, 'stroke_margin_m', 0.01,
                          'Setpoints putting a leg within this distance of an end stop are refused (m).',
                          min_value=0.0, max_value=0.5 * self.geom.stroke_m)
-        p = {name: declare(self, name, default, text, read_only=True, **kw) for name, default, text, kw in PARAMS}
+        p = {name: declare(self, name, default, text, read_only=True, **kw) for name, default, text, kw in KINEMATICS_PARAMS}
         self.publish_pose = p['publish_pose_estimate']
         limits = LegRateLimits(p['max_leg_velocity_m_s'], p['max_leg_acceleration_m_s2'], p['max_leg_jerk_m_s3'])
         self.setpoint_writer = resolve_writer(p['setpoint_writer'], self.get_namespace())

@@ -43,47 +43,23 @@ from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
+from .node_params import TRAJECTORY_PARAMS
 from .setpoint_source import SetpointSchedule, StartCondition, load_trajectory_spec
 from .trajectories import make_trajectory
 from .warmup import warm_up
-
-CLOCK_MODES = ('realtime', 'lockstep')
-
 
 class TrajectoryNode(Node):
     def __init__(self):
         super().__init__('trajectory_node')
         self.fqn = self.get_fully_qualified_name()   # the messages' writer, asked once
-        self.period_s = declare(self, 'control_period_s', 0.002, 'Setpoint period (s).',
-                                read_only=True, min_value=1e-4, max_value=0.1)
-        self.mode = declare(self, 'clock_mode', 'realtime', 'How time advances.',
-                            read_only=True, choices=CLOCK_MODES)
-        self.preview = declare(self, 'preview_steps', 10,
-                               'Lockstep: setpoints published ahead of /clock.',
-                               read_only=True, min_value=1, max_value=500)
-        self.duration_s = declare(self, 'duration_s', 0.0,
-                                  'Stop publishing after this time; 0 = never (s).',
-                                  read_only=True, min_value=0.0)
-        self.start = StartCondition.from_parameters(
-            declare(self, 'wait_for_subscribers', 1,
-                    'Realtime: hold t = 0 until the setpoint topic has this many subscribers.',
-                    read_only=True, min_value=0, max_value=100),
-            declare(self, 'start_when_published', topics.VALVE_COMMAND,
-                    'Realtime: hold t = 0 until this topic has a publisher (the controller), so a '
-                    'ramped reference starts when the loop is closed; "none" disables.',
-                    read_only=True),
-            declare(self, 'start_on_leg_state', True,
-                    'Realtime: hold t = 0 until a LegState arrives (the plant\'s clock is running).',
-                    read_only=True))
-        scenario_file = declare(self, 'scenario_file', '', 'Scenario YAML (trajectory: section).',
-                                read_only=True)
-        spec_yaml = declare(self, 'trajectory.spec_yaml', '', 'Trajectory spec as YAML.',
-                            read_only=True)
-        traj_type = declare(self, 'trajectory.type', 'paper_sim', 'Trajectory type.',
-                            read_only=True)
-        ramp_s = declare(self, 'trajectory.ramp_s', 0.0, 'Smooth start-up ramp (s).',
-                         read_only=True, min_value=0.0)
-        spec, scenario = load_trajectory_spec(scenario_file, spec_yaml, traj_type, ramp_s)
+        p = {name: declare(self, name, default, text, read_only=True, **kw)
+             for name, default, text, kw in TRAJECTORY_PARAMS}
+        self.period_s, self.mode, self.preview = p['control_period_s'], p['clock_mode'], p['preview_steps']
+        self.duration_s = p['duration_s']
+        self.start = StartCondition.from_parameters(p['wait_for_subscribers'], p['start_when_published'],
+                                                    p['start_on_leg_state'])
+        spec, scenario = load_trajectory_spec(p['scenario_file'], p['trajectory.spec_yaml'], p['trajectory.type'],
+                                              p['trajectory.ramp_s'])
         self.trajectory = make_trajectory(spec)
 
         self.gate = gate_from_parameters(self, self.mode == 'lockstep')
