@@ -21,7 +21,7 @@ import numpy as np
 from hexapod_kinematics.reference import LegRateLimits
 from hexapod_ros.log import Throttle
 from hexapod_ros.stamps import stamp_ns
-from hexapod_ros.writers import accepts
+from hexapod_ros.writers import accepts, resolve_writer
 
 from .interface import LegReference, LegSensors
 from .kernels import first_out_of_bounds
@@ -112,6 +112,18 @@ class LoopSettings:
             raise ValueError(f'clock_mode must be one of {", ".join(CLOCK_MODES)}, got {self.clock_mode!r}')
         if self.trigger not in TRIGGERS:
             raise ValueError(f'realtime.trigger must be one of {", ".join(TRIGGERS)}, got {self.trigger!r}')
+
+    @classmethod
+    def from_parameters(cls, p: Mapping[str, Any], stroke_m: float, namespace: str) -> 'LoopSettings':
+        """The settings from the node's loop parameters ``p`` (``node_config.LOOP_PARAMETERS``
+        by name); writer names relative to ``namespace``."""
+        period_s = p['control_period_s']
+        return cls(period_s, p['clock_mode'], p['realtime.trigger'], SamplerConfig(
+            period_s=period_s, state_timeout_s=p['watchdog_periods'] * period_s,
+            reference_timeout_s=p['realtime.reference_timeout_s'], align_reference=p['realtime.align_reference'],
+            max_reference_shift_s=p['realtime.max_reference_shift_s']), stroke_m=stroke_m,
+            state_writer=resolve_writer(p['state_writer'], namespace),
+            reference_writer=resolve_writer(p['reference_writer'], namespace))
 
 
 class ControllerParameters:

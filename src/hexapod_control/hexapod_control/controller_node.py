@@ -32,7 +32,6 @@ from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
-from hexapod_ros.writers import resolve_writer
 
 from .controller_loop import ControllerLoop, ControllerParameters, LoopSettings, theta_bounds
 from .mode_switch import MODES, Supervisor, build_controllers
@@ -40,7 +39,6 @@ from .node_config import (DYNAMIC_SECTIONS, LOOP_PARAMETERS, SECTIONS, build_sec
                           default_controllers_file, flatten, parameter_range, start_config)
 from .params import ControllerConfig
 from .reentry import ReentryLimits
-from .sampling import SamplerConfig
 from .warmup import warm_up
 
 class ControllerNode(Node):
@@ -73,15 +71,9 @@ class ControllerNode(Node):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         elif not lockstep and self.get_parameter('use_sim_time').value:
             raise ValueError('clock_mode realtime runs on the wall clock: use_sim_time must be false')
-        settings = LoopSettings(self.period_s, self.clock_mode, p['realtime.trigger'], SamplerConfig(
-            period_s=self.period_s, state_timeout_s=p['watchdog_periods'] * self.period_s,
-            reference_timeout_s=p['realtime.reference_timeout_s'], align_reference=p['realtime.align_reference'],
-            max_reference_shift_s=p['realtime.max_reference_shift_s']), stroke_m=self.config.hydraulics.stroke_m,
-            state_writer=resolve_writer(p['state_writer'], self.get_namespace()),
-            reference_writer=resolve_writer(p['reference_writer'], self.get_namespace()))
+        settings = LoopSettings.from_parameters(p, self.config.hydraulics.stroke_m, self.get_namespace())
         self.sup = Supervisor(build_controllers(self.config, geom), p['mode'], self.period_s, p['switch_blend_s'],
-                              ReentryLimits(*(p[f'reentry.{k}'] for k in ('max_leg_velocity_m_s',
-                                            'max_leg_acceleration_m_s2', 'max_leg_jerk_m_s3', 'min_gap_m'))))
+                              ReentryLimits.from_parameters(p))
         self.loop = ControllerLoop(settings, self.sup, ControllerParameters(flat), self,
                                    delay_compensation=p['realtime.delay_compensation'])
         self.diag = diagnostics.DiagnosticsReporter(self, 'controller', refresh=self._refresh)

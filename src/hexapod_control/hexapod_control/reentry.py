@@ -20,7 +20,7 @@ two shapes' derivatives (:data:`GAP_PEAKS`, :data:`RATE_PEAKS`). Gaps below
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -60,6 +60,11 @@ class ReentryLimits:
                 raise ValueError(f'reentry.{name} must be > 0, got {v!r}')
         if not self.min_gap_m >= 0.0:     # inf: never a path
             raise ValueError(f'reentry.min_gap_m must be >= 0, got {self.min_gap_m!r}')
+
+    @classmethod
+    def from_parameters(cls, p) -> 'ReentryLimits':
+        """The limits from the node's ``reentry.*`` parameters ``p`` (by name)."""
+        return cls(*(p[f'reentry.{f.name}'] for f in fields(cls)))
 
     def gap_duration_s(self, gap_m: float) -> float:
         """The shortest ``T`` (s) closing ``gap_m`` (m) within the three limits."""

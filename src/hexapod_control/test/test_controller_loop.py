@@ -222,3 +222,14 @@ def test_states_and_references_from_other_writers_are_dropped_counted(clock_mode
     assert len(io.commands) == 1 and not io.commands[0].output.safe_state
     # the reference the law tracked is the kinematics node's (0.26 m), not the rogue's 0.45 m
     assert np.allclose(io.statuses[0][0].output.output.e, 0.25 - 0.26)
+
+
+def test_loop_settings_from_the_node_parameter_defaults():
+    from hexapod_control.controller_loop import LoopSettings
+    from hexapod_control.node_config import LOOP_PARAMETERS
+
+    p = {name: default for name, default, _text, _opts in LOOP_PARAMETERS}
+    s = LoopSettings.from_parameters(p, 0.5, '/rig')
+    assert (s.period_s, s.clock_mode, s.stroke_m) == (p['control_period_s'], p['clock_mode'], 0.5)
+    assert s.sampler.state_timeout_s == p['watchdog_periods'] * p['control_period_s']
+    assert s.state_writer == '/rig/' + p['state_writer'] and s.reference_writer == '/rig/' + p['reference_writer']

@@ -99,3 +99,11 @@ def test_a_gap_below_min_gap_needs_no_path():
 def test_limits_that_are_not_positive_are_refused(field, value):
     with pytest.raises(ValueError, match=f'reentry.{field}'):
         ReentryLimits(**{field: value})
+
+
+def test_limits_from_node_parameters_by_name():
+    from hexapod_control.reentry import ReentryLimits
+
+    p = {'reentry.max_leg_velocity_m_s': 0.03, 'reentry.max_leg_acceleration_m_s2': 0.7,
+         'reentry.max_leg_jerk_m_s3': 60.0, 'reentry.min_gap_m': 1e-3, 'mode': 'ncfs'}
+    assert ReentryLimits.from_parameters(p) == ReentryLimits(0.03, 0.7, 60.0, 1e-3)
