@@ -18,6 +18,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>hexapod_msgs</exec_depend>
   <exec_depend>hexapod_kinematics</exec_depend>
   <exec_depend>hexapod_plant</exec_depend>

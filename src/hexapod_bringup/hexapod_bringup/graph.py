@@ -428,7 +428,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         prog='graph', formatter_class=argparse.RawDescriptionHelpFormatter,
         description='Run the hexapod node graph, like the paper\'s xPC host/target split.',
         epilog='target: plant_node, kinematics_node, controller_node (the real-time side); host: '
-               'trajectory_node and,\nwith --bag, recorder_node. Without --duration the graph runs '
+               'trajectory_node, in lockstep\nmarkers_node and, with --bag, recorder_node. Without --duration the graph runs '
                'until Ctrl-C. ROS_DOMAIN_ID\ndefaults to 42; DDS stays on this machine unless '
                'ROS_AUTOMATIC_DISCOVERY_RANGE is set.')
     ap.add_argument('--scenario', default='paper_sim', metavar='NAME|FILE',
@@ -454,6 +454,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                          'on the link to it, discovery by unicast to both sides')
     ap.add_argument('--keep-going', action='store_true',
                     help='when a node dies early, report it and leave the others running')
+    ap.add_argument('--markers', action=argparse.BooleanOptionalAction, default=None,
+                    help='host side: run markers_node, the platform as /hexapod/markers (default: in lockstep)')
     ap.add_argument('--quiet', action='store_true', help='no progress output')
     return ap.parse_args(argv)
 
@@ -477,7 +479,7 @@ def _main(argv=None) -> int:
                                duration_s=args.duration, bag=args.bag and args.bag.absolute(), role=args.role,
                                expect_recorder=args.expect_recorder,
                                log_dir=args.log_dir and args.log_dir.absolute(), rt_priority=args.rt_priority,
-                               keep_going=args.keep_going, peer=args.peer)
+                               keep_going=args.keep_going, peer=args.peer, markers=args.markers)
         options = dataclasses.replace(options, scenario=resolve_scenario(args.scenario))
     except (ValueError, GraphError) as exc:
         print(f'[graph] ERROR: {exc}', file=stream)

@@ -8,8 +8,9 @@ choices, validated; :func:`plan` turns them into a :class:`GraphPlan`: one
 Sides, like the paper's xPC host/target split:
 
 * target: ``plant_node``, ``kinematics_node``, ``controller_node`` (the real-time loop);
-* host: ``trajectory_node`` and, with a bag, ``recorder_node`` (reference source,
-  recording, parameter tuning with ``ros2 param set``).
+* host: ``trajectory_node``, ``markers_node`` (the platform as ``/hexapod/markers``; by
+  default in lockstep, ``--markers``/``--no-markers``) and, with a bag, ``recorder_node``
+  (reference source, viewing, recording, parameter tuning with ``ros2 param set``).
 
 ``role`` ``all`` runs both sides here; ``target`` and ``host`` run one side each, on two
 machines of the same ROS domain.
@@ -40,6 +41,7 @@ VALVE_COMMAND = '/hexapod/valve_command'
 CONTROLLER_STATUS = '/hexapod/controller/status'
 RUN_INFO = '/hexapod/run_info'
 CLOCK = '/clock'
+MARKERS = '/hexapod/markers'
 #: The target side's nodes, each of which states the end of its run on run_info
 #: (``published_by_<node>``): the host side's run ends once all three have.
 TARGET_NODES = ('plant_node', 'kinematics_node', 'controller_node')
@@ -49,7 +51,7 @@ TARGET_NODES = ('plant_node', 'kinematics_node', 'controller_node')
 TARGET_END_GRACE_S = 60.0
 #: Every topic the recorder records, in its order.
 RECORDED_TOPICS = (RUN_INFO, SETPOINT, LEG_REFERENCE, LEG_STATE, PLANT_TRUTH, VALVE_COMMAND,
-                   CONTROLLER_STATUS, POSE_ESTIMATE, CLOCK)
+                   CONTROLLER_STATUS, POSE_ESTIMATE, CLOCK, MARKERS)
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,9 @@ class GraphOptions:
     peer : str or None
         The other side's IPv4 address (a graph split over one link): DDS on this side's
         end of that link only, discovery by unicast to both (hexapod_ros.dds.peer_env).
+    markers : bool or None
+        Run ``markers_node`` on the host side; None: in lockstep only (in realtime a
+        viewer reading 1000 samples/s competes with the loop for the CPU).
     """
 
     scenario: pathlib.Path
@@ -96,6 +101,7 @@ class GraphOptions:
     rt_priority: str | int = 'auto'
     keep_going: bool = False
     peer: str | None = None
+    markers: bool | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__           # frozen: normalise once, here
@@ -122,7 +128,9 @@ class GraphOptions:
             set_(self, 'log_dir', pathlib.Path(self.log_dir))
         if self.peer is not None:
             set_(self, 'peer', _peer_address(self.peer))
-        for name in ('expect_recorder', 'keep_going'):
+        if self.markers is None:
+            set_(self, 'markers', self.mode == 'lockstep')
+        for name in ('expect_recorder', 'keep_going', 'markers'):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f'--{name.replace("_", "-")} is a flag (bool), got {getattr(self, name)!r}')
 
@@ -299,6 +307,9 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
     lockstep = mode == 'lockstep'
     sim = 'true' if lockstep else 'false'
     e = 1 if options.recording else 0          # a recorder is one more reader of each topic
+    # a marker node of this graph: one more reader of the truth and the setpoints, waited for in
+    # lockstep so that its scenes start with the run (a host's own viewer is not waited for)
+    v = 1 if options.markers and options.role == 'all' else 0
     scenario = str(options.scenario)
     common = ['--params-file', str(root / 'config' / 'geometry.yaml')]
     # Always a float literal: ROS types "3" as an integer and duration_s is a double.
@@ -307,7 +318,8 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
 
     plant_gates = Gates(
         mode,
-        lockstep_required_subscribers={LEG_STATE: 2 + e, LEG_REFERENCE: 1 + e, SETPOINT: 1 + e, CLOCK: 3 + e},
+        lockstep_required_subscribers={LEG_STATE: 2 + e, LEG_REFERENCE: 1 + e, SETPOINT: 1 + e + v, CLOCK: 3 + e,
+                                       PLANT_TRUTH: e + v},
         # the controller, the kinematics node and the trajectory node (its t = 0 is its first
         # LegState: matched late, the reference starts late and the first samples go
         # unanswered), and a recorder, so that a bag starts with the run
@@ -322,9 +334,10 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
         mode, expected_subscribers={VALVE_COMMAND: 1 + e, CONTROLLER_STATUS: e},
         expected_publishers=None if lockstep else {LEG_STATE: 1, LEG_REFERENCE: 1})
     traj_gates = Gates(
-        mode, expected_subscribers={SETPOINT: 1 + e} if lockstep else None,
+        mode, expected_subscribers={SETPOINT: 1 + e + v} if lockstep else None,
         # realtime: the reference's t = 0 waits for the kinematics node (and a recorder)
         wait_for_subscribers=None if lockstep else 1 + e)
+    markers_gates = Gates(mode, expected_subscribers={MARKERS: e} if lockstep else None)
     rec_gates = Gates(
         mode,
         # lockstep: every subscription transient-local; realtime: the writers keep no history
@@ -361,6 +374,10 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
         nodes.append(NodeLaunch('hexapod_kinematics', 'trajectory_node', _gated(
             _params(('use_sim_time', sim), ('clock_mode', mode), ('scenario_file', scenario)) + traj_duration
             + end_with, traj_gates), priority=traj_priority, gates=traj_gates))
+        if options.markers:
+            # Its stamps are the truth's: sim time in lockstep, as the other nodes.
+            nodes.append(NodeLaunch('hexapod_tools', 'markers_node', _gated(
+                common + _params(('use_sim_time', sim)), markers_gates), gates=markers_gates))
         if options.bag is not None:
             # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
             # report's real-time factor (simulated span / bag span) means something in lockstep.

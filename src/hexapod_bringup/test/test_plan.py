@@ -28,12 +28,12 @@ def _gate_params(p):
 
 
 @pytest.mark.parametrize('role, bag, names', [
-    ('all', None, ['plant_node', 'kinematics_node', 'controller_node', 'trajectory_node']),
+    ('all', None, ['plant_node', 'kinematics_node', 'controller_node', 'trajectory_node', 'markers_node']),
     ('all', '/nonexistent/bag', ['plant_node', 'kinematics_node', 'controller_node', 'trajectory_node',
-                                 'recorder_node']),
+                                 'markers_node', 'recorder_node']),
     ('target', None, ['plant_node', 'kinematics_node', 'controller_node']),
-    ('host', None, ['trajectory_node']),
-    ('host', '/nonexistent/bag', ['trajectory_node', 'recorder_node']),
+    ('host', None, ['trajectory_node', 'markers_node']),
+    ('host', '/nonexistent/bag', ['trajectory_node', 'markers_node', 'recorder_node']),
 ])
 def test_node_set_per_role(role, bag, names):
     p = _plan(role=role, bag=bag)
@@ -41,7 +41,7 @@ def test_node_set_per_role(role, bag, names):
     assert [n.package for n in p.nodes] == [
         {'plant_node': 'hexapod_plant', 'kinematics_node': 'hexapod_kinematics',
          'controller_node': 'hexapod_control', 'trajectory_node': 'hexapod_kinematics',
-         'recorder_node': 'hexapod_tools'}[x] for x in names]
+         'markers_node': 'hexapod_tools', 'recorder_node': 'hexapod_tools'}[x] for x in names]
     # only the recorder is ended after the others
     assert [n.executable for n in p.nodes if n.stop_last] == (['recorder_node'] if bag else [])
 
@@ -50,14 +50,16 @@ def test_lockstep_gates_without_recorder():
     assert _gate_params(_plan(mode='lockstep')) == {
         'plant_node': {
             'lockstep.required_subscribers':
-                "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3']",
+                "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:2','/clock:3',"
+                "'/hexapod/plant/truth:1']",
             'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
             'lockstep.expected_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/clock:3']"},
         'kinematics_node': {
             'lockstep.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']"},
         'controller_node': {
             'lockstep.expected_subscribers': "['/hexapod/valve_command:1','/hexapod/controller/status:0']"},
-        'trajectory_node': {'lockstep.expected_subscribers': "['/hexapod/setpoint:1']"},
+        'trajectory_node': {'lockstep.expected_subscribers': "['/hexapod/setpoint:2']"},
+        'markers_node': {'lockstep.expected_subscribers': "['/hexapod/markers:0']"},
     }
 
 
@@ -65,18 +67,21 @@ def test_lockstep_gates_with_recorder():
     assert _gate_params(_plan(mode='lockstep', bag='/nonexistent/bag')) == {
         'plant_node': {
             'lockstep.required_subscribers':
-                "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
+                "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:3','/clock:4',"
+                "'/hexapod/plant/truth:2']",
             'realtime.required_subscribers': "['/hexapod/leg_state:4','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
             'lockstep.expected_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:1','/clock:4']"},
         'kinematics_node': {
             'lockstep.expected_subscribers': "['/hexapod/leg_reference:2','/hexapod/pose_estimate:1']"},
         'controller_node': {
             'lockstep.expected_subscribers': "['/hexapod/valve_command:2','/hexapod/controller/status:1']"},
-        'trajectory_node': {'lockstep.expected_subscribers': "['/hexapod/setpoint:2']"},
+        'trajectory_node': {'lockstep.expected_subscribers': "['/hexapod/setpoint:3']"},
+        'markers_node': {'lockstep.expected_subscribers': "['/hexapod/markers:1']"},
         'recorder_node': {
             'transient_local_topics': "['/hexapod/run_info','/hexapod/setpoint','/hexapod/leg_reference',"
                                       "'/hexapod/leg_state','/hexapod/plant/truth','/hexapod/valve_command',"
-                                      "'/hexapod/controller/status','/hexapod/pose_estimate','/clock']"},
+                                      "'/hexapod/controller/status','/hexapod/pose_estimate','/clock',"
+                                      "'/hexapod/markers']"},
     }
 
 
@@ -84,7 +89,8 @@ def test_realtime_gates_without_recorder():
     assert _gate_params(_plan(mode='realtime')) == {
         'plant_node': {
             'lockstep.required_subscribers':
-                "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3']",
+                "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3',"
+                "'/hexapod/plant/truth:0']",
             'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
             'realtime.wait_for_ready': "['/hexapod/controller/ready','/hexapod/kinematics/ready']"},
         'kinematics_node': {
@@ -102,7 +108,8 @@ def test_realtime_gates_with_recorder():
     assert rec == {
         'plant_node': {
             'lockstep.required_subscribers':
-                "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
+                "['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4',"
+                "'/hexapod/plant/truth:1']",
             'realtime.required_subscribers': "['/hexapod/leg_state:4','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
             'realtime.wait_for_ready':
                 "['/hexapod/controller/ready','/hexapod/kinematics/ready','/hexapod/recorder/ready']"},
@@ -128,7 +135,7 @@ def test_gates_as_data():
     p = _plan(mode='lockstep', bag='/nonexistent/bag')
     plant = p.node('plant_node').gates
     assert plant.lockstep_required_subscribers == {'/hexapod/leg_state': 3, '/hexapod/leg_reference': 2,
-                                                   '/hexapod/setpoint': 2, '/clock': 4}
+                                                   '/hexapod/setpoint': 3, '/clock': 4, '/hexapod/plant/truth': 2}
     assert plant.wait_for_ready is None
     assert p.node('trajectory_node').gates.wait_for_subscribers is None
 
@@ -142,7 +149,8 @@ def test_full_arguments_lockstep(tmp_path):
     assert args['plant_node'] == (
         '--ros-args', '--params-file', geometry, '-p', 'clock_mode:=lockstep',
         '-p', f'scenario_file:={SCENARIO}', '-p', 'duration_s:=3.000000',
-        '-p', "lockstep.required_subscribers:=['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:2','/clock:4']",
+        '-p', "lockstep.required_subscribers:=['/hexapod/leg_state:3','/hexapod/leg_reference:2','/hexapod/setpoint:3',"
+              "'/clock:4','/hexapod/plant/truth:2']",
         '-p', "realtime.required_subscribers:=['/hexapod/leg_state:4','/hexapod/plant/truth:1','/hexapod/leg_reference:2']",
         '-p', "lockstep.expected_subscribers:=['/hexapod/leg_state:3','/hexapod/plant/truth:1','/clock:4']")
     assert args['kinematics_node'] == (
@@ -155,8 +163,30 @@ def test_full_arguments_lockstep(tmp_path):
         '-p', "lockstep.expected_subscribers:=['/hexapod/valve_command:2','/hexapod/controller/status:1']")
     assert args['trajectory_node'] == (
         '--ros-args', '-p', 'use_sim_time:=true', '-p', 'clock_mode:=lockstep', '-p', f'scenario_file:={SCENARIO}',
-        '-p', 'duration_s:=3.000000', '-p', "lockstep.expected_subscribers:=['/hexapod/setpoint:2']")
+        '-p', 'duration_s:=3.000000', '-p', "lockstep.expected_subscribers:=['/hexapod/setpoint:3']")
+    assert args['markers_node'] == (
+        '--ros-args', '--params-file', geometry, '-p', 'use_sim_time:=true',
+        '-p', "lockstep.expected_subscribers:=['/hexapod/markers:1']")
     assert args['recorder_node'][:5] == ('--ros-args', '-p', 'use_sim_time:=false', '-p', 'bag_path:=/nonexistent/bag')
+
+
+def test_markers_node_where_and_when():
+    """By default in lockstep on the side that has the trajectory; in realtime only when asked,
+    without gates; the plant waits for it in lockstep only when it is of its own graph."""
+    assert 'markers_node' not in _names(_plan(mode='realtime'))
+    assert 'markers_node' not in _names(_plan(mode='lockstep', markers=False))
+    assert 'markers_node' not in _names(_plan(mode='lockstep', role='target'))
+    rt = _plan(mode='realtime', markers=True, bag='/nonexistent/bag')
+    assert rt.node('markers_node').priority == 0 and _gate_params(rt)['markers_node'] == {}
+    assert 'use_sim_time:=false' in rt.node('markers_node').ros_args
+    off = _plan(mode='lockstep', markers=False).node('plant_node').gates.lockstep_required_subscribers
+    assert off['/hexapod/setpoint'] == 1 and off['/hexapod/plant/truth'] == 0
+    host = _plan(mode='lockstep', role='host')
+    assert 'markers_node' in _names(host)
+    target = _plan(mode='lockstep', role='target').node('plant_node').gates.lockstep_required_subscribers
+    assert target['/hexapod/plant/truth'] == 0 and target['/hexapod/setpoint'] == 1
+    assert GraphOptions(SCENARIO, mode='realtime').markers is False
+    assert GraphOptions(SCENARIO).markers is True
 
 
 def test_realtime_arguments_keep_the_reference_running():
@@ -274,6 +304,7 @@ def test_peer_environment_and_profile(tmp_path):
     ({'duration_s': float('nan')}, '--duration must be a number of seconds > 0, got nan'),
     ({'bag': '/nonexistent/bag', 'role': 'target'}, '--bag records on the host side: use --role host or all'),
     ({'keep_going': 'yes'}, "--keep-going is a flag (bool), got 'yes'"),
+    ({'markers': 'yes'}, "--markers is a flag (bool), got 'yes'"),
 ])
 def test_invalid_options_name_the_option(kw, message):
     with pytest.raises(ValueError) as err:

@@ -69,6 +69,19 @@ the transient-local lockstep writers and the volatile realtime ones, with the wr
 depth of slack; it gets no history, so it must be matched before the data it needs."""
 
 
+VIEWER_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=20,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""A viewer's reader of per-step topics (the marker node, the live Foxglove server): best
+effort, so no writer keeps samples or waits for acknowledgements on its account, and a
+shallow queue (20: the trajectory node's first burst of 10 preview setpoints fits), so a
+viewer that falls behind drops samples instead of building a backlog.
+Compatible with every writer (transient-local or volatile)."""
+
+
 def step_qos(lockstep: bool) -> QoSProfile:
     """A per-step publisher's QoS, and a reader's that takes every sample: ``STEP_QOS`` in
     lockstep, else ``VOLATILE_STEP_QOS``."""

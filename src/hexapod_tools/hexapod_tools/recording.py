@@ -42,8 +42,8 @@ from collections.abc import Callable, Iterable, Mapping
 from rosbags.interfaces import Qos
 from rosbags.typesys.store import Typestore
 
-from hexapod_ros.topics import (CLOCK, CONTROLLER_STATUS, DIAGNOSTICS, LEG_REFERENCE, LEG_STATE, PLANT_TRUTH,
-                                 POSE_ESTIMATE, RUN_INFO, SETPOINT, VALVE_COMMAND)
+from hexapod_ros.topics import (CLOCK, CONTROLLER_STATUS, DIAGNOSTICS, LEG_REFERENCE, LEG_STATE, MARKERS,
+                                 PLANT_TRUTH, POSE_ESTIMATE, RUN_INFO, SETPOINT, VALVE_COMMAND)
 from hexapod_ros.counts import parse_counts
 from hexapod_ros.stop import StopSignal
 
@@ -61,6 +61,7 @@ DEFAULT_TOPICS: tuple[tuple[str, str], ...] = (
     (VALVE_COMMAND, 'hexapod_msgs/msg/ValveCommand'),
     (CONTROLLER_STATUS, 'hexapod_msgs/msg/ControllerStatus'),
     (POSE_ESTIMATE, 'geometry_msgs/msg/PoseStamped'),
+    (MARKERS, 'visualization_msgs/msg/MarkerArray'),
     (RUN_INFO, 'std_msgs/msg/String'),
     (DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray'),
     (CLOCK, 'rosgraph_msgs/msg/Clock'),

@@ -1,0 +1,139 @@
+"""markers_node: the platform as ``visualization_msgs/MarkerArray`` on ``/hexapod/markers``.
+
+Reads ``/hexapod/plant/truth`` (true pose, leg forces) and ``/hexapod/setpoint`` (the
+reference pose, drawn as a ghost) through best-effort, shallow queues
+(:data:`hexapod_ros.qos.VIEWER_INPUT_QOS`): no writer of the loop waits for it. About
+``rate_hz`` times a second of the truth's stamps (:class:`hexapod_tools.scene.StampDecimator`:
+simulated time in lockstep, so a bag has markers through the run however fast it ran)
+it publishes the scene of the newest truth (:func:`hexapod_tools.scene.build_scene`),
+stamped with that truth's stamp, in frame ``base``.
+
+Markers (namespace, id: type):
+
+* ``legs``, i: LINE_LIST, points ``[a_i, p + R b_i]`` (m), colour the leg force on the
+  blue-white-red scale (``force_max_n``);
+* ``joints``, 0: SPHERE_LIST, the six base joints then the six platform joints; a joint of
+  a leg within ``stroke_margin_m`` of an end stop is amber;
+* ``base``, 0 and ``platform``, 0: LINE_STRIP, the closed joint hexagons;
+* ``ghost``, 0 (LINE_STRIP, platform hexagon) and 1 (LINE_LIST, legs): the reference
+  pose of the truth's stamp, translucent; absent until a setpoint arrived.
+
+Parameters: ``geometry.*`` (read-only), ``force_max_n`` (10 kN), ``stroke_margin_m``
+(0.01 m), ``rate_hz`` (30); lockstep (``use_sim_time``): ``lockstep.expected_subscribers``
+holds the markers until the recorder is matched (:mod:`hexapod_ros.gate`).
+"""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from hexapod_kinematics.geometry import DEFAULT_PARAMS, Geometry
+from hexapod_kinematics.warmup import warm_up
+from hexapod_msgs.msg import CartesianSetpoint, PlantTruth
+from hexapod_ros import topics
+from hexapod_ros.gate import gate_from_parameters
+from hexapod_ros.params import declare, declare_group
+from hexapod_ros.qos import VIEWER_INPUT_QOS, step_qos
+from hexapod_ros.spin import run
+from hexapod_ros.stamps import stamp_ns
+
+from .scene import (DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, GHOST_ALPHA, WARNING_RGBA, PoseHistory,
+                    Scene, StampDecimator, build_scene)
+
+FRAME = 'base'
+LEG_WIDTH_M = 0.05
+JOINT_DIAMETER_M = 0.08
+OUTLINE_WIDTH_M = 0.02
+JOINT_RGBA = (0.6, 0.6, 0.6, 1.0)
+BASE_RGBA = (0.35, 0.35, 0.35, 1.0)
+PLATFORM_RGBA = (0.8, 0.8, 0.8, 1.0)
+GHOST_RGBA = (0.2, 1.0, 0.4, GHOST_ALPHA)
+
+
+def _points(xyz) -> list[Point]:
+    return [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(xyz, dtype=float)]
+
+
+def _color(rgba) -> ColorRGBA:
+    r, g, b, a = (float(v) for v in rgba)
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def _marker(header, ns: str, mid: int, kind: int, width_m: float, points, rgba) -> Marker:
+    m = Marker(header=header, ns=ns, id=mid, type=kind, action=Marker.ADD)
+    m.pose.orientation.w = 1.0                         # points are in the frame itself
+    m.scale.x = m.scale.y = m.scale.z = width_m
+    m.points = _points(points)
+    m.color = _color(rgba)
+    return m
+
+
+def scene_markers(scene: Scene, ghost: Scene | None, header) -> MarkerArray:
+    """The MarkerArray of ``scene`` (and ``ghost``, the reference pose), all with ``header``."""
+    out = MarkerArray()
+    for i, seg in enumerate(scene.leg_segments_m):
+        out.markers.append(_marker(header, 'legs', i, Marker.LINE_LIST, LEG_WIDTH_M, seg, scene.leg_rgba[i]))
+    joints = _marker(header, 'joints', 0, Marker.SPHERE_LIST, JOINT_DIAMETER_M,
+                     np.vstack([scene.base_joints_m, scene.platform_joints_m]), JOINT_RGBA)
+    warn = np.concatenate([scene.near_end_stop, scene.near_end_stop])
+    joints.colors = [_color(WARNING_RGBA if w else JOINT_RGBA) for w in warn]
+    out.markers.append(joints)
+    ring = [0, 1, 2, 3, 4, 5, 0]
+    out.markers.append(_marker(header, 'base', 0, Marker.LINE_STRIP, OUTLINE_WIDTH_M,
+                               scene.base_joints_m[ring], BASE_RGBA))
+    out.markers.append(_marker(header, 'platform', 0, Marker.LINE_STRIP, OUTLINE_WIDTH_M,
+                               scene.platform_joints_m[ring], PLATFORM_RGBA))
+    if ghost is not None:
+        out.markers.append(_marker(header, 'ghost', 0, Marker.LINE_STRIP, OUTLINE_WIDTH_M,
+                                   ghost.platform_joints_m[ring], GHOST_RGBA))
+        out.markers.append(_marker(header, 'ghost', 1, Marker.LINE_LIST, OUTLINE_WIDTH_M,
+                                   ghost.leg_segments_m.reshape(12, 3), GHOST_RGBA))
+    return out
+
+
+class MarkersNode(Node):
+    def __init__(self):
+        super().__init__('markers_node')
+        self.geom = Geometry.from_params(declare_group(
+            self, 'geometry', DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
+        self.f_max_n = declare(self, 'force_max_n', DEFAULT_FORCE_MAX_N,
+                               'Leg force at the ends of the colour scale: -F blue, 0 white, +F red (N).',
+                               read_only=True, min_value=1e-6)
+        self.margin_m = declare(self, 'stroke_margin_m', DEFAULT_END_STOP_MARGIN_M,
+                                'A leg this close to an end stop is flagged (m).', read_only=True,
+                                min_value=0.0, max_value=0.5 * self.geom.stroke_m)
+        rate = declare(self, 'rate_hz', 30.0, 'Scenes per second of the truth stamps (Hz).',
+                       read_only=True, min_value=0.1, max_value=500.0)
+        self.decimator, self.references = StampDecimator(rate), PoseHistory()
+        lockstep = bool(self.get_parameter('use_sim_time').value)
+        self.gate = gate_from_parameters(self, lockstep)
+        self.pub = self.gate.create_publisher(MarkerArray, topics.MARKERS, step_qos(lockstep))
+        self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, VIEWER_INPUT_QOS)
+        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, VIEWER_INPUT_QOS)
+        self.published = 0
+
+    def _on_setpoint(self, msg: CartesianSetpoint) -> None:
+        self.references.add(stamp_ns(msg.header.stamp), msg.pose)
+
+    def _on_truth(self, msg: PlantTruth) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        if not self.decimator.take(t_ns):
+            return
+        scene = build_scene(self.geom, msg.pose, msg.load_force_n, f_max_n=self.f_max_n, margin_m=self.margin_m)
+        ref = self.references.at(t_ns)
+        ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
+        header = msg.header
+        header.frame_id = FRAME
+        self.pub.publish(scene_markers(scene, ghost, header))
+        self.published += 1
+
+
+def main(args=None):
+    return run(MarkersNode, args, warm_up=warm_up)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
