@@ -18,6 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'foxglove_live = hexapod_tools.foxglove_live_node:main',
             'markers_node = hexapod_tools.markers_node:main',
             'recorder_node = hexapod_tools.recorder_node:main',
             'recover = hexapod_tools.recover:main',

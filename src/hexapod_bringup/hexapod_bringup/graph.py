@@ -456,6 +456,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help='when a node dies early, report it and leave the others running')
     ap.add_argument('--markers', action=argparse.BooleanOptionalAction, default=None,
                     help='host side: run markers_node, the platform as /hexapod/markers (default: in lockstep)')
+    ap.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None, metavar='PORT',
+                    help='host side: run foxglove_live, a Foxglove WebSocket server on 127.0.0.1:PORT '
+                         '(default 8765) with the scene and the leg signals')
     ap.add_argument('--quiet', action='store_true', help='no progress output')
     return ap.parse_args(argv)
 
@@ -479,7 +482,8 @@ def _main(argv=None) -> int:
                                duration_s=args.duration, bag=args.bag and args.bag.absolute(), role=args.role,
                                expect_recorder=args.expect_recorder,
                                log_dir=args.log_dir and args.log_dir.absolute(), rt_priority=args.rt_priority,
-                               keep_going=args.keep_going, peer=args.peer, markers=args.markers)
+                               keep_going=args.keep_going, peer=args.peer, markers=args.markers,
+                               foxglove_port=args.foxglove)
         options = dataclasses.replace(options, scenario=resolve_scenario(args.scenario))
     except (ValueError, GraphError) as exc:
         print(f'[graph] ERROR: {exc}', file=stream)

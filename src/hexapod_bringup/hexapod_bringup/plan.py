@@ -88,6 +88,8 @@ class GraphOptions:
     markers : bool or None
         Run ``markers_node`` on the host side; None: in lockstep only (in realtime a
         viewer reading 1000 samples/s competes with the loop for the CPU).
+    foxglove_port : int or None
+        Run ``foxglove_live`` on the host side, its WebSocket server on 127.0.0.1:PORT.
     """
 
     scenario: pathlib.Path
@@ -102,6 +104,7 @@ class GraphOptions:
     keep_going: bool = False
     peer: str | None = None
     markers: bool | None = None
+    foxglove_port: int | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__           # frozen: normalise once, here
@@ -128,6 +131,10 @@ class GraphOptions:
             set_(self, 'log_dir', pathlib.Path(self.log_dir))
         if self.peer is not None:
             set_(self, 'peer', _peer_address(self.peer))
+        if self.foxglove_port is not None:
+            p = self.foxglove_port
+            if isinstance(p, bool) or not isinstance(p, int) or not 1 <= p <= 65535:
+                raise ValueError(f'--foxglove must be a TCP port in 1..65535, got {p!r}')
         if self.markers is None:
             set_(self, 'markers', self.mode == 'lockstep')
         for name in ('expect_recorder', 'keep_going', 'markers'):
@@ -378,6 +385,10 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
             # Its stamps are the truth's: sim time in lockstep, as the other nodes.
             nodes.append(NodeLaunch('hexapod_tools', 'markers_node', _gated(
                 common + _params(('use_sim_time', sim)), markers_gates), gates=markers_gates))
+        if options.foxglove_port is not None:
+            # loopback only (the node refuses any other address unless allow_remote is set by hand)
+            nodes.append(NodeLaunch('hexapod_tools', 'foxglove_live', tuple(
+                common + _params(('use_sim_time', sim), ('port', str(options.foxglove_port)))), gates=Gates(mode)))
         if options.bag is not None:
             # Bag time = wall-clock receive time, as `ros2 bag record` does by default, so the
             # report's real-time factor (simulated span / bag span) means something in lockstep.

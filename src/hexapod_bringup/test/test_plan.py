@@ -189,6 +189,16 @@ def test_markers_node_where_and_when():
     assert GraphOptions(SCENARIO).markers is True
 
 
+def test_foxglove_live_node_on_request():
+    assert 'foxglove_live' not in _names(_plan())
+    p = _plan(mode='realtime', foxglove_port=9001)
+    node = p.node('foxglove_live')
+    assert node.package == 'hexapod_tools' and node.priority == 0 and _gate_params(p)['foxglove_live'] == {}
+    assert node.ros_args == ('--params-file', '/ws/config/geometry.yaml', '-p', 'use_sim_time:=false',
+                             '-p', 'port:=9001')
+    assert 'foxglove_live' not in _names(_plan(role='target', foxglove_port=9001))
+
+
 def test_realtime_arguments_keep_the_reference_running():
     p = _plan(mode='realtime', duration_s=2.5)
     # the plant's clock ends a realtime run: only the plant gets the duration
@@ -305,6 +315,8 @@ def test_peer_environment_and_profile(tmp_path):
     ({'bag': '/nonexistent/bag', 'role': 'target'}, '--bag records on the host side: use --role host or all'),
     ({'keep_going': 'yes'}, "--keep-going is a flag (bool), got 'yes'"),
     ({'markers': 'yes'}, "--markers is a flag (bool), got 'yes'"),
+    ({'foxglove_port': 0}, '--foxglove must be a TCP port in 1..65535, got 0'),
+    ({'foxglove_port': 70000}, '--foxglove must be a TCP port in 1..65535, got 70000'),
 ])
 def test_invalid_options_name_the_option(kw, message):
     with pytest.raises(ValueError) as err:

@@ -1,0 +1,96 @@
+"""foxglove_live: the graph's platform and main signals on a Foxglove WebSocket server.
+
+``ros2 run hexapod_tools foxglove_live [--ros-args -p port:=8765]`` or
+``scripts/graph.sh --foxglove [PORT]``; open Foxglove, "Open connection",
+``ws://127.0.0.1:8765`` (no ROS needed on the viewing side). Reads PlantTruth and the
+setpoint (the scene, ~``rate_hz`` a second of the truth's stamps), LegState,
+ValveCommand and ControllerStatus through best-effort shallow queues
+(:data:`hexapod_ros.qos.VIEWER_INPUT_QOS`) and logs them through
+:class:`hexapod_tools.live_view.LiveServer` (channels and binding rule there).
+
+Parameters (read-only): ``host`` (``127.0.0.1``; a non-loopback address is refused
+unless ``allow_remote``), ``port`` (8765; 0: any free one, logged), ``allow_remote``
+(false), ``rate_hz`` (30), ``force_max_n`` (10 kN), ``stroke_margin_m`` (0.01 m),
+``geometry.*``.
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+
+from hexapod_kinematics.geometry import DEFAULT_PARAMS, Geometry
+from hexapod_kinematics.warmup import warm_up
+from hexapod_msgs.msg import CartesianSetpoint, ControllerStatus, LegState, PlantTruth, ValveCommand
+from hexapod_ros import topics
+from hexapod_ros.params import declare, declare_group
+from hexapod_ros.qos import VIEWER_INPUT_QOS
+from hexapod_ros.spin import run
+from hexapod_ros.stamps import stamp_ns
+
+from .live_view import (DEFAULT_PORT, LEG_STATE_TOPIC, STATUS_TOPIC, VALVE_COMMAND_TOPIC, LiveServer,
+                        controller_status_json, leg_state_json, valve_command_json)
+from .scene import DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, PoseHistory, StampDecimator, build_scene
+
+
+class FoxgloveLiveNode(Node):
+    def __init__(self):
+        super().__init__('foxglove_live')
+        self.geom = Geometry.from_params(declare_group(
+            self, 'geometry', DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
+        host = declare(self, 'host', '127.0.0.1', 'Address the WebSocket server binds to (loopback unless '
+                       'allow_remote).', read_only=True)
+        port = declare(self, 'port', DEFAULT_PORT, 'TCP port of the WebSocket server (0: any free one).',
+                       read_only=True, min_value=0, max_value=65535)
+        remote = declare(self, 'allow_remote', False, 'Allow a non-loopback host (the server has no '
+                         'authentication).', read_only=True)
+        rate = declare(self, 'rate_hz', 30.0, 'Scenes per second of the truth stamps (Hz).', read_only=True,
+                       min_value=0.1, max_value=500.0)
+        self.f_max_n = declare(self, 'force_max_n', DEFAULT_FORCE_MAX_N,
+                               'Leg force at the ends of the colour scale (N).', read_only=True, min_value=1e-6)
+        self.margin_m = declare(self, 'stroke_margin_m', DEFAULT_END_STOP_MARGIN_M,
+                                'A leg this close to an end stop is flagged (m).', read_only=True,
+                                min_value=0.0, max_value=0.5 * self.geom.stroke_m)
+        self.decimator, self.references = StampDecimator(rate), PoseHistory()
+        self.live = LiveServer(host, port, remote)
+        self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, VIEWER_INPUT_QOS)
+        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, VIEWER_INPUT_QOS)
+        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, VIEWER_INPUT_QOS)
+        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, VIEWER_INPUT_QOS)
+        self.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, VIEWER_INPUT_QOS)
+        self.get_logger().info(f'foxglove server on ws://{host}:{self.live.port}')
+
+    def _on_setpoint(self, msg: CartesianSetpoint) -> None:
+        self.references.add(stamp_ns(msg.header.stamp), msg.pose)
+
+    def _on_truth(self, msg: PlantTruth) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        if not self.decimator.take(t_ns):
+            return
+        scene = build_scene(self.geom, msg.pose, msg.load_force_n, f_max_n=self.f_max_n, margin_m=self.margin_m)
+        ref = self.references.at(t_ns)
+        ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
+        self.live.log_scene(scene, ghost, t_ns)
+
+    def _on_leg_state(self, msg: LegState) -> None:
+        self.live.log_json(LEG_STATE_TOPIC, leg_state_json(
+            msg.sequence, stamp_ns(msg.header.stamp), msg.stroke_m, msg.cap_pressure_pa, msg.rod_pressure_pa,
+            msg.load_force_n))
+
+    def _on_command(self, msg: ValveCommand) -> None:
+        self.live.log_json(VALVE_COMMAND_TOPIC, valve_command_json(
+            msg.sequence, stamp_ns(msg.header.stamp), msg.input, msg.controller))
+
+    def _on_status(self, msg: ControllerStatus) -> None:
+        self.live.log_json(STATUS_TOPIC, controller_status_json(
+            msg.sequence, stamp_ns(msg.header.stamp), msg.tracking_error_m, msg.mode, msg.safe_state))
+
+    def destroy_node(self):
+        self.live.stop()
+        return super().destroy_node()
+
+
+def main(args=None):
+    return run(FoxgloveLiveNode, args, warm_up=warm_up)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
