@@ -86,7 +86,8 @@ a factor of ~1, and a graph under ``use_sim_time`` gives 1 by construction; pass
 
 Outputs in DIR: ``metrics.json`` (``compute_metrics``, as the offline simulator writes),
 ``record.npz`` (``save_npz``), the figures of ``write_figures``, and ``report.md``
-(``write_comparison_markdown``).  With several bags each gets a subdirectory named after
+(``write_comparison_markdown``); with ``--animation`` also ``platform.gif`` and
+``platform.png`` (:mod:`hexapod_tools.animation`).  With several bags each gets a subdirectory named after
 the bag and ``report.md`` in DIR compares them.  In DIR also: ``claims.md`` and
 ``claims.json``, the paper's claims checked against these runs, and ``figures/``, the
 paper-layout figures they refer to (:mod:`hexapod_tools.claims`); ``report.md`` opens with
@@ -582,6 +583,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--join', choices=JOINS, default='auto',
                    help='join the topics on sequence (lockstep) or the reference on the '
                         'LegState stamps (realtime); auto: from run_info clock_mode')
+    p.add_argument('--animation', action='store_true',
+                   help='also the platform\'s motion: platform.gif (legs coloured by force, leg errors below) '
+                        'and platform.png (the frame of the largest leg error), hexapod_tools.animation')
     p.add_argument('--quiet', action='store_true',
                    help='no progress (a bar on a terminal, else a line per 10 %% of the messages)')
     return p
@@ -626,6 +630,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         (d / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
         save_npz(record, d / 'record.npz')
         figs = write_figures(record, d)
+        if args.animation:
+            from hexapod_tools.animation import (ANIMATION_NAME, SUMMARY_NAME, write_animation,
+                                                 write_summary_figure)
+            write_animation(record, d / ANIMATION_NAME)
+            figs.append(write_summary_figure(record, d / SUMMARY_NAME))
         metrics_list.append(metrics)
         figure_lists.append(figs)
         record_paths.setdefault((record.scenario, record.controller), d / 'record.npz')
