@@ -9,7 +9,8 @@ and logs on its channels:
   stop), the base and platform outlines, and ``reference``, the reference pose's
   translucent ghost (:func:`scene_update`);
 * ``/hexapod/leg_state``, ``/hexapod/valve_command``, ``/hexapod/controller/status``:
-  JSON objects of the messages' per-leg fields (:func:`leg_state_json`, ...).
+  JSON objects of the messages' fields, under their names (:func:`leg_state_json`, ...), so
+  one Foxglove layout plots a bag and the live view (``config/foxglove_layout.json``).
 
 Each message is logged with its sample's stamp (simulated time in lockstep), so Foxglove's
 clock follows the run. Binding (:func:`check_bind_host`): loopback only (127.0.0.0/8,
@@ -134,7 +135,7 @@ def leg_state_json(sequence: int, t_ns: int, stroke_m, cap_pressure_pa, rod_pres
 
 def valve_command_json(sequence: int, t_ns: int, input_v, controller: str) -> dict:
     """The JSON object of one ValveCommand (servo inputs in V)."""
-    return {'sequence': int(sequence), 'stamp_ns': int(t_ns), 'input_v': _floats(input_v),
+    return {'sequence': int(sequence), 'stamp_ns': int(t_ns), 'input': _floats(input_v),
             'controller': str(controller)}
 
 

@@ -31,5 +31,5 @@ def test_json_objects_round_trip_exactly():
     obj = leg_state_json(7, 14_000_000, x, x * 1e7, -x, x * 1e4)
     assert json.loads(json.dumps(obj)) == obj
     assert obj['stroke_m'] == x.tolist() and obj['sequence'] == 7
-    assert valve_command_json(3, 6, x, 'pid') == {'sequence': 3, 'stamp_ns': 6, 'input_v': x.tolist(),
+    assert valve_command_json(3, 6, x, 'pid') == {'sequence': 3, 'stamp_ns': 6, 'input': x.tolist(),
                                                   'controller': 'pid'}
