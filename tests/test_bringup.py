@@ -21,7 +21,8 @@ from hexapod_testing import REPO
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
 GRAPH = ['bash', str(REPO / 'scripts' / 'graph.sh')]
-NODES = ('plant_node', 'kinematics_node', 'controller_node', 'trajectory_node')
+#: a lockstep graph's nodes without a bag (markers_node: the lockstep default, hexapod_bringup.plan)
+NODES = ('plant_node', 'kinematics_node', 'controller_node', 'trajectory_node', 'markers_node')
 
 
 def _scenario(tmp_path, edit):
@@ -177,7 +178,7 @@ def test_a_printed_command_line_starts_its_node(ros_env, tmp_path):
     the environment the runner gave it)."""
     proc, out = _start_graph(['--mode', 'lockstep', '--log-dir', str(tmp_path / 'logs')], ros_env, tmp_path)
     try:
-        _wait_for(lambda: set(_graph_lines(out)) == set(NODES), 60, 'the four command lines')
+        _wait_for(lambda: set(_graph_lines(out)) == set(NODES), 60, 'the five command lines')
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=30)
     finally:
