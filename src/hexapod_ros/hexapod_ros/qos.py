@@ -75,11 +75,27 @@ VIEWER_INPUT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
-"""A viewer's reader of per-step topics (the marker node, the live Foxglove server): best
-effort, so no writer keeps samples or waits for acknowledgements on its account, and a
-shallow queue (20: the trajectory node's first burst of 10 preview setpoints fits), so a
-viewer that falls behind drops samples instead of building a backlog.
-Compatible with every writer (transient-local or volatile)."""
+"""A realtime viewer's reader of per-step topics (the marker node, the live Foxglove server):
+best effort, so no writer keeps samples or waits for acknowledgements on its account, and
+a shallow queue (20: the trajectory node's first burst of 10 preview setpoints fits), so a
+viewer that falls behind drops samples instead of building a backlog."""
+
+LOCKSTEP_VIEWER_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=20,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""A lockstep viewer's reader: the same shallow queue, reliable and transient-local so that
+the writers' history covers the start of the run whichever end of a pair DDS matches
+first (a best-effort reader matched after its writer lost the first setpoints). A full
+keep-last queue drops its oldest sample and still acknowledges, so the writers (keep-last
+1000) are never held by it."""
+
+
+def viewer_input_qos(lockstep: bool) -> QoSProfile:
+    """A viewer's reader: ``LOCKSTEP_VIEWER_INPUT_QOS`` in lockstep, else ``VIEWER_INPUT_QOS``."""
+    return LOCKSTEP_VIEWER_INPUT_QOS if lockstep else VIEWER_INPUT_QOS
 
 
 def step_qos(lockstep: bool) -> QoSProfile:

@@ -4,8 +4,8 @@
 ``scripts/graph.sh --foxglove [PORT]``; open Foxglove, "Open connection",
 ``ws://127.0.0.1:8765`` (no ROS needed on the viewing side). Reads PlantTruth and the
 setpoint (the scene, ~``rate_hz`` a second of the truth's stamps), LegState,
-ValveCommand and ControllerStatus through best-effort shallow queues
-(:data:`hexapod_ros.qos.VIEWER_INPUT_QOS`) and logs them through
+ValveCommand and ControllerStatus through shallow queues
+(:func:`hexapod_ros.qos.viewer_input_qos`: best effort in realtime) and logs them through
 :class:`hexapod_tools.live_view.LiveServer` (channels and binding rule there).
 
 Parameters (read-only): ``host`` (``127.0.0.1``; a non-loopback address is refused
@@ -22,13 +22,13 @@ from hexapod_kinematics.warmup import warm_up
 from hexapod_msgs.msg import CartesianSetpoint, ControllerStatus, LegState, PlantTruth, ValveCommand
 from hexapod_ros import topics
 from hexapod_ros.params import declare, declare_group
-from hexapod_ros.qos import VIEWER_INPUT_QOS
+from hexapod_ros.qos import viewer_input_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
 from .live_view import (DEFAULT_PORT, LEG_STATE_TOPIC, STATUS_TOPIC, VALVE_COMMAND_TOPIC, LiveServer,
                         controller_status_json, leg_state_json, valve_command_json)
-from .scene import DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, PoseHistory, StampDecimator, build_scene
+from .scene import DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, ReferencePairing, StampDecimator, build_scene
 
 
 class FoxgloveLiveNode(Node):
@@ -49,26 +49,30 @@ class FoxgloveLiveNode(Node):
         self.margin_m = declare(self, 'stroke_margin_m', DEFAULT_END_STOP_MARGIN_M,
                                 'A leg this close to an end stop is flagged (m).', read_only=True,
                                 min_value=0.0, max_value=0.5 * self.geom.stroke_m)
-        self.decimator, self.references = StampDecimator(rate), PoseHistory()
+        self.decimator, self.pairing = StampDecimator(rate), ReferencePairing()
         self.live = LiveServer(host, port, remote)
-        self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, VIEWER_INPUT_QOS)
-        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, VIEWER_INPUT_QOS)
-        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, VIEWER_INPUT_QOS)
-        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, VIEWER_INPUT_QOS)
-        self.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, VIEWER_INPUT_QOS)
+        viewer_qos = viewer_input_qos(bool(self.get_parameter('use_sim_time').value))
+        self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, viewer_qos)
+        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, viewer_qos)
+        self.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state, viewer_qos)
+        self.create_subscription(ValveCommand, topics.VALVE_COMMAND, self._on_command, viewer_qos)
+        self.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, viewer_qos)
         self.get_logger().info(f'foxglove server on ws://{host}:{self.live.port}')
 
     def _on_setpoint(self, msg: CartesianSetpoint) -> None:
-        self.references.add(stamp_ns(msg.header.stamp), msg.pose)
+        self._log_scenes(self.pairing.add_reference(stamp_ns(msg.header.stamp), msg.pose))
 
     def _on_truth(self, msg: PlantTruth) -> None:
         t_ns = stamp_ns(msg.header.stamp)
-        if not self.decimator.take(t_ns):
-            return
-        scene = build_scene(self.geom, msg.pose, msg.load_force_n, f_max_n=self.f_max_n, margin_m=self.margin_m)
-        ref = self.references.at(t_ns)
-        ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
-        self.live.log_scene(scene, ghost, t_ns)
+        if self.decimator.take(t_ns):
+            self._log_scenes(self.pairing.add_sample(t_ns, msg))
+
+    def _log_scenes(self, pairs) -> None:
+        for truth, ref in pairs:
+            scene = build_scene(self.geom, truth.pose, truth.load_force_n, f_max_n=self.f_max_n,
+                                margin_m=self.margin_m)
+            ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
+            self.live.log_scene(scene, ghost, stamp_ns(truth.header.stamp))
 
     def _on_leg_state(self, msg: LegState) -> None:
         self.live.log_json(LEG_STATE_TOPIC, leg_state_json(

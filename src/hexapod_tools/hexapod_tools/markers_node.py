@@ -1,8 +1,10 @@
 """markers_node: the platform as ``visualization_msgs/MarkerArray`` on ``/hexapod/markers``.
 
 Reads ``/hexapod/plant/truth`` (true pose, leg forces) and ``/hexapod/setpoint`` (the
-reference pose, drawn as a ghost) through best-effort, shallow queues
-(:data:`hexapod_ros.qos.VIEWER_INPUT_QOS`): no writer of the loop waits for it. About
+reference pose, drawn as a ghost) through shallow queues
+(:func:`hexapod_ros.qos.viewer_input_qos`: best effort in realtime, so no writer of the loop
+keeps samples for it; reliable and transient-local in lockstep, so it has the run from
+its start). About
 ``rate_hz`` times a second of the truth's stamps (:class:`hexapod_tools.scene.StampDecimator`:
 simulated time in lockstep, so a bag has markers through the run however fast it ran)
 it publishes the scene of the newest truth (:func:`hexapod_tools.scene.build_scene`),
@@ -16,7 +18,8 @@ Markers (namespace, id: type):
   a leg within ``stroke_margin_m`` of an end stop is amber;
 * ``base``, 0 and ``platform``, 0: LINE_STRIP, the closed joint hexagons;
 * ``ghost``, 0 (LINE_STRIP, platform hexagon) and 1 (LINE_LIST, legs): the reference
-  pose of the truth's stamp, translucent; absent until a setpoint arrived.
+  pose of the truth's stamp (:class:`hexapod_tools.scene.ReferencePairing`: a scene waits
+  for it, at most until the next scene), translucent; absent without any setpoint.
 
 Parameters: ``geometry.*`` (read-only), ``force_max_n`` (10 kN), ``stroke_margin_m``
 (0.01 m), ``rate_hz`` (30); lockstep (``use_sim_time``): ``lockstep.expected_subscribers``
@@ -36,11 +39,11 @@ from hexapod_msgs.msg import CartesianSetpoint, PlantTruth
 from hexapod_ros import topics
 from hexapod_ros.gate import gate_from_parameters
 from hexapod_ros.params import declare, declare_group
-from hexapod_ros.qos import VIEWER_INPUT_QOS, step_qos
+from hexapod_ros.qos import step_qos, viewer_input_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
-from .scene import (DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, GHOST_ALPHA, WARNING_RGBA, PoseHistory,
+from .scene import (DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, GHOST_ALPHA, WARNING_RGBA, ReferencePairing,
                     Scene, StampDecimator, build_scene)
 
 FRAME = 'base'
@@ -107,28 +110,32 @@ class MarkersNode(Node):
                                 min_value=0.0, max_value=0.5 * self.geom.stroke_m)
         rate = declare(self, 'rate_hz', 30.0, 'Scenes per second of the truth stamps (Hz).',
                        read_only=True, min_value=0.1, max_value=500.0)
-        self.decimator, self.references = StampDecimator(rate), PoseHistory()
+        self.decimator, self.pairing = StampDecimator(rate), ReferencePairing()
         lockstep = bool(self.get_parameter('use_sim_time').value)
+        viewer_qos = viewer_input_qos(lockstep)
         self.gate = gate_from_parameters(self, lockstep)
         self.pub = self.gate.create_publisher(MarkerArray, topics.MARKERS, step_qos(lockstep))
-        self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, VIEWER_INPUT_QOS)
-        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, VIEWER_INPUT_QOS)
+        self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, viewer_qos)
+        self.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint, viewer_qos)
         self.published = 0
 
     def _on_setpoint(self, msg: CartesianSetpoint) -> None:
-        self.references.add(stamp_ns(msg.header.stamp), msg.pose)
+        self._publish(self.pairing.add_reference(stamp_ns(msg.header.stamp), msg.pose))
 
     def _on_truth(self, msg: PlantTruth) -> None:
         t_ns = stamp_ns(msg.header.stamp)
-        if not self.decimator.take(t_ns):
-            return
-        scene = build_scene(self.geom, msg.pose, msg.load_force_n, f_max_n=self.f_max_n, margin_m=self.margin_m)
-        ref = self.references.at(t_ns)
-        ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
-        header = msg.header
-        header.frame_id = FRAME
-        self.pub.publish(scene_markers(scene, ghost, header))
-        self.published += 1
+        if self.decimator.take(t_ns):
+            self._publish(self.pairing.add_sample(t_ns, msg))
+
+    def _publish(self, pairs) -> None:
+        for truth, ref in pairs:
+            scene = build_scene(self.geom, truth.pose, truth.load_force_n, f_max_n=self.f_max_n,
+                                margin_m=self.margin_m)
+            ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
+            header = truth.header
+            header.frame_id = FRAME
+            self.pub.publish(scene_markers(scene, ghost, header))
+            self.published += 1
 
 
 def main(args=None):

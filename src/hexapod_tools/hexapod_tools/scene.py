@@ -23,7 +23,7 @@ from hexapod_kinematics.geometry import Geometry
 from hexapod_kinematics.kinematics import leg_vectors, quaternion_from_rotation, rotation_matrix
 
 __all__ = ['DEFAULT_FORCE_MAX_N', 'DEFAULT_END_STOP_MARGIN_M', 'GHOST_ALPHA', 'WARNING_RGBA',
-           'Scene', 'force_color', 'build_scene', 'StampDecimator', 'PoseHistory']
+           'Scene', 'force_color', 'build_scene', 'StampDecimator', 'PoseHistory', 'ReferencePairing']
 
 #: Default |F| of the colour scale's ends (N): the load cells' range (config/plant.yaml).
 DEFAULT_FORCE_MAX_N = 1.0e4
@@ -186,6 +186,11 @@ class PoseHistory:
     def add(self, stamp_ns: int, pose) -> None:
         self._items.append((int(stamp_ns), np.asarray(pose, dtype=float).reshape(6)))
 
+    @property
+    def newest_ns(self) -> int | None:
+        """The stamp of the pose added last (ns); None if empty."""
+        return self._items[-1][0] if self._items else None
+
     def at(self, stamp_ns: int) -> np.ndarray | None:
         """The newest pose stamped at or before ``stamp_ns``, else the oldest one kept; None if empty."""
         best = None
@@ -195,3 +200,48 @@ class PoseHistory:
         if best is None:
             return self._items[0][1] if self._items else None
         return best[1]
+
+
+class ReferencePairing:
+    """Pairs each picked sample with the reference pose of its stamp.
+
+    The reference stream (setpoints) and the samples (truths) come on two topics, so
+    either may arrive first. A sample is paired as soon as a reference stamped at or after
+    it has arrived (the setpoints run ahead of the plant in lockstep, and at the same rate
+    in realtime); until then it waits, at most until the next sample, which releases it
+    with the newest reference there is (None if there is none).
+
+    Parameters
+    ----------
+    depth : int
+        Reference poses kept (:class:`PoseHistory`).
+    """
+
+    def __init__(self, depth: int = 250):
+        self.references = PoseHistory(depth)
+        self._pending: tuple[int, object] | None = None
+
+    def _pair(self, t_ns: int, item) -> tuple[object, np.ndarray | None]:
+        return item, self.references.at(t_ns)
+
+    def add_reference(self, stamp_ns: int, pose) -> list[tuple[object, np.ndarray | None]]:
+        """Add a reference pose; returns the waiting sample paired, if this releases it."""
+        self.references.add(stamp_ns, pose)
+        if self._pending is not None and stamp_ns >= self._pending[0]:
+            t_ns, item = self._pending
+            self._pending = None
+            return [self._pair(t_ns, item)]
+        return []
+
+    def add_sample(self, stamp_ns: int, item) -> list[tuple[object, np.ndarray | None]]:
+        """Add a picked sample; returns ``(item, reference pose or None)`` pairs ready now, in order."""
+        out = []
+        if self._pending is not None:
+            out.append(self._pair(*self._pending))
+            self._pending = None
+        newest = self.references.newest_ns
+        if newest is not None and newest >= stamp_ns:
+            out.append(self._pair(stamp_ns, item))
+        else:
+            self._pending = (int(stamp_ns), item)
+        return out

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hexapod_kinematics import Geometry, inverse_kinematics, rotation_matrix
-from hexapod_tools.scene import (PoseHistory, StampDecimator, build_scene, force_color)
+from hexapod_tools.scene import (PoseHistory, ReferencePairing, StampDecimator, build_scene, force_color)
 
 GEOM = Geometry()
 POSES = [np.array([0.0, 0.0, 1.6, 0.0, 0.0, 0.0]),
@@ -91,3 +91,24 @@ def test_pose_history_pairs_by_stamp():
     assert h.at(35)[0] == 3.0
     assert h.at(100)[0] == 4.0
     assert h.at(5)[0] == 2.0                   # older than all kept: the oldest kept
+
+
+def test_pairing_waits_for_the_reference_of_the_stamp():
+    p = ReferencePairing()
+    pose = lambda v: np.full(6, float(v))  # noqa: E731
+    # a sample before any reference waits; the reference of its stamp releases it
+    assert p.add_sample(0, 'a') == []
+    out = p.add_reference(0, pose(0))
+    assert [(i, r[0]) for i, r in out] == [('a', 0.0)]
+    # references ahead: paired at once with the one of its stamp
+    for t in (10, 20, 30):
+        assert p.add_reference(t, pose(t)) == []
+    assert [(i, r[0]) for i, r in p.add_sample(20, 'b')] == [('b', 20.0)]
+    # no reference up to its stamp: released by the next sample, with the newest there is
+    assert p.add_sample(40, 'c') == []
+    assert [(i, r[0]) for i, r in p.add_sample(50, 'd')] == [('c', 30.0)]
+    assert p.add_reference(45, pose(45)) == []          # 'd' waits for a stamp >= 50
+    assert [(i, r[0]) for i, r in p.add_reference(50, pose(50))] == [('d', 50.0)]
+    # nothing ever: released without a reference
+    q = ReferencePairing()
+    assert q.add_sample(0, 'x') == [] and q.add_sample(5, 'y') == [('x', None)]
