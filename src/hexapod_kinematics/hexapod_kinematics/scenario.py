@@ -21,6 +21,9 @@ The file::
     seed: 0                          # int >= 0, the plant's sensor noise
     control_period_s: 0.002          # optional, > 0, s
     plant: {profile: paper, overrides: {...}}   # config/plant.yaml profile (+ parameters)
+    #   plant.payload_mass_kg: optional, >= 0 kg, a point mass at the platform's centre
+    #   added to the true plant's platform (weight and translational inertia); the
+    #   controllers keep their nominal platform
     disturbance: paper               # a name in config/plant.yaml, or {kind: ..., ...}
     trajectory: {type: paper_sim}    # hexapod_kinematics.make_trajectory spec
     initial_pose: [x, y, z, psi_x, psi_y, psi_z]   # optional, m and rad
@@ -75,9 +78,11 @@ def _thawed(value: Any) -> Any:
 @dataclasses.dataclass(frozen=True)
 class PlantSection:
     """``plant:``: the config/plant.yaml profile and parameter overrides (checked by
-    hexapod_plant)."""
+    hexapod_plant), and ``payload_mass_kg`` (kg, >= 0, checked here): a point mass at the
+    platform's centre of mass carried by the true plant only."""
     profile: str = "paper"
     overrides: Mapping[str, Any] = dataclasses.field(default_factory=lambda: _frozen({}))
+    payload_mass_kg: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,9 +148,12 @@ class Scenario:
 
     def to_dict(self) -> dict:
         """The file's form (plain dicts and lists): to edit and parse again."""
+        plant: dict[str, Any] = {"profile": self.plant.profile, "overrides": _thawed(self.plant.overrides)}
+        if self.plant.payload_mass_kg:
+            plant["payload_mass_kg"] = self.plant.payload_mass_kg
         out: dict[str, Any] = {"name": self.name, "duration_s": self.duration_s, "seed": self.seed,
                                "control_period_s": self.control_period_s,
-                               "plant": {"profile": self.plant.profile, "overrides": _thawed(self.plant.overrides)},
+                               "plant": plant,
                                "disturbance": _thawed(self.disturbance.spec),
                                "trajectory": _thawed(self.trajectory.spec),
                                "controllers_config": [str(p) for p in self.controllers_config],
@@ -225,14 +233,18 @@ def parse_scenario(data: Any, path: str | os.PathLike | None = None) -> Scenario
     plant = data.get("plant", {"profile": "paper"})
     if not isinstance(plant, Mapping) or "profile" not in plant:
         raise ScenarioError(f"{where}: plant: must be a mapping with 'profile', got {plant!r}")
-    extra = sorted(set(plant) - {"profile", "overrides"})
+    extra = sorted(set(plant) - {"profile", "overrides", "payload_mass_kg"})
     if extra:
-        raise ScenarioError(f"{where}: plant.{extra[0]}: unknown key (profile, overrides)")
+        raise ScenarioError(f"{where}: plant.{extra[0]}: unknown key (profile, overrides, payload_mass_kg)")
     if not isinstance(plant["profile"], str):
         raise ScenarioError(f"{where}: plant.profile: must be a profile name, got {plant['profile']!r}")
     overrides = plant.get("overrides") or {}
     if not isinstance(overrides, Mapping):
         raise ScenarioError(f"{where}: plant.overrides: must be a mapping of plant parameters")
+    payload = plant.get("payload_mass_kg", 0.0)
+    if (isinstance(payload, bool) or not isinstance(payload, (int, float)) or not math.isfinite(payload)
+            or payload < 0.0):
+        raise ScenarioError(f"{where}: plant.payload_mass_kg: must be a finite number >= 0 (kg), got {payload!r}")
 
     disturbance = data.get("disturbance", "none")
     if not isinstance(disturbance, (str, Mapping)):
@@ -287,7 +299,7 @@ def parse_scenario(data: Any, path: str | os.PathLike | None = None) -> Scenario
 
     return Scenario(name=name, duration_s=duration_s, seed=seed, control_period_s=period_s,
                     trajectory=TrajectorySection(_frozen(trajectory)),
-                    plant=PlantSection(plant["profile"], _frozen(overrides)),
+                    plant=PlantSection(plant["profile"], _frozen(overrides), float(payload)),
                     disturbance=DisturbanceSection(_frozen(disturbance)),
                     initial_pose=initial_pose, controllers_config=files,
                     controllers=types.MappingProxyType(variants), description=description, path=path)

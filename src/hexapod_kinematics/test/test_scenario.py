@@ -33,6 +33,8 @@ def _write(tmp_path, edit=None, drop=()):
     ({"control_period_s": 0.0}, (), "control_period_s", "must be > 0"),
     ({"plant": {"profile": "paper", "colour": 1}}, (), "plant.colour", "unknown key"),
     ({"plant": {"profile": 3}}, (), "plant.profile", "profile name"),
+    ({"plant": {"profile": "paper", "payload_mass_kg": -1.0}}, (), "plant.payload_mass_kg", ">= 0"),
+    ({"plant": {"profile": "paper", "payload_mass_kg": "heavy"}}, (), "plant.payload_mass_kg", "finite number"),
     ({"disturbance": 4}, (), "disturbance", "name or a mapping"),
     ({"trajectory": {"type": "paper_sim", "period_s": -2}}, (), "trajectory", "period_s"),
     ({"initial_pose": [0, 0, 1.6]}, (), "initial_pose", "6 finite numbers"),

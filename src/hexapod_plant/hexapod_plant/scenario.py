@@ -45,16 +45,26 @@ def disturbance(section: DisturbanceSection, where: str = "scenario") -> Disturb
         raise ScenarioError(f"{where}: disturbance: {exc}") from None
 
 
+def with_payload(inertia, payload_mass_kg: float):
+    """``inertia`` (a :class:`hexapod_kinematics.PlatformInertia`) carrying a point mass of
+    ``payload_mass_kg`` (kg) at its centre of mass: the mass grows, the principal moments
+    about that point do not; ``inertia`` itself when the payload is 0."""
+    if not payload_mass_kg:
+        return inertia
+    return dataclasses.replace(inertia, mass_kg=inertia.mass_kg + float(payload_mass_kg))
+
+
 def build_plant(plant: PlantSection, dist: DisturbanceSection, seed: int, start_pose=None, *,
                 geometry=None, inertia=None, where: str = "scenario") -> HexapodPlant:
     """A :class:`HexapodPlant` reset at rest at ``start_pose`` ((6,), m and rad; None: the
-    neutral pose)."""
+    neutral pose); ``plant.payload_mass_kg`` is added to the platform's mass
+    (:func:`with_payload`)."""
     from hexapod_kinematics import Geometry, PlatformInertia
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"{where}: seed: must be an integer >= 0, got {seed!r}")
-    result = HexapodPlant(geometry if geometry is not None else Geometry(),
-                          inertia if inertia is not None else PlatformInertia(),
+    inertia = with_payload(inertia if inertia is not None else PlatformInertia(), plant.payload_mass_kg)
+    result = HexapodPlant(geometry if geometry is not None else Geometry(), inertia,
                           plant_params(plant, where), disturbance(dist, where), seed=seed)
     result.reset(None if start_pose is None else np.asarray(start_pose, dtype=float))
     return result
