@@ -30,6 +30,9 @@ __all__ = [
     'save_npz',
     'load_npz',
     'pose_error',
+    'onset_masks',
+    'leg_error_metrics',
+    'end_stop_hit',
 ]
 
 #: (metrics key, index into X, factor from record units to the key's unit)
@@ -245,12 +248,7 @@ def compute_metrics(record: RunRecord, wall_time_s: float, *, bound_rtol: float 
     dt = record.control_period_s
     duration = float(t[-1] - t[0]) + dt
     err = pose_error(record)
-    onset = record.disturbance_onset_s
-    if onset is None:
-        before_mask = np.ones(t.shape, dtype=bool)
-    else:
-        before_mask = t < onset
-    after_mask = ~before_mask
+    before_mask, after_mask = onset_masks(record)
 
     pose: dict[str, Any] = {}
     for key, idx, factor in POSE_AXES:
@@ -258,7 +256,7 @@ def compute_metrics(record: RunRecord, wall_time_s: float, *, bound_rtol: float 
         entry = _stats(e)
         assert entry is not None
         entry['before'] = _stats(e[before_mask])
-        entry['after'] = None if onset is None else _stats(e[after_mask])
+        entry['after'] = None if after_mask is None else _stats(e[after_mask])
         pose[key] = entry
 
     lo, hi = record.theta_min, record.theta_max
@@ -279,6 +277,36 @@ def compute_metrics(record: RunRecord, wall_time_s: float, *, bound_rtol: float 
         'wall_time_s': wall,
         'real_time_factor': duration / wall,
     }
+
+
+def onset_masks(record: RunRecord) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(before, after)``: the steps with ``t_s < disturbance_onset_s`` and the rest; all
+    steps and None without a disturbance (the split of :func:`compute_metrics`)."""
+    t = record.t_s
+    if record.disturbance_onset_s is None:
+        return np.ones(t.shape, dtype=bool), None
+    before = t < record.disturbance_onset_s
+    return before, ~before
+
+
+def leg_error_metrics(record: RunRecord) -> dict[str, Any]:
+    """Leg tracking error ``stroke_true - stroke_desired`` (m) over steps and legs:
+    ``{max_abs, rms, before: {max_abs, rms} | None, after: {max_abs, rms} | None}``, split
+    at the onset as the pose errors of :func:`compute_metrics` (an empty side is None)."""
+    e = record.stroke_true_m - record.stroke_desired_m
+    before, after = onset_masks(record)
+    entry = _stats(e)
+    assert entry is not None
+    entry['before'] = _stats(e[before])
+    entry['after'] = None if after is None else _stats(e[after])
+    return entry
+
+
+def end_stop_hit(record: RunRecord, stroke_m: float) -> bool:
+    """Whether a leg's true stroke left ``[0, stroke_m]`` at a step (on an end stop's
+    spring; a contact shorter than a control period between two steps is not seen)."""
+    x = record.stroke_true_m
+    return bool(np.any(x < 0.0) or np.any(x > stroke_m))
 
 
 #: The ratios the sliding-mode law depends on (``u`` cancels ``theta_hat_i / theta_hat4``).
