@@ -368,11 +368,11 @@ def parse_study(data: Any, path: str | os.PathLike | None = None) -> Study:
     if sampler == "sobol" and samples & (samples - 1):
         raise StudyError(f"{where}: samples: sobol needs a power of 2 (balance), got {samples}")
 
-    points = _points(quantities, samples, sampler, seed)
-    for q, col in zip(quantities, points.T):       # the delay: below the period
-        if q.name == _DELAY and not (col.min() >= 0.0 and col.max() < scenario.control_period_s):
+    for q in quantities:                           # the delay: below the period
+        if q.name == _DELAY and not (q.low >= 0.0 and q.high < scenario.control_period_s):
             raise StudyError(f"{where}: uncertain.{_DELAY}: must lie in [0, control_period_s = "
-                             f"{scenario.control_period_s}) s, got [{col.min()}, {col.max()}]")
+                             f"{scenario.control_period_s}) s, got [{q.low}, {q.high}]")
+    points = _points(quantities, samples, sampler, seed)
     for i, row in enumerate(points):                # every sample's plant, before any run
         values = {q.name: float(v) for q, v in zip(quantities, row)}
         try:
