@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='Hexapod maintainers',
     maintainer_email='hexapod@example.com',
-    description='Analysis of the hexapod: offline simulator, run records, metrics, figures, tuning, benchmarks; a rosbag2 (MCAP) recorder node and the report.',
+    description='Analysis of the hexapod: offline simulator, run records, metrics, figures, tuning, robustness studies (Dask distributed), benchmarks; a rosbag2 (MCAP) recorder node and the report.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -22,6 +22,7 @@ setup(
             'recover = hexapod_tools.recover:main',
             'report = hexapod_tools.report:main',
             'simulate = hexapod_tools.simulate:main',
+            'study = hexapod_tools.study_run:main',
         ],
     },
 )
