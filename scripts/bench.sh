@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmarks (not tests): each prints ONE JSON line with its figures beside the
 # baseline it is compared to, measured in the same run.
-#   scripts/bench.sh kinematics|plant|controller|closed_loop|graph|recorder|startup|flood|all
+#   scripts/bench.sh kinematics|plant|controller|closed_loop|graph|recorder|startup|flood|study|all
 #   scripts/bench.sh graph --realtime-controller pid    (extra arguments go to bench_graph.py)
 #   scripts/bench.sh --save NAME... [ARGS]   also writes each line, with its provenance
 #       (commit, time, CPUs, load, command), to docs/bench/NAME.json; ARGS (from the first
@@ -10,8 +10,8 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-ALL=(kinematics plant controller closed_loop graph recorder startup flood)
-USAGE="usage: scripts/bench.sh [--save] kinematics|plant|controller|closed_loop|graph|recorder|startup|flood|all"
+ALL=(kinematics plant controller closed_loop graph recorder startup flood study)
+USAGE="usage: scripts/bench.sh [--save] kinematics|plant|controller|closed_loop|graph|recorder|startup|flood|study|all"
 COMMAND="scripts/bench.sh $*"
 SAVE=0
 if [[ "${1:-}" == --save ]]; then
@@ -35,7 +35,7 @@ if [[ $SAVE == 1 ]]; then
   fi
   for b in "${NAMES[@]}"; do
     if [[ " ${ALL[*]} " != *" $b "* ]]; then
-      echo "unknown benchmark '$b': kinematics, plant, controller, closed_loop, graph, recorder, startup, flood or all" >&2
+      echo "unknown benchmark '$b': kinematics, plant, controller, closed_loop, graph, recorder, startup, flood, study or all" >&2
       exit 2
     fi
   done
@@ -54,7 +54,8 @@ run_one() {
     recorder) python "$ROOT/scripts/bench_recorder.py" "$@" ;;   # e.g. --seconds 20
     startup) python "$ROOT/scripts/bench_startup.py" ;;
     flood) python "$ROOT/scripts/bench_flood.py" "$@" ;;   # e.g. --topic /hexapod/leg_state
-    *) echo "unknown benchmark '$name': kinematics, plant, controller, closed_loop, graph, recorder, startup, flood or all" >&2; return 2 ;;
+    study) python -m hexapod_tools.bench_study "$@" ;;   # e.g. --runs 16 --duration 2
+    *) echo "unknown benchmark '$name': kinematics, plant, controller, closed_loop, graph, recorder, startup, flood, study or all" >&2; return 2 ;;
   esac
 }
 if [[ $SAVE == 0 ]]; then
