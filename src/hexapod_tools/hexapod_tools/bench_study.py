@@ -39,7 +39,9 @@ def run(n_runs: int = 8, duration_s: float = 1.0) -> dict:
 
     from .study_run import close_client, execute, run_task, start_client
     specs = _study(n_runs, duration_s)
-    run_task(specs[0])                                   # warm: kernels loaded, caches filled
+    warm = [next(s for s in specs if s["controller"] == c) for c in ("ncfs", "pid")]
+    for spec in warm:                                    # warm: each law's kernels loaded
+        run_task(spec)
     t0 = time.perf_counter()
     for spec in specs:
         assert run_task(spec)["status"] == "ok"
@@ -52,7 +54,8 @@ def run(n_runs: int = 8, duration_s: float = 1.0) -> dict:
         client.wait_for_workers(workers)
         startup_s = time.perf_counter() - t0
         try:
-            client.run(run_task, specs[0])               # warm every worker the same way
+            for spec in warm:                            # warm every worker the same way
+                client.run(run_task, spec)
             rows = []
             t0 = time.perf_counter()
             execute(client, specs, rows.append, retries=0)
