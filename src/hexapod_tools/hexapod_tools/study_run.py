@@ -50,15 +50,28 @@ _MAX_ERROR_CHARS = 2000
 
 
 # --------------------------------------------------------------------------- the task
+def _portable(scenario_dict: dict) -> dict:
+    """``scenario_dict`` with its controllers_config files inside config/ named relative to
+    it, so that a worker on another machine reads them from its own config directory."""
+    from hexapod_kinematics.config import config_dir
+    base = config_dir().resolve()
+    names = []
+    for p in scenario_dict["controllers_config"]:
+        path = pathlib.Path(p).resolve()
+        names.append(str(path.relative_to(base)) if path.is_relative_to(base) else str(p))
+    return dict(scenario_dict, controllers_config=names)
+
+
 def task_specs(study: Study, pending: Iterable[tuple[int, str]] | None = None) -> list[dict]:
-    """The task inputs (plain, picklable mappings) of the runs ``pending`` ((sample index,
-    controller) pairs; default every run of the study)."""
+    """The task inputs (plain, picklable mappings: the sample's scenario as its file's form)
+    of the runs ``pending`` ((sample index, controller) pairs; default every run)."""
     pending = [(i, c) for i in range(study.n_samples) for c in study.controllers] if pending is None else pending
     specs = []
     for i, c in pending:
         sc, delay_s = study.run_inputs(i)
         specs.append({"study_hash": study.digest, "sample_index": int(i), "controller": c,
-                      "scenario": sc.to_dict(), "command_delay_s": delay_s, "duration_s": study.duration_s,
+                      "scenario": _portable(sc.to_dict()), "command_delay_s": delay_s,
+                      "duration_s": study.duration_s,
                       "divergence_bound_m": study.divergence_bound_m, "values": study.values(i)})
     return specs
 

@@ -117,6 +117,21 @@ def test_the_samples_cover_the_ranges_and_the_grids_cross_the_draws(tmp_path):
     assert dict(study.scenario.plant.overrides) == {} and study.scenario.plant.payload_mass_kg == 0.0
 
 
+def test_a_task_carries_its_sample_as_plain_data_with_config_names_relative(smoke_study):
+    import pickle
+
+    from hexapod_kinematics.scenario import parse_scenario
+    from hexapod_tools.study_run import task_specs
+    specs = task_specs(smoke_study)
+    assert [(s["sample_index"], s["controller"]) for s in specs] == [
+        (i, c) for i in range(4) for c in ("ncfs", "pid")]
+    spec = pickle.loads(pickle.dumps(specs[5]))
+    assert spec["scenario"]["controllers_config"] == ["controllers.yaml"]
+    sc = parse_scenario(spec["scenario"])
+    want, delay_s = smoke_study.run_inputs(2)
+    assert sc.to_dict() == want.to_dict() and spec["command_delay_s"] == delay_s
+
+
 def test_the_hash_follows_the_study_and_the_sampler_is_seeded(tmp_path):
     a = load_study(_write(tmp_path, _smoke_data(), "a.yaml"))
     b = load_study(_write(tmp_path, _smoke_data(), "b.yaml"))
