@@ -54,8 +54,10 @@ def run(n_runs: int = 8, duration_s: float = 1.0) -> dict:
         client.wait_for_workers(workers)
         startup_s = time.perf_counter() - t0
         try:
-            for spec in warm:                            # warm every worker the same way
-                client.run(run_task, spec)
+            # warm every worker the same way, through tasks (the executor thread the runs use)
+            addresses = list(client.scheduler_info()["workers"])
+            client.gather([client.submit(run_task, spec, workers=[a], pure=False, allow_other_workers=False)
+                           for a in addresses for spec in warm])
             rows = []
             t0 = time.perf_counter()
             execute(client, specs, rows.append, retries=0)

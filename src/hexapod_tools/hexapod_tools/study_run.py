@@ -220,8 +220,10 @@ def execute(client, specs: list[dict], on_result: Callable[[dict], None], *, ret
                 row.update(values_json=json.dumps(spec["values"], sort_keys=True), status="failed",
                            error=f"engine: {type(exc).__name__}: {exc}"[:_MAX_ERROR_CHARS])
             on_result(row)
-    finally:
-        client.cancel(list(futures))
+    finally:                                         # on an interrupt: drop what is queued
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending)
 
 
 # --------------------------------------------------------------------------- outputs
