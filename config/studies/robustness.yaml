@@ -11,7 +11,7 @@
 #   period's ZOH otherwise), not compensated.
 # 200 Latin-hypercube samples x 3 controllers = 600 runs of 70 s: the 60 s before the
 # onset and 10 s (5 periods of the load) after it, instead of the scenario's 100 s, so
-# that the study fits half an hour on one worker (~2.2 s per run here).
+# that the study fits under an hour on one worker (40 min, 4 s per run here).
 # python -m hexapod_tools.study_run robustness --workers 2
 name: robustness
 description: >-
