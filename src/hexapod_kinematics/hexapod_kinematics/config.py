@@ -50,6 +50,21 @@ def config_file(name: str | os.PathLike) -> pathlib.Path:
     return path if path.is_absolute() else config_dir() / path
 
 
+def find_named_file(name_or_path: str | os.PathLike, folder: str, kind: str) -> pathlib.Path:
+    """A ``kind`` file (scenario, study): ``name_or_path`` when it exists, else
+    ``config/<folder>/NAME.yaml``; ConfigError naming the known names otherwise."""
+    path = pathlib.Path(name_or_path)
+    if path.is_file():
+        return path
+    if not str(name_or_path).endswith((".yaml", ".yml")):
+        candidate = config_dir() / folder / f"{name_or_path}.yaml"
+        if candidate.is_file():
+            return candidate
+        names = sorted(p.stem for p in (config_dir() / folder).glob("*.yaml"))
+        raise ConfigError(f"{kind} {str(name_or_path)!r}: no such file or name (names: {', '.join(names)})")
+    raise ConfigError(f"{path}: no such file")
+
+
 def read_yaml(path: str | os.PathLike) -> Any:
     """The YAML document of ``path``; ConfigError naming the file when it is missing or
     not YAML."""

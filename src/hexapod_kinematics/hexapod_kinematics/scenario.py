@@ -42,7 +42,7 @@ import pathlib
 import types
 from typing import Any, Mapping
 
-from .config import ConfigError, config_dir, config_file, read_yaml
+from .config import ConfigError, config_file, find_named_file, read_yaml
 
 __all__ = ["Scenario", "PlantSection", "DisturbanceSection", "TrajectorySection", "ControllerVariant",
            "ScenarioError", "LAWS", "find_scenario", "load_scenario", "parse_scenario"]
@@ -168,16 +168,10 @@ class Scenario:
 
 def find_scenario(name_or_path: str | os.PathLike) -> pathlib.Path:
     """A scenario file: ``name_or_path`` when it exists, else ``config/scenarios/NAME.yaml``."""
-    path = pathlib.Path(name_or_path)
-    if path.is_file():
-        return path
-    if not str(name_or_path).endswith((".yaml", ".yml")):
-        candidate = config_dir() / "scenarios" / f"{name_or_path}.yaml"
-        if candidate.is_file():
-            return candidate
-        names = sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
-        raise ScenarioError(f"scenario {str(name_or_path)!r}: no such file or name (names: {', '.join(names)})")
-    raise ScenarioError(f"{path}: no such file")
+    try:
+        return find_named_file(name_or_path, "scenarios", "scenario")
+    except ConfigError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def load_scenario(name_or_path: str | os.PathLike) -> Scenario:

@@ -24,7 +24,8 @@ import json
 
 import numpy as np
 
-from .scene import GHOST_ALPHA, WARNING_RGBA, Scene
+from .scene import (BASE_RGBA, FRAME, GHOST_RGBA, JOINT_DIAMETER_M, JOINT_RGBA, LEG_WIDTH_M, OUTLINE_WIDTH_M,
+                    PLATFORM_RGBA, WARNING_RGBA, Scene)
 
 __all__ = ['DEFAULT_PORT', 'SCENE_TOPIC', 'JSON_TOPICS', 'check_bind_host', 'scene_update', 'leg_state_json',
            'valve_command_json', 'controller_status_json', 'LiveServer']
@@ -35,13 +36,6 @@ LEG_STATE_TOPIC = '/hexapod/leg_state'
 VALVE_COMMAND_TOPIC = '/hexapod/valve_command'
 STATUS_TOPIC = '/hexapod/controller/status'
 JSON_TOPICS = (LEG_STATE_TOPIC, VALVE_COMMAND_TOPIC, STATUS_TOPIC)
-FRAME = 'base'
-LEG_THICKNESS_M = 0.05
-OUTLINE_THICKNESS_M = 0.02
-JOINT_DIAMETER_M = 0.08
-JOINT_RGBA = (0.6, 0.6, 0.6, 1.0)
-OUTLINE_RGBA = (0.8, 0.8, 0.8, 1.0)
-GHOST_RGBA = (0.2, 1.0, 0.4, GHOST_ALPHA)
 
 
 def check_bind_host(host: str, allow_remote: bool = False) -> str:
@@ -105,9 +99,9 @@ def scene_update(scene: Scene, ghost: Scene | None, t_ns: int):
     from foxglove.messages import Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Vector3
 
     stamp = _timestamp(t_ns)
-    lines = [_line(LT.LineList, seg, scene.leg_rgba[i], LEG_THICKNESS_M) for i, seg in enumerate(scene.leg_segments_m)]
-    lines += [_line(LT.LineLoop, scene.base_joints_m, OUTLINE_RGBA, OUTLINE_THICKNESS_M),
-              _line(LT.LineLoop, scene.platform_joints_m, OUTLINE_RGBA, OUTLINE_THICKNESS_M)]
+    lines = [_line(LT.LineList, seg, scene.leg_rgba[i], LEG_WIDTH_M) for i, seg in enumerate(scene.leg_segments_m)]
+    lines += [_line(LT.LineLoop, scene.base_joints_m, BASE_RGBA, OUTLINE_WIDTH_M),
+              _line(LT.LineLoop, scene.platform_joints_m, PLATFORM_RGBA, OUTLINE_WIDTH_M)]
     warn = np.concatenate([scene.near_end_stop, scene.near_end_stop])
     size = Vector3(x=JOINT_DIAMETER_M, y=JOINT_DIAMETER_M, z=JOINT_DIAMETER_M)
     spheres = [SpherePrimitive(pose=Pose(position=Vector3(x=float(p[0]), y=float(p[1]), z=float(p[2])),
@@ -117,8 +111,8 @@ def scene_update(scene: Scene, ghost: Scene | None, t_ns: int):
     entities = [SceneEntity(timestamp=stamp, frame_id=FRAME, id='platform', lines=lines, spheres=spheres)]
     if ghost is not None:
         entities.append(SceneEntity(timestamp=stamp, frame_id=FRAME, id='reference', lines=[
-            _line(LT.LineLoop, ghost.platform_joints_m, GHOST_RGBA, OUTLINE_THICKNESS_M),
-            _line(LT.LineList, ghost.leg_segments_m.reshape(12, 3), GHOST_RGBA, OUTLINE_THICKNESS_M)]))
+            _line(LT.LineLoop, ghost.platform_joints_m, GHOST_RGBA, OUTLINE_WIDTH_M),
+            _line(LT.LineList, ghost.leg_segments_m.reshape(12, 3), GHOST_RGBA, OUTLINE_WIDTH_M)]))
     return SceneUpdate(entities=entities)
 
 

@@ -43,17 +43,10 @@ from hexapod_ros.qos import step_qos, viewer_input_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
-from .scene import (DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, GHOST_ALPHA, WARNING_RGBA, ReferencePairing,
-                    Scene, StampDecimator, build_scene)
+from .scene import (BASE_RGBA, DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, FRAME, GHOST_RGBA, JOINT_DIAMETER_M,
+                    JOINT_RGBA, LEG_WIDTH_M, OUTLINE_WIDTH_M, PLATFORM_RGBA, WARNING_RGBA, ReferencePairing, Scene,
+                    StampDecimator, build_scene)
 
-FRAME = 'base'
-LEG_WIDTH_M = 0.05
-JOINT_DIAMETER_M = 0.08
-OUTLINE_WIDTH_M = 0.02
-JOINT_RGBA = (0.6, 0.6, 0.6, 1.0)
-BASE_RGBA = (0.35, 0.35, 0.35, 1.0)
-PLATFORM_RGBA = (0.8, 0.8, 0.8, 1.0)
-GHOST_RGBA = (0.2, 1.0, 0.4, GHOST_ALPHA)
 
 
 def _points(xyz) -> list[Point]:

@@ -33,6 +33,15 @@ DEFAULT_END_STOP_MARGIN_M = 0.01
 GHOST_ALPHA = 0.3
 #: Colour of a joint whose leg is near an end stop (RGBA, amber).
 WARNING_RGBA = (1.0, 0.75, 0.0, 1.0)
+#: How every view draws a scene: its frame, line widths and sphere sizes (m), colours (RGBA).
+FRAME = 'base'
+LEG_WIDTH_M = 0.05
+OUTLINE_WIDTH_M = 0.02
+JOINT_DIAMETER_M = 0.08
+JOINT_RGBA = (0.6, 0.6, 0.6, 1.0)
+BASE_RGBA = (0.35, 0.35, 0.35, 1.0)
+PLATFORM_RGBA = (0.8, 0.8, 0.8, 1.0)
+GHOST_RGBA = (0.2, 1.0, 0.4, GHOST_ALPHA)
 
 
 def force_color(force_n, f_max_n: float = DEFAULT_FORCE_MAX_N) -> np.ndarray:

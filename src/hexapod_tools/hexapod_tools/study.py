@@ -181,17 +181,11 @@ def apply_values(scenario: Scenario, values: Mapping[str, float]) -> tuple[Scena
 
 def find_study(name_or_path: str | os.PathLike) -> pathlib.Path:
     """A study file: ``name_or_path`` when it exists, else ``config/studies/NAME.yaml``."""
-    from hexapod_kinematics.config import config_dir
-    path = pathlib.Path(name_or_path)
-    if path.is_file():
-        return path
-    if not str(name_or_path).endswith((".yaml", ".yml")):
-        candidate = config_dir() / "studies" / f"{name_or_path}.yaml"
-        if candidate.is_file():
-            return candidate
-        names = sorted(p.stem for p in (config_dir() / "studies").glob("*.yaml"))
-        raise StudyError(f"study {str(name_or_path)!r}: no such file or name (names: {', '.join(names)})")
-    raise StudyError(f"{path}: no such file")
+    from hexapod_kinematics.config import ConfigError, find_named_file
+    try:
+        return find_named_file(name_or_path, "studies", "study")
+    except ConfigError as exc:
+        raise StudyError(str(exc)) from None
 
 
 def load_study(name_or_path: str | os.PathLike) -> Study:
