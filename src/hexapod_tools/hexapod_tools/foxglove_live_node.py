@@ -17,39 +17,29 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from hexapod_kinematics.geometry import DEFAULT_PARAMS, Geometry
 from hexapod_kinematics.warmup import warm_up
 from hexapod_msgs.msg import CartesianSetpoint, ControllerStatus, LegState, PlantTruth, ValveCommand
 from hexapod_ros import topics
-from hexapod_ros.params import declare, declare_group
+from hexapod_ros.params import declare
 from hexapod_ros.qos import viewer_input_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
 from .live_view import (DEFAULT_PORT, LEG_STATE_TOPIC, STATUS_TOPIC, VALVE_COMMAND_TOPIC, LiveServer,
                         controller_status_json, leg_state_json, valve_command_json)
-from .scene import DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, ReferencePairing, StampDecimator, build_scene
+from .view_params import declare_scene_feed
 
 
 class FoxgloveLiveNode(Node):
     def __init__(self):
         super().__init__('foxglove_live')
-        self.geom = Geometry.from_params(declare_group(
-            self, 'geometry', DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
         host = declare(self, 'host', '127.0.0.1', 'Address the WebSocket server binds to (loopback unless '
                        'allow_remote).', read_only=True)
         port = declare(self, 'port', DEFAULT_PORT, 'TCP port of the WebSocket server (0: any free one).',
                        read_only=True, min_value=0, max_value=65535)
         remote = declare(self, 'allow_remote', False, 'Allow a non-loopback host (the server has no '
                          'authentication).', read_only=True)
-        rate = declare(self, 'rate_hz', 30.0, 'Scenes per second of the truth stamps (Hz).', read_only=True,
-                       min_value=0.1, max_value=500.0)
-        self.f_max_n = declare(self, 'force_max_n', DEFAULT_FORCE_MAX_N,
-                               'Leg force at the ends of the colour scale (N).', read_only=True, min_value=1e-6)
-        self.margin_m = declare(self, 'stroke_margin_m', DEFAULT_END_STOP_MARGIN_M,
-                                'A leg this close to an end stop is flagged (m).', read_only=True,
-                                min_value=0.0, max_value=0.5 * self.geom.stroke_m)
-        self.decimator, self.pairing = StampDecimator(rate), ReferencePairing()
+        self.feed = declare_scene_feed(self)
         self.live = LiveServer(host, port, remote)
         viewer_qos = viewer_input_qos(bool(self.get_parameter('use_sim_time').value))
         self.create_subscription(PlantTruth, topics.PLANT_TRUTH, self._on_truth, viewer_qos)
@@ -60,18 +50,13 @@ class FoxgloveLiveNode(Node):
         self.get_logger().info(f'foxglove server on ws://{host}:{self.live.port}')
 
     def _on_setpoint(self, msg: CartesianSetpoint) -> None:
-        self._log_scenes(self.pairing.add_reference(stamp_ns(msg.header.stamp), msg.pose))
+        self._log_scenes(self.feed.on_reference(stamp_ns(msg.header.stamp), msg.pose))
 
     def _on_truth(self, msg: PlantTruth) -> None:
-        t_ns = stamp_ns(msg.header.stamp)
-        if self.decimator.take(t_ns):
-            self._log_scenes(self.pairing.add_sample(t_ns, msg))
+        self._log_scenes(self.feed.on_truth(stamp_ns(msg.header.stamp), msg))
 
-    def _log_scenes(self, pairs) -> None:
-        for truth, ref in pairs:
-            scene = build_scene(self.geom, truth.pose, truth.load_force_n, f_max_n=self.f_max_n,
-                                margin_m=self.margin_m)
-            ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
+    def _log_scenes(self, scenes) -> None:
+        for truth, scene, ghost in scenes:
             self.live.log_scene(scene, ghost, stamp_ns(truth.header.stamp))
 
     def _on_leg_state(self, msg: LegState) -> None:

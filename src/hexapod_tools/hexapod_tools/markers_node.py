@@ -33,19 +33,17 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hexapod_kinematics.geometry import DEFAULT_PARAMS, Geometry
 from hexapod_kinematics.warmup import warm_up
 from hexapod_msgs.msg import CartesianSetpoint, PlantTruth
 from hexapod_ros import topics
 from hexapod_ros.gate import gate_from_parameters
-from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import step_qos, viewer_input_qos
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
 
-from .scene import (BASE_RGBA, DEFAULT_END_STOP_MARGIN_M, DEFAULT_FORCE_MAX_N, FRAME, GHOST_RGBA, JOINT_DIAMETER_M,
-                    JOINT_RGBA, LEG_WIDTH_M, OUTLINE_WIDTH_M, PLATFORM_RGBA, WARNING_RGBA, ReferencePairing, Scene,
-                    StampDecimator, build_scene)
+from .scene import (BASE_RGBA, FRAME, GHOST_RGBA, JOINT_DIAMETER_M, JOINT_RGBA, LEG_WIDTH_M, OUTLINE_WIDTH_M,
+                    PLATFORM_RGBA, WARNING_RGBA, Scene)
+from .view_params import declare_scene_feed
 
 
 
@@ -93,17 +91,7 @@ def scene_markers(scene: Scene, ghost: Scene | None, header) -> MarkerArray:
 class MarkersNode(Node):
     def __init__(self):
         super().__init__('markers_node')
-        self.geom = Geometry.from_params(declare_group(
-            self, 'geometry', DEFAULT_PARAMS, 'Joint geometry (read-only)', read_only=True))
-        self.f_max_n = declare(self, 'force_max_n', DEFAULT_FORCE_MAX_N,
-                               'Leg force at the ends of the colour scale: -F blue, 0 white, +F red (N).',
-                               read_only=True, min_value=1e-6)
-        self.margin_m = declare(self, 'stroke_margin_m', DEFAULT_END_STOP_MARGIN_M,
-                                'A leg this close to an end stop is flagged (m).', read_only=True,
-                                min_value=0.0, max_value=0.5 * self.geom.stroke_m)
-        rate = declare(self, 'rate_hz', 30.0, 'Scenes per second of the truth stamps (Hz).',
-                       read_only=True, min_value=0.1, max_value=500.0)
-        self.decimator, self.pairing = StampDecimator(rate), ReferencePairing()
+        self.feed = declare_scene_feed(self)
         lockstep = bool(self.get_parameter('use_sim_time').value)
         viewer_qos = viewer_input_qos(lockstep)
         self.gate = gate_from_parameters(self, lockstep)
@@ -113,18 +101,13 @@ class MarkersNode(Node):
         self.published = 0
 
     def _on_setpoint(self, msg: CartesianSetpoint) -> None:
-        self._publish(self.pairing.add_reference(stamp_ns(msg.header.stamp), msg.pose))
+        self._publish(self.feed.on_reference(stamp_ns(msg.header.stamp), msg.pose))
 
     def _on_truth(self, msg: PlantTruth) -> None:
-        t_ns = stamp_ns(msg.header.stamp)
-        if self.decimator.take(t_ns):
-            self._publish(self.pairing.add_sample(t_ns, msg))
+        self._publish(self.feed.on_truth(stamp_ns(msg.header.stamp), msg))
 
-    def _publish(self, pairs) -> None:
-        for truth, ref in pairs:
-            scene = build_scene(self.geom, truth.pose, truth.load_force_n, f_max_n=self.f_max_n,
-                                margin_m=self.margin_m)
-            ghost = None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m)
+    def _publish(self, scenes) -> None:
+        for truth, scene, ghost in scenes:
             header = truth.header
             header.frame_id = FRAME
             self.pub.publish(scene_markers(scene, ghost, header))

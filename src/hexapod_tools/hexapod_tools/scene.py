@@ -23,7 +23,7 @@ from hexapod_kinematics.geometry import Geometry
 from hexapod_kinematics.kinematics import leg_vectors, quaternion_from_rotation, rotation_matrix
 
 __all__ = ['DEFAULT_FORCE_MAX_N', 'DEFAULT_END_STOP_MARGIN_M', 'GHOST_ALPHA', 'WARNING_RGBA',
-           'Scene', 'force_color', 'build_scene', 'StampDecimator', 'PoseHistory', 'ReferencePairing']
+           'Scene', 'force_color', 'build_scene', 'StampDecimator', 'PoseHistory', 'ReferencePairing', 'SceneFeed']
 
 #: Default |F| of the colour scale's ends (N): the load cells' range (config/plant.yaml).
 DEFAULT_FORCE_MAX_N = 1.0e4
@@ -254,3 +254,43 @@ class ReferencePairing:
         else:
             self._pending = (int(stamp_ns), item)
         return out
+
+
+class SceneFeed:
+    """The scenes a view shows, from the truth and reference streams.
+
+    About ``rate_hz`` truths a second of their stamps (:class:`StampDecimator`), each
+    paired with the reference pose of its stamp (:class:`ReferencePairing`) and built
+    with :func:`build_scene`, the reference as a ghost without forces.
+
+    Parameters
+    ----------
+    geom : Geometry
+        Joint geometry.
+    rate_hz : float
+        Scenes per second of stamp time, > 0.
+    f_max_n, margin_m : float
+        The colour scale's end (N) and the end-stop flag's distance (m) of :func:`build_scene`.
+    """
+
+    def __init__(self, geom: Geometry, rate_hz: float, f_max_n: float = DEFAULT_FORCE_MAX_N,
+                 margin_m: float = DEFAULT_END_STOP_MARGIN_M):
+        self.geom, self.f_max_n, self.margin_m = geom, float(f_max_n), float(margin_m)
+        self.decimator, self.pairing = StampDecimator(rate_hz), ReferencePairing()
+
+    def _scenes(self, pairs) -> list[tuple[object, Scene, Scene | None]]:
+        return [(truth, build_scene(self.geom, truth.pose, truth.load_force_n, f_max_n=self.f_max_n,
+                                    margin_m=self.margin_m),
+                 None if ref is None else build_scene(self.geom, ref, margin_m=self.margin_m))
+                for truth, ref in pairs]
+
+    def on_reference(self, stamp_ns: int, pose) -> list[tuple[object, Scene, Scene | None]]:
+        """A reference pose (6,) stamped ``stamp_ns``: ``(truth, scene, ghost)`` it releases."""
+        return self._scenes(self.pairing.add_reference(stamp_ns, pose))
+
+    def on_truth(self, stamp_ns: int, truth) -> list[tuple[object, Scene, Scene | None]]:
+        """A truth sample (``.pose`` (6,), ``.load_force_n`` (6,) N) stamped ``stamp_ns``:
+        ``(truth, scene, ghost or None)`` ready now, in order (none if it is not picked)."""
+        if not self.decimator.take(stamp_ns):
+            return []
+        return self._scenes(self.pairing.add_sample(stamp_ns, truth))

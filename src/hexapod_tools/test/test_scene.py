@@ -112,3 +112,28 @@ def test_pairing_waits_for_the_reference_of_the_stamp():
     # nothing ever: released without a reference
     q = ReferencePairing()
     assert q.add_sample(0, 'x') == [] and q.add_sample(5, 'y') == [('x', None)]
+
+
+def test_scene_feed_picks_pairs_and_builds_what_build_scene_builds():
+    from types import SimpleNamespace
+
+    from hexapod_kinematics import Geometry
+    from hexapod_tools.scene import SceneFeed, build_scene
+
+    geom = Geometry()
+    X = geom.neutral_pose
+    feed = SceneFeed(geom, rate_hz=10.0, f_max_n=5e3, margin_m=0.02)   # one scene per 100 ms of stamps
+    truth = [SimpleNamespace(pose=X + [0.001 * k, 0, 0, 0, 0, 0], load_force_n=np.full(6, 100.0 * k))
+             for k in range(3)]
+    ref = X + [0, 0.01, 0, 0, 0, 0]
+    assert feed.on_truth(0, truth[0]) == []                 # picked, waits for its reference
+    out = feed.on_reference(0, ref)
+    assert len(out) == 1 and out[0][0] is truth[0]
+    want = build_scene(geom, truth[0].pose, truth[0].load_force_n, f_max_n=5e3, margin_m=0.02)
+    np.testing.assert_array_equal(out[0][1].platform_joints_m, want.platform_joints_m)
+    np.testing.assert_array_equal(out[0][1].leg_rgba, want.leg_rgba)
+    np.testing.assert_array_equal(out[0][2].platform_joints_m, build_scene(geom, ref).platform_joints_m)
+    assert feed.on_truth(50_000_000, truth[1]) == []        # 50 ms later: not picked
+    feed.on_reference(200_000_000, ref)
+    out = feed.on_truth(100_000_000, truth[2])              # the next period's, its reference ahead: at once
+    assert [t for t, _, _ in out] == [truth[2]] and out[0][2] is not None
