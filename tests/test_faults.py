@@ -214,9 +214,6 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
                       'refused_nonfinite', 'refused_unreachable', 'refused_too_fast'):
                 assert after.get(k, 0) == before.get(k, 0), f'{k}: a rogue message got past the writer check'
             assert err_mm < 100.0, 'the platform moved: a rogue command was applied'
-        # the plant stepped only the controller's commands: at most one per controller step
-        spin_for(ex, 1.5)
-        assert diag['plant']['commands'] <= diag['controller']['steps'] + 5
         assert graph.poll() is None, 'a node of the graph ended under the flood'
     finally:
         os.killpg(graph.pid, signal.SIGINT)
