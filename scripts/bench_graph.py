@@ -12,6 +12,10 @@ Measured in the same run (paper_sim; realtime law ``--realtime-controller``, def
 * realtime_graph tracking: leg error max/p99 after a 2.5 s warm-up, leg_error_max_vs_lockstep
 * realtime_graph CPU: cpu_cores of graph.sh's session over the window (/proc), cpu_cores_by_process, SCHED_FIFO
 * realtime_graph_no_rt: the same realtime run with ``--rt-priority off`` (``--skip-no-rt`` leaves it out)
+* realtime_graph_views: the realtime run with ``--markers --foxglove`` and a Foxglove client subscribed
+  to every channel, between realtime_graph and realtime_graph_repeat (the same run as the first, views
+  off); views_effect: its overruns, period error and latency against the two runs without, and whether
+  they lie within the run-to-run spread (``--skip-views`` leaves the three out)
 * realtime_graph_joiners/_shared_memory (``--joiners N``): N participants join mid-run (fastdds xml / ROS LOCALHOST)
 * ``--no-delay-compensation``: the realtime runs with realtime.delay_compensation off (parameter service)
 
@@ -333,14 +337,16 @@ rclpy.shutdown()
 
 def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, controller: str = 'ncfs',
                    delay_compensation: bool = True, joiners: int = 0, shared_memory: bool = False,
-                   rt_priority: str | None = None) -> dict:
+                   rt_priority: str | None = None, views_port: int | None = None) -> dict:
     """Run the realtime graph and collect ControllerStatus timing, tracking error, plant
     latency and arrival offsets, and the controller's delay estimate.
 
     ``joiners`` participants join the domain one by one during the measurement (each for
     4 s); ``shared_memory`` runs the graph with ROS's LOCALHOST setting instead of
     ``config/fastdds_localhost.xml`` (the comparison for the joiners); ``rt_priority``
-    (auto|off|N) is passed to graph.sh as ``--rt-priority`` (None: its default). The CPU
+    (auto|off|N) is passed to graph.sh as ``--rt-priority`` (None: its default);
+    ``views_port`` runs the graph with ``--markers --foxglove PORT`` and a client
+    (:mod:`hexapod_tools.live_client`) subscribed to every channel over the window. The CPU
     of graph.sh's session (every graph process) over the measurement window, from /proc."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -360,7 +366,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     status, lat50, lat99, offset50, estimate = [], [], [], [], []
-    proc, joined = None, []
+    proc, joined, client = None, [], None
     try:
         node = rclpy.create_node('bench_listener', context=ctx)
         node.create_subscription(ControllerStatus, '/hexapod/controller/status',
@@ -396,8 +402,10 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                                  '--log-dir', str(workdir / f'realtime_logs_{controller}_j{joiners}'
                                                   f'{"_shm" if shared_memory else ""}'
                                                   f'{"" if delay_compensation else "_nocomp"}'
-                                                  f'{"" if rt_priority is None else "_rt" + rt_priority}')]
-                                + ([] if rt_priority is None else ['--rt-priority', rt_priority]),
+                                                  f'{"" if rt_priority is None else "_rt" + rt_priority}'
+                                                  f'{"" if views_port is None else "_views"}')]
+                                + ([] if rt_priority is None else ['--rt-priority', rt_priority])
+                                + ([] if views_port is None else ['--markers', '--foxglove', str(views_port)]),
                                 env=env, start_new_session=True)
         deadline = time.monotonic() + 60
         if not delay_compensation:
@@ -418,6 +426,11 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                 raise RuntimeError('realtime graph never produced controller status')
         for series in (status, lat50, lat99, offset50, estimate):
             series.clear()
+        if views_port is not None:     # the client's own CPU is outside graph.sh's session
+            client = subprocess.Popen([sys.executable, '-m', 'hexapod_tools.live_client', '--port', str(views_port),
+                                       '--seconds', str(duration_s + 1.0), '--connect-timeout', '10'],
+                                      env=env, stdout=subprocess.PIPE, text=True)
+            time.sleep(1.0)            # connected and subscribed before the window opens
         cpu0, cpu_t0 = _session_cpu(proc.pid), time.monotonic()
         t0 = time.monotonic()
         t_end = t0 + duration_s
@@ -432,7 +445,15 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
         if proc.poll() is not None:
             raise RuntimeError(f'graph.sh exited during the measurement (status {proc.returncode})')
         cpu = _cpu_cores(cpu0, cpu1, cpu_t1 - cpu_t0)
+        views = None
+        if client is not None:
+            out, _ = client.communicate(timeout=30)
+            views = json.loads(out.strip().splitlines()[-1]) if out.strip() else {'connected': False}
+            if not views['connected'] or not views['messages']:
+                raise RuntimeError(f'the Foxglove client received nothing from the live server: {views}')
     finally:
+        if client is not None and client.poll() is None:
+            client.kill()
         for j in joined:
             try:
                 j.wait(timeout=10)
@@ -462,7 +483,27 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
             'delay_compensation': delay_compensation,
             'joiners': joiners, 'dds': 'ros_localhost_shared_memory' if shared_memory else 'fastdds_localhost.xml',
             'rt_priority': 'auto (graph.sh default)' if rt_priority is None else rt_priority,
+            **({} if views is None else {'views_client': views}),
             **cpu}
+
+
+VIEW_KEYS = ('overrun_fraction', 'period_error_p99_ms', 'sensor_to_command_latency_p99_ms', 'safe_state_fraction')
+
+
+def views_effect(off_a: dict, off_b: dict, on: dict) -> dict:
+    """Each of :data:`VIEW_KEYS` with the views on against two runs without: ``difference``
+    (on minus the mean of the two), ``spread`` (between the two runs without), and
+    ``within_spread`` (the difference no larger than the spread)."""
+    out = {}
+    for k in VIEW_KEYS:
+        a, b, v = off_a.get(k), off_b.get(k), on.get(k)
+        if None in (a, b, v):
+            out[k] = None
+            continue
+        spread, diff = abs(a - b), v - 0.5 * (a + b)
+        out[k] = {'off': [a, b], 'on': v, 'difference': diff, 'spread': spread, 'within_spread': abs(diff) <= spread}
+    out['all_within_spread'] = all(e['within_spread'] for e in out.values() if isinstance(e, dict))
+    return out
 
 
 def main(argv=None) -> int:
@@ -478,6 +519,9 @@ def main(argv=None) -> int:
                          'with config/fastdds_localhost.xml and with ROS LOCALHOST (shared memory)')
     ap.add_argument('--skip-no-rt', action='store_true',
                     help='leave out realtime_graph_no_rt (the realtime run with --rt-priority off)')
+    ap.add_argument('--skip-views', action='store_true',
+                    help='leave out realtime_graph_views and realtime_graph_repeat (the views on and their baseline)')
+    ap.add_argument('--views-port', type=int, default=8799, help='the live server\'s port in realtime_graph_views')
     args = ap.parse_args(argv)
     os.environ.update(_child_env(args.domain))   # this process's own listeners too
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
@@ -508,6 +552,11 @@ def main(argv=None) -> int:
         no_rt['leg_error_max_vs_lockstep'] = no_rt['leg_error_max_mm'] / ref_err
         lat99_no_rt = no_rt['sensor_to_command_latency_p99_ms']
         no_rt['latency_p99_above_bare_ms'] = None if lat99_no_rt is None else lat99_no_rt - pp['bare_two_hop_p99_ms']
+    if not args.skip_views:
+        for key, port in (('realtime_graph_views', args.views_port), ('realtime_graph_repeat', None)):
+            result[key] = graph_realtime(args.domain, args.realtime_s, work, rc, not args.no_delay_compensation,
+                                         views_port=port)
+        result['views_effect'] = views_effect(rt, result['realtime_graph_repeat'], result['realtime_graph_views'])
     vs_pp = result['lockstep_graph']['real_time_factor'] / pp['real_time_factor']
     result['targets'] = {
         'lockstep_rtf_min': 3.0,
