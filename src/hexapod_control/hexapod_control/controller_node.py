@@ -76,9 +76,9 @@ class ControllerNode(Node):
                               ReentryLimits.from_parameters(p))
         self.loop = ControllerLoop(settings, self.sup, ControllerParameters(flat), self,
                                    delay_compensation=p['realtime.delay_compensation'])
-        self.diag = diagnostics.DiagnosticsReporter(self, 'controller', refresh=self._refresh)
+        self.diag = diagnostics.DiagnosticsReporter(
+            self, 'controller', values=lambda: {**self.loop.diagnostics(), 'clock_mode': self.clock_mode})
         self.diag.set('mode', p['mode'])
-        self._refresh()
         self.add_on_set_parameters_callback(self._check)
         self.add_post_set_parameters_callback(self._apply)
         self.gate = gate_from_parameters(self, lockstep, topics.CONTROLLER_READY)
@@ -111,11 +111,6 @@ class ControllerNode(Node):
         mode = controller if controller in MODES else self.sup.mode
         self.run_info_pub.publish(String(data=json.dumps(
             dict(self._run_info, controller=controller, **theta_bounds(self.config, mode)))))
-
-    def _refresh(self) -> None:
-        for key, value in self.loop.diagnostics().items():
-            self.diag.set(key, value)
-        self.diag.set('clock_mode', self.clock_mode)
 
     # --- the loop's LoopIO --------------------------------------------------------
     def command(self, step) -> None:

@@ -29,6 +29,7 @@ from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 from hexapod_ros.writers import resolve_writer
 
+from . import messages
 from .node_params import PARAMS
 from .plant_loop import CLOCK_MODES, LoopConfig, StartGate, make_loop, ready_topics
 from .scenario import disturbance_onset_s, plant_from_parameters
@@ -59,7 +60,8 @@ class PlantNode(Node):
             p['realtime.command_hold'], p['realtime.max_catch_up_periods'],
             resolve_writer(p['command_writer'], self.get_namespace())))
         self.steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
-        self.diag = diagnostics.DiagnosticsReporter(self, 'plant', refresh=self._refresh)
+        self.diag = diagnostics.DiagnosticsReporter(self, 'plant', values=lambda: {**self.loop.counts,
+                                                                                   **self.loop.timing})
         self.gate = gate_from_parameters(self, lockstep)
         self.state_pub = self.gate.create_publisher(LegState, topics.LEG_STATE, step_qos(lockstep))
         self.truth_pub = (self.gate.create_publisher(PlantTruth, topics.PLANT_TRUTH, step_qos(lockstep))
@@ -125,11 +127,7 @@ class PlantNode(Node):
 
     def _publish(self) -> None:
         k = self.loop.k
-        m, t_s = self.plant.measure(), k * self.period_s
-        msg = LegState(sequence=k, writer=self.fqn, stroke_m=m.leg_length_m - self.q0,
-                       cap_pressure_pa=m.cap_pressure_pa, rod_pressure_pa=m.rod_pressure_pa, load_force_n=m.load_force_n,
-                       supply_pressure_pa=float(m.supply_pressure_pa))
-        msg.header.frame_id = 'base'
+        msg, t_s = messages.leg_state(k, self.plant.measure(), self.q0, self.fqn), k * self.period_s
         if self.lockstep:
             c = Clock()
             set_stamp(c.clock, t_s)
@@ -140,22 +138,13 @@ class PlantNode(Node):
         msg.command_offset_s = self.loop.published(self._now_s())
         self.state_pub.publish(msg)
         if self.truth_pub is not None:
-            s = self.plant.truth()
-            self.truth_pub.publish(PlantTruth(
-                header=msg.header, sequence=k, pose=s.pose, twist=s.twist, stroke_m=s.stroke_m,
-                stroke_velocity_m_s=s.stroke_velocity_m_s, cap_pressure_pa=s.cap_pressure_pa,
-                rod_pressure_pa=s.rod_pressure_pa, load_force_n=s.load_force_n, disturbance_n=s.disturbance_n))
+            self.truth_pub.publish(messages.plant_truth(msg.header, k, self.plant.truth()))
 
     def _shutdown(self) -> None:
         """The end of a timed run: counts into run_info, last samples acknowledged, exit."""
         self.run_end.finish()
         self.get_logger().info('exiting at the end of the run')
         self.context.try_shutdown()
-
-    def _refresh(self) -> None:
-        """The loop's counts and timing into /diagnostics, just before a publish."""
-        for key, value in {**self.loop.counts, **self.loop.timing}.items():
-            self.diag.set(key, value)
 
 
 def main(args=None):

@@ -15,14 +15,15 @@ class DiagnosticsReporter:
     """Collects named values and publishes them as one DiagnosticStatus.
 
     The timer runs on the node's clock, so under ``use_sim_time`` it follows /clock.
-    ``refresh()``, when given, runs just before each publish (values read on demand).
+    ``values()``, when given, is read just before each publish: a mapping of key to value
+    merged into the set ones (the loop's counts and timing, read on demand).
     The level is WARN with the latest :meth:`warn` message while that is recent
     (:class:`~hexapod_ros.problems.RecentProblem`), else the one :meth:`status` set (OK).
     """
 
-    def __init__(self, node, name: str, period_s: float = 1.0, refresh=None):
+    def __init__(self, node, name: str, period_s: float = 1.0, values=None):
         self._node = node
-        self._refresh = refresh
+        self._read_values = values
         self._name = f'{node.get_name()}: {name}'
         self._values: dict[str, object] = {}
         self._level = OK
@@ -53,8 +54,8 @@ class DiagnosticsReporter:
         return 1e-9 * self._node.get_clock().now().nanoseconds
 
     def publish(self) -> None:
-        if self._refresh is not None:
-            self._refresh()
+        if self._read_values is not None:
+            self._values.update(self._read_values())
         msg = DiagnosticArray()
         msg.header.stamp = self._node.get_clock().now().to_msg()
         problem = self._problem.active(self._now_s())

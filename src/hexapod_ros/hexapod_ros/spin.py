@@ -96,16 +96,19 @@ def _compiled_kernels():
     return None if jit is None else jit.compiled_signatures()
 
 
-def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
+def run(node_factory, args=None, executor: str = 'events', warm_up=None, spin=None,
+        build_errors: tuple = (ValueError,), error_code: int = 1) -> int:
     """Init rclpy, run ``warm_up()``, build the node with ``node_factory()``, spin until shut down.
 
     ``warm_up`` (the node's packages' ``warmup.warm_up``) compiles or loads and runs the
     compiled kernels once, so none is compiled inside the node's loop; the node logs
     ``ready`` with its start-up time before it spins; after a SIGINT/SIGTERM it calls the
     node's ``run_end.finish()`` if it has one (waiting at most ``INTERRUPT_ACK_TIMEOUT_S``
-    for its readers). Returns the process exit code: 0 on a clean stop,
-    1 if the node could not be built (its error is printed, not a traceback: bad
-    parameters are a user error).
+    for its readers). ``spin(executor, node, stop)``, when given, replaces the spin and the
+    run end (the recorder drains its queues instead). Returns the process exit code: 0 on
+    a clean stop, ``error_code`` if the executor name is unknown or the node could not be
+    built (one of ``build_errors``; its error is printed, not a traceback: bad parameters
+    are a user error).
     """
     try:
         rclpy.init(args=args if args is not None else sys.argv,
@@ -120,25 +123,32 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None) -> int:
     kernels_at_start = None
     code = 0
     try:
+        try:
+            ex = make_executor(executor)
+        except ValueError as exc:
+            print(f'[hexapod] cannot start: HEXAPOD_EXECUTOR: {exc}', file=sys.stderr)
+            return error_code
         t0 = time.perf_counter()
         if warm_up is not None:
             warm_up()
         kernels_s = time.perf_counter() - t0
         try:
             node = node_factory()
-        except ValueError as exc:
+        except build_errors as exc:
             print(f'[hexapod] cannot start: {exc}', file=sys.stderr)
-            return 1
-        ex = make_executor(executor)
+            return error_code
         ex.add_node(node)
         freeze_startup_objects()
         kernels_at_start = _compiled_kernels()
         node.get_logger().info(f'ready: {process_age_s():.2f} s after process start '
                                f'(compiled kernels {kernels_s:.2f} s)')
-        spin_until_shutdown(ex, stop=stop)
-        run_end = getattr(node, 'run_end', None)
-        if run_end is not None and stop.signum is not None and rclpy.ok():
-            run_end.finish(INTERRUPT_ACK_TIMEOUT_S)
+        if spin is not None:
+            spin(ex, node, stop)
+        else:
+            spin_until_shutdown(ex, stop=stop)
+            run_end = getattr(node, 'run_end', None)
+            if run_end is not None and stop.signum is not None and rclpy.ok():
+                run_end.finish(INTERRUPT_ACK_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

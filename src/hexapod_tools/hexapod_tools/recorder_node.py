@@ -19,14 +19,12 @@ from collections.abc import Sequence
 
 import rclpy
 import rclpy.logging
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.signals import SignalHandlerOptions
 
 from hexapod_ros.gate import MatchGate
-from hexapod_ros.spin import freeze_startup_objects, make_executor
+from hexapod_ros.spin import run
 from hexapod_ros.topics import RECORDER_READY
 
 from .bag_writer import make_qos, normalize_type
@@ -131,40 +129,17 @@ class RecorderNode(Node):
         return counts
 
 
+def _spin_then_drain(executor, node: RecorderNode, stop: StopSignal) -> None:
+    """Spin until a signal, then take what DDS has delivered but the executor not yet
+    (rclpy's own signal handlers would shut the context down at once and lose it)."""
+    spin_then_drain(lambda timeout_s: executor.spin_once(timeout_sec=timeout_s), executor.context.ok, stop,
+                    lambda: node.recording.received, node.plan.drain_timeout_s)
+
+
 def main(args: Sequence[str] | None = None) -> int:
-    # rclpy's own handlers would shut the context down at once, losing what DDS has
-    # delivered but the executor not yet taken; ours let spin_then_drain() take it first.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopSignal()
-    stop.install()
-    node = None
-    rc = 0
-    try:   # the EventsExecutor: docs/REALTIME.md (HEXAPOD_EXECUTOR chooses)
-        executor = make_executor(os.environ.get('HEXAPOD_EXECUTOR', 'events'))
-    except ValueError as exc:
-        print(f'recorder_node: error: HEXAPOD_EXECUTOR: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        node = RecorderNode()
-        executor.add_node(node)
-        freeze_startup_objects()   # full garbage collections would walk the start-up objects
-        spin_then_drain(lambda timeout_s: executor.spin_once(timeout_sec=timeout_s),
-                        executor.context.ok, stop, lambda: node.recording.received,
-                        node.plan.drain_timeout_s)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (FileExistsError, FileNotFoundError, ValueError, KeyError) as exc:
-        print(f'recorder_node: error: {exc}', file=sys.stderr)
-        rc = 2
-    finally:   # bag first (its summary), then the node, the executor, the context
-        if node is not None:
-            node.close()
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
-    return rc
+    # the EventsExecutor: docs/REALTIME.md (HEXAPOD_EXECUTOR chooses)
+    return run(RecorderNode, args, executor=os.environ.get('HEXAPOD_EXECUTOR', 'events'), spin=_spin_then_drain,
+               build_errors=(FileExistsError, FileNotFoundError, ValueError, KeyError), error_code=2)
 
 
 if __name__ == '__main__':

@@ -180,7 +180,7 @@ def test_bad_executor_refused(tmp_path, ros_env):
                            '-p', f'bag_path:={tmp_path / "bag"}'], env=env, capture_output=True,
                           text=True, timeout=30)
     assert proc.returncode == 2, proc.stderr
-    assert "HEXAPOD_EXECUTOR: executor 'multi': must be events or single" in proc.stderr
+    assert "HEXAPOD_EXECUTOR: executor 'multi': must be events or single" in proc.stderr, proc.stderr
     assert not (tmp_path / 'bag').exists()
 
 
