@@ -10,7 +10,12 @@ processes on this machine:
 * ``bare_run_s``: the same runs called in this process (warm), per run, measured just
   before the engine's phase; ``overhead_per_task_ms`` = wall per task on 1 worker minus
   that; ``runs_per_s_1_worker``/``_2_workers`` and ``scaling`` (2 over 1), the workers
-  warmed first (each ran both controllers once).
+  warmed first (each ran both controllers once). The timed tasks are ``run_task`` timed
+  inside the worker (``task_s_1_worker``, per run), so that
+  ``engine_gap_per_task_ms`` = wall per task on 1 worker minus the task's own time in
+  the same window: the engine's cost without the drift of a shared machine between the
+  bare phase and the engine's (submitted and collected by one loop for both engines,
+  the one of ``study_run.execute``).
 * ``init_s_*``: ``start_client`` + ``wait_for_workers`` (Dask, as bench_study's
   ``startup_s``) or ``ray.init`` returning; ``startup_s_*``: from the same start until a
   first (trivial) task has returned to the driver.
@@ -32,7 +37,7 @@ Usage (``--engines dask,ray`` in that order by default; an engine that does not 
 skipped with a message on stderr and ``{"skipped": ...}`` in the line)::
 
     python scripts/compare_engines.py [--engines dask,ray] [--runs 8] [--duration 1]
-                                      [--death-runs 16] [--death-duration 3]
+                                      [--death-runs 16] [--death-duration 3] [--task run|sleep]
 
 Ray is not in the project's venv. A separate venv for it, from the project's Python, with
 the project's pins for everything they cover::
@@ -77,6 +82,21 @@ def _paths() -> None:
 # --------------------------------------------------------------------------- tasks
 def _ping() -> int:
     return os.getpid()
+
+
+def _sleep_task(spec) -> dict:
+    """A trivial stand-in for ``run_task`` (``--task sleep``: the script's own test): 20 ms."""
+    time.sleep(0.02)
+    return {"sample_index": spec["sample_index"], "controller": spec["controller"], "status": "ok",
+            "worker": f"{platform.node()}:{os.getpid()}"}
+
+
+def _timed_task(spec, task):
+    """``task(spec)``'s row with ``task_s``: its wall time inside the worker."""
+    t0 = time.perf_counter()
+    row = task(spec)
+    row["task_s"] = time.perf_counter() - t0
+    return row
 
 
 def _key(spec) -> str:
@@ -344,12 +364,14 @@ def measure(name: str, n_runs: int, duration_s: float, death_runs: int, death_du
             names = _names(procs)
             rows = []
             t0 = time.perf_counter()
-            engine.execute(specs, rows.append, retries=0, fn=None if task.__name__ == "run_task" else task)
+            engine.execute(specs, rows.append, retries=0, fn=_timed_task, args=(task,))
             wall_s = time.perf_counter() - t0
         finally:
             engine.close()
         assert len(rows) == n_runs and all(r["status"] == "ok" for r in rows), rows
         per[workers] = wall_s
+        if workers == 1:
+            res["task_s_1_worker"] = round(sum(r["task_s"] for r in rows) / n_runs, 4)
         sfx = "1_worker" if workers == 1 else f"{workers}_workers"
         res.update({f"init_s_{sfx}": round(init_s, 3), f"startup_s_{sfx}": round(startup_s, 3),
                     f"runs_per_s_{sfx}": round(n_runs / wall_s, 3), f"processes_{sfx}": len(procs),
@@ -357,6 +379,7 @@ def measure(name: str, n_runs: int, duration_s: float, death_runs: int, death_du
         if workers == 2:
             res["process_names_2_workers"] = names
     res["overhead_per_task_ms"] = round(1e3 * (per[1] / n_runs - bare_run_s), 2)
+    res["engine_gap_per_task_ms"] = round(1e3 * (per[1] / n_runs - res["task_s_1_worker"]), 2)
     res["scaling"] = round(per[1] / per[2], 3)
     res["worker_death"] = _death_trial(engine, _study(death_runs, death_duration_s), task, warm)
     return res
@@ -371,7 +394,7 @@ def _load() -> list[float]:
 
 def run(engines, n_runs=8, duration_s=1.0, death_runs=16, death_duration_s=3.0, task=None) -> dict:
     _paths()
-    out: dict = {"benchmark": "engines", "runs": n_runs, "duration_s": duration_s, "death_runs": death_runs,
+    out: dict = {"benchmark": "engines", "task": "run_task" if task is None else task.__name__, "runs": n_runs, "duration_s": duration_s, "death_runs": death_runs,
                  "death_duration_s": death_duration_s, "cpus": os.cpu_count(), "load_before": _load(),
                  "python": platform.python_version()}
     for name in engines:
@@ -394,12 +417,26 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=1.0, help="simulated seconds per timed run (default 1)")
     ap.add_argument("--death-runs", type=int, default=16, help="runs of the worker-death trial (default 16)")
     ap.add_argument("--death-duration", type=float, default=3.0, help="simulated seconds per trial run (default 3)")
+    ap.add_argument("--task", choices=("run", "sleep"), default="run",
+                    help="run: the study's run_task (default); sleep: a 20 ms stand-in (tests the script)")
     args = ap.parse_args(argv)
     names = [e.strip() for e in args.engines.split(",") if e.strip()]
     unknown = [e for e in names if e not in ENGINES]
     if unknown:
         ap.error(f"unknown engine(s) {unknown}: {sorted(ENGINES)}")
-    print(json.dumps(run(names, args.runs, args.duration, args.death_runs, args.death_duration)), flush=True)
+    task = _sleep_task if args.task == "sleep" else None
+    # the engines' own messages (Ray's raylet prints a dead worker's notice on stdout) go
+    # to stderr, so that stdout is the one JSON line
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        result = run(names, args.runs, args.duration, args.death_runs, args.death_duration, task=task)
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+    print(json.dumps(result), flush=True)
     return 0
 
 
