@@ -34,7 +34,8 @@ processes on this machine:
   trial.
 
 Usage (``--engines dask,ray`` in that order by default; an engine that does not import is
-skipped with a message on stderr and ``{"skipped": ...}`` in the line)::
+skipped with a message on stderr and ``{"skipped": ...}`` in the line; one that fails,
+e.g. a Ray node that times out starting on a loaded machine, is ``{"error": ...}``)::
 
     python scripts/compare_engines.py [--engines dask,ray] [--runs 8] [--duration 1]
                                       [--death-runs 16] [--death-duration 3] [--task run|sleep]
@@ -218,7 +219,10 @@ class DaskEngine:
 
     def close(self) -> None:
         from hexapod_tools.study_run import close_client
-        close_client(self.client)
+        client = getattr(self, "client", None)
+        self.client = None
+        if client is not None:
+            close_client(client)
 
 
 class RayEngine:
@@ -273,7 +277,8 @@ class RayEngine:
                 on_result(row)
 
     def close(self) -> None:
-        self.ray.shutdown()
+        import ray
+        ray.shutdown()                           # also after an init that failed half-way
 
 
 ENGINES = {"dask": DaskEngine, "ray": RayEngine}
@@ -294,8 +299,8 @@ def _bare(specs, task) -> float:
 
 def _death_trial(engine, specs, task, warm_specs) -> dict:
     """2 warm workers, ``specs`` with retries 2; SIGKILL a busy other worker at the first row."""
-    engine.start(2)
     try:
+        engine.start(2)
         known = set(engine.warm(warm_specs, task))
         log_dir = tempfile.mkdtemp(prefix=f"engines-{engine.name}-")
         rows, kill = [], {}
@@ -353,8 +358,8 @@ def measure(name: str, n_runs: int, duration_s: float, death_runs: int, death_du
     per = {}
     for workers in (1, 2):
         t0 = time.perf_counter()
-        engine.start(workers)
         try:
+            engine.start(workers)
             init_s = time.perf_counter() - t0
             engine.ping()
             startup_s = time.perf_counter() - t0
@@ -405,7 +410,12 @@ def run(engines, n_runs=8, duration_s=1.0, death_runs=16, death_duration_s=3.0, 
             print(f"compare_engines: skipping {name}: {msg}", file=sys.stderr)
             out[name] = {"skipped": msg}
             continue
-        out[name] = measure(name, n_runs, duration_s, death_runs, death_duration_s, task=task)
+        try:
+            out[name] = measure(name, n_runs, duration_s, death_runs, death_duration_s, task=task)
+        except Exception as exc:  # noqa: BLE001 - e.g. Ray's node timing out at start-up: a result
+            msg = f"{type(exc).__name__}: {exc}"[:2000]
+            print(f"compare_engines: {name} failed: {msg}", file=sys.stderr)
+            out[name] = {**ENGINES[name].versions(), "error": msg}
     out["load_after"] = _load()
     return out
 
