@@ -1,7 +1,8 @@
 """Dask distributed against Ray on the study's task; prints ONE JSON line (engine -> figures).
 
 Not in ``scripts/bench.sh``'s list and Ray is not a project dependency: this measures the
-choice written in docs/DESIGN.md (Study engine). The task is the one
+choice written in docs/DESIGN.md (Robustness studies: Engine choice; the lines of its
+runs in docs/bench/engines.json). The task is the one
 ``hexapod_tools.bench_study`` times (``run_task`` on the same study: ``--runs`` runs of
 ``--duration`` s of paper_sim_nominal, NCFS and PID, the smoke study's uncertain plant),
 and the figures have its definitions, per engine, with 1 and 2 single-threaded worker
@@ -20,7 +21,8 @@ processes on this machine:
   ``startup_s``) or ``ray.init`` returning; ``startup_s_*``: from the same start until a
   first (trivial) task has returned to the driver.
 * ``processes_*``/``rss_mb_*``: the processes the engine started under this one (and
-  their resident memory) once the workers are warm.
+  their resident memory, shared pages counted in each) once the workers are warm;
+  ``process_names_2_workers``.
 * ``worker_death`` (2 workers, ``--death-runs`` runs of ``--death-duration`` s, retries
   2): when the first result arrives, SIGKILL the OS process of another worker that is
   running a task. Each task logs its starts and ends to files (per process), so the
@@ -28,7 +30,8 @@ processes on this machine:
   one row per task, all ``ok``), ``executions`` and ``retries`` (task starts, and starts
   beyond one per task), ``completed_in_task_max`` (the most times one task ran to its
   end) and ``tasks_completed_twice`` (tasks that ran to their end more than once: a
-  result lost with the worker that held it, run again), ``killed_task_done_s`` (kill to the killed task's row at the driver),
+  result lost with the worker that held it, run again), ``killed_task_executions``,
+  ``killed_task_done_s`` (kill to the killed task's row at the driver),
   ``replacement_task_s`` (kill to the first task start in a process that did not exist
   at the kill: a new worker; None if none ran a task in the trial), ``wall_s`` of the
   trial.
