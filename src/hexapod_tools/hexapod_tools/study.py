@@ -36,6 +36,9 @@ The samples: ``samples`` points of the uniform quantities (a scrambled design of
 ``sampler`` seeded with ``seed``), crossed with every combination of the grids (the grid
 outermost): ``samples * prod(len(grid))`` samples, index ``i`` = ``grid_index * samples +
 draw``. Every sample's plant is checked when the file is parsed, before any run.
+
+A ``tune:`` section makes the file a tuning study: its samples are the plants every
+candidate gain set is run on (:mod:`hexapod_tools.tuning` describes the section).
 """
 from __future__ import annotations
 
@@ -58,7 +61,7 @@ __all__ = ["Study", "Quantity", "StudyError", "SAMPLERS", "find_study", "load_st
 #: The samplers of ``sampler:`` (scipy.stats.qmc).
 SAMPLERS = ("lhs", "sobol")
 _TOP_KEYS = ("name", "description", "scenario", "controllers", "duration_s", "samples", "seed", "sampler",
-             "divergence_bound_m", "uncertain")
+             "divergence_bound_m", "uncertain", "tune")
 #: The DisturbanceSpec fields each disturbance kind uses (a study varies only those).
 _DISTURBANCE_FIELDS = {"paper": ("onset_s", "amplitude_n", "omega_rad_s"),
                        "payload_step": ("mass_kg", "t0_s", "ramp_s"),
@@ -111,6 +114,7 @@ class Study:
     digest: str = ""
     description: str = ""
     path: pathlib.Path | None = None
+    tune: Any = None                   # a hexapod_tools.tuning.Tune for a tuning study, else None
 
     @property
     def n_samples(self) -> int:
@@ -143,7 +147,7 @@ class Study:
                 "scenario": str(self.scenario.path) if self.scenario.path else self.scenario.name,
                 "controllers": list(self.controllers), "duration_s": self.duration_s, "samples": self.samples,
                 "seed": self.seed, "sampler": self.sampler, "divergence_bound_m": self.divergence_bound_m,
-                "uncertain": unc}
+                "uncertain": unc, **({"tune": self.tune.to_dict()} if self.tune is not None else {})}
 
 
 def _resolved_disturbance(scenario: Scenario) -> dict:
@@ -375,6 +379,11 @@ def parse_study(data: Any, path: str | os.PathLike | None = None) -> Study:
             detail = str(exc).split(": ", 1)[-1]
             raise StudyError(f"{where}: uncertain: sample {i} {values}: {detail}") from None
 
+    tune = None
+    if "tune" in data:
+        from .tuning import parse_tune
+        tune = parse_tune(where, data["tune"], scenario, tuple(ctls))
+
     return Study(name=name, scenario=scenario, controllers=tuple(ctls), duration_s=duration_s, samples=samples,
                  seed=seed, sampler=sampler, divergence_bound_m=bound_m, quantities=quantities, points=points,
-                 digest=_digest(data, scenario), description=description, path=path)
+                 digest=_digest(data, scenario), description=description, path=path, tune=tune)

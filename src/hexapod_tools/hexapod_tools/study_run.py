@@ -15,6 +15,8 @@
   runs is refused (``--fresh`` deletes them first). Ctrl-C (SIGINT) cancels what is
   queued, closes the cluster and keeps what finished.
 * Outputs in DIR: ``runs.csv``, ``summary.json``, ``report.md``, ``figures/``.
+* A study with a ``tune:`` section is a tuning study: :func:`hexapod_tools.tuning.run_tuning`
+  runs it with the same options.
 """
 from __future__ import annotations
 
@@ -35,7 +37,8 @@ import numpy as np
 
 from .study import Study, StudyError, load_study
 
-__all__ = ["METRICS", "run_task", "task_specs", "RunStore", "execute", "run_study", "summarize", "main"]
+__all__ = ["METRICS", "saturation_fraction", "run_task", "task_specs", "RunStore", "execute", "run_study",
+           "summarize", "main"]
 
 #: The per-run metrics (m), stored as columns; ``*_before_m``/``*_after_m`` split at the
 #: disturbance's onset (NULL without one or when the run ends before it).
@@ -92,25 +95,40 @@ def run_metrics(record, stroke_m: float, divergence_bound_m: float) -> dict[str,
     return out
 
 
+def saturation_fraction(record, u_max_v: float) -> float:
+    """The fraction of the run's samples with any leg's valve input at its limit
+    (``|u| >= 0.999 u_max_v``)."""
+    u = np.abs(np.asarray(record.valve_input))
+    return float(np.mean(np.any(u >= 0.999 * u_max_v, axis=1))) if u.size else 0.0
+
+
+def _row_head(spec: Mapping[str, Any]) -> dict[str, Any]:
+    """The keys a task's row copies from its spec (``candidate`` of a tuning study too)."""
+    return {k: spec[k] for k in ("study_hash", "sample_index", "controller", "candidate") if k in spec}
+
+
 def run_task(spec: Mapping[str, Any]) -> dict[str, Any]:
     """Run one (sample, controller) of a study on a worker; the row to store.
 
     A run that raises (a non-finite state, a kinematic failure, ...) is a row with
     ``status = 'failed'`` and the error's text, not an exception: the engine retries only
-    lost workers.
+    lost workers. The row also has ``saturation_fraction`` (:func:`saturation_fraction`;
+    not a column of ``runs``, the tuning's ``evaluations`` table keeps it).
     """
     from hexapod_kinematics.scenario import parse_scenario
     from hexapod_plant.scenario import plant_params
 
     from .simulate import run_scenario
-    row: dict[str, Any] = {k: spec[k] for k in ("study_hash", "sample_index", "controller")}
+    row: dict[str, Any] = _row_head(spec)
     row["values_json"] = json.dumps(spec["values"], sort_keys=True)
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     try:
         sc = parse_scenario(spec["scenario"])
         record, wall_s = run_scenario(sc, spec["controller"], duration_s=spec["duration_s"],
                                       command_delay_s=spec["command_delay_s"])
-        row.update(run_metrics(record, plant_params(sc.plant, sc.where()).stroke_m, spec["divergence_bound_m"]))
+        params = plant_params(sc.plant, sc.where())
+        row.update(run_metrics(record, params.stroke_m, spec["divergence_bound_m"]))
+        row["saturation_fraction"] = saturation_fraction(record, params.u_max)
         row.update(status="ok", error=None, run_wall_s=wall_s)
     except Exception as exc:  # noqa: BLE001 - any failure of the run is a result
         text = "".join(traceback.format_exception_only(type(exc), exc)).strip()
@@ -204,11 +222,12 @@ def close_client(client) -> None:
 
 def execute(client, specs: list[dict], on_result: Callable[[dict], None], *, retries: int = 2) -> None:
     """Submit one task per spec and call ``on_result(row)`` as each completes (in order of
-    completion). A task whose worker died more than ``retries`` times gives a failed row."""
+    completion). A task whose worker died more than ``retries`` times gives a failed row.
+    A spec's ``task_key`` names its task (default from its study hash, sample and controller)."""
     from dask.distributed import as_completed
     futures = {}
     for spec in specs:
-        key = f"study-{spec['study_hash']}-{spec['sample_index']}-{spec['controller']}"
+        key = spec.get("task_key") or f"study-{spec['study_hash']}-{spec['sample_index']}-{spec['controller']}"
         futures[client.submit(run_task, spec, key=key, pure=False, retries=retries)] = spec
     try:
         for fut in as_completed(futures):
@@ -216,7 +235,7 @@ def execute(client, specs: list[dict], on_result: Callable[[dict], None], *, ret
             try:
                 row = fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after the retries
-                row = {k: spec[k] for k in ("study_hash", "sample_index", "controller")}
+                row = _row_head(spec)
                 row.update(values_json=json.dumps(spec["values"], sort_keys=True), status="failed",
                            error=f"engine: {type(exc).__name__}: {exc}"[:_MAX_ERROR_CHARS])
             on_result(row)
@@ -482,6 +501,10 @@ def main(argv=None) -> int:
         print(f"study: invalid study: {exc}", file=sys.stderr)
         return 2
     out = pathlib.Path(args.out) if args.out else pathlib.Path("results") / "studies" / study.name
+    if study.tune is not None:
+        from .tuning import run_tuning
+        return run_tuning(study, out, workers=args.workers, address=args.address, resume=args.resume,
+                          fresh=args.fresh, retries=args.retries, figures=not args.no_figures, quiet=args.quiet)
     return run_study(study, out, workers=args.workers, address=args.address, resume=args.resume,
                      fresh=args.fresh, retries=args.retries, figures=not args.no_figures, quiet=args.quiet)
 
