@@ -14,11 +14,13 @@
 # Results in DIR (default results/studies/<name>): runs.sqlite, runs.csv, summary.json,
 # report.md, figures/. The same as `python -m hexapod_tools.study_run` or, on a Jazzy
 # install, `ros2 run hexapod_tools study`.
+# A study with a tune: section (tune_pid, tune_ncfs) is a tuning study, with the same
+# options: it also writes candidates.csv, evaluations.csv and proposed_<variant>.yaml.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 if [[ $# -eq 0 || "$1" == -h || "$1" == --help ]]; then
-  sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'
   [[ $# -eq 0 ]] && exit 2 || exit 0
 fi
 scripts/setup.sh >&2
