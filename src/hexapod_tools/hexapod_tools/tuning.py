@@ -544,7 +544,8 @@ def comparison_lines(study: Study, config_m: float, proposed_m: float, proposed:
     return [f"tuning study {study.name}: {tune.section} gains of variant {tune.controller} on {study.n_samples} "
             f"plants of {study.scenario.name}, [0, {study.duration_s:g}] s",
             f"objective: {tune.describe()}",
-            f"config   gains (config/controllers.yaml): objective {1e3 * config_m:.6g} mm; {gains_text(tune.config_gains)}",
+            f"config   gains (config/controllers.yaml): objective {1e3 * config_m:.6g} mm; "
+            f"{gains_text(tune.config_gains)}",
             f"proposed gains ({proposed_file}): objective {1e3 * proposed_m:.6g} mm; {gains_text(proposed)}",
             f"the proposed gains {verdict} the config's gains ({change:+.3g} % on the objective)"
             + ("; no candidate beat them, the proposal is the config's" if proposed_is_config else "")]
