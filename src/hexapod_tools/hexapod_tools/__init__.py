@@ -3,7 +3,8 @@ benchmarks, and the recording (rosbag2/MCAP) and reporting tools of the ROS 2 gr
 
 * ``simulate``     console script ``simulate``: plant + kinematics + controller in one process
 * ``results``      ``RunRecord`` and its metrics (ROS-free); ``figures``: its plots
-* ``tuning``, ``bench``, ``bench_controller``: gain search and benchmarks (ROS-free)
+* ``study``, ``study_run``, ``tuning``: robustness and tuning studies on Dask (ROS-free)
+* ``bench``, ``bench_controller``: benchmarks (ROS-free)
 
 * ``typestore``    rosbags typestore: ROS2_JAZZY + hexapod_msgs from the .msg files (ROS-free)
 * ``bag_writer``   ``BagWriter``: CDR bytes -> rosbag2 v9 MCAP bag with embedded definitions (ROS-free)
