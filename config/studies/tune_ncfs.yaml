@@ -2,7 +2,9 @@
 # evolution over lambda (24), the boundary layer phi and the switching gain k (30), each
 # gain set run on the same 8 uncertain plants as tune_pid (paper_sim_nominal for 8 s, the
 # load (43) from 4 s): the p95 over the plants of the max leg error, weighted up by the
-# valve's saturation, a failed or diverged run counting 1 m. The config's gains are run
+# valve's saturation, a failed run counting 1 m and a diverged one 1 m + its max error, so
+# that gain sets which diverge on some plants (NCFS does with a stiffer oil than modelled)
+# are still ranked by how far. The config's gains are run
 # on the same plants and are one member of the initial population. Writes
 # results/studies/tune_ncfs/proposed_ncfs.yaml; config/controllers.yaml is not touched.
 # 9 members x 7 generations + the config's = 64 gain sets x 8 plants: ~510 runs of 8 s.
@@ -35,6 +37,7 @@ tune:
     percentile: 95
     saturation_weight: 10.0
     failure_penalty_m: 1.0
+    diverged_term: penalty_plus_metric
   optimizer:
     method: differential_evolution
     popsize: 3                     # 3 x 3 gains = 9 members

@@ -15,6 +15,7 @@ window ``[0, duration_s]`` every run covers. The section::
         percentile: 95                         # over the plants, 0-100 (100: the worst)
         saturation_weight: 10.0                # J = metric * (1 + w * saturation fraction)
         failure_penalty_m: 1.0                 # J of a failed or diverged run, m
+        diverged_term: penalty                 # penalty | penalty_plus_metric (a diverged run)
       optimizer:
         method: differential_evolution         # scipy.optimize
         popsize: 3                             # members = max(5, popsize * len(gains))
@@ -26,7 +27,9 @@ The objective of a gain set: for every plant ``j`` the run's
 ``J_j = metric_j (1 + saturation_weight s_j)`` with ``s_j`` the fraction of samples with a
 valve input at its limit (:func:`hexapod_tools.study_run.saturation_fraction`), or
 ``failure_penalty_m`` when the run failed or diverged (an end stop hit or a leg error above
-``divergence_bound_m``); then ``numpy.percentile(J, percentile)`` (linear interpolation)
+``divergence_bound_m``; with ``diverged_term: penalty_plus_metric`` a diverged run's
+``J_j = failure_penalty_m + metric_j``, which ranks the gain sets that diverge by how far);
+then ``numpy.percentile(J, percentile)`` (linear interpolation)
 over the plants (:func:`objective`).
 
 The optimizer: :func:`scipy.optimize.differential_evolution` with ``updating='deferred'``
@@ -72,7 +75,8 @@ METHODS = ("differential_evolution",)
 CONFIG = "config"
 _SCALES = ("linear", "log")
 _TUNE_KEYS = ("gains", "objective", "optimizer")
-_OBJECTIVE_KEYS = ("metric", "percentile", "saturation_weight", "failure_penalty_m")
+_OBJECTIVE_KEYS = ("metric", "percentile", "saturation_weight", "failure_penalty_m", "diverged_term")
+_DIVERGED_TERMS = ("penalty", "penalty_plus_metric")
 _OPTIMIZER_KEYS = ("method", "popsize", "maxiter", "seed", "start_from_config")
 _EVAL_COLUMNS = (("study_hash", "TEXT NOT NULL"), ("candidate", "TEXT NOT NULL"), ("sample_index", "INTEGER NOT NULL"),
                  ("gains_json", "TEXT NOT NULL"), ("status", "TEXT NOT NULL"), ("error", "TEXT"),
@@ -118,6 +122,7 @@ class Tune:
     percentile: float
     saturation_weight: float
     failure_penalty_m: float
+    diverged_term: str
     method: str
     popsize: int
     maxiter: int
@@ -151,8 +156,12 @@ class Tune:
 
     def describe(self) -> str:
         """The objective in words."""
+        diverged = ("a failed run J" if self.diverged_term == "penalty_plus_metric"
+                    else "a failed or diverged run J")
+        extra = (f", a diverged run J = {self.failure_penalty_m:g} m + {self.metric}"
+                 if self.diverged_term == "penalty_plus_metric" else "")
         return (f"p{self.percentile:g} over the plants of J = {self.metric} x (1 + {self.saturation_weight:g} x "
-                f"saturation fraction); a failed or diverged run J = {self.failure_penalty_m:g} m")
+                f"saturation fraction); {diverged} = {self.failure_penalty_m:g} m{extra}")
 
     def to_dict(self) -> dict:
         """The section's form."""
@@ -160,7 +169,8 @@ class Tune:
                           for g in self.gains},
                 "objective": {"metric": self.metric, "percentile": self.percentile,
                               "saturation_weight": self.saturation_weight,
-                              "failure_penalty_m": self.failure_penalty_m},
+                              "failure_penalty_m": self.failure_penalty_m,
+                              "diverged_term": self.diverged_term},
                 "optimizer": {"method": self.method, "popsize": self.popsize, "maxiter": self.maxiter,
                               "seed": self.seed, "start_from_config": self.start_from_config}}
 
@@ -237,6 +247,11 @@ def parse_tune(where: str, data: Any, scenario, controllers: tuple[str, ...]) ->
     if not pen > 0.0:
         raise StudyError(f"{where}: tune.objective.failure_penalty_m: must be > 0, got {pen:g}")
 
+    diverged_term = obj.get("diverged_term", "penalty")
+    if diverged_term not in _DIVERGED_TERMS:
+        raise StudyError(f"{where}: tune.objective.diverged_term: must be one of {', '.join(_DIVERGED_TERMS)}, "
+                         f"got {diverged_term!r}")
+
     opt = _mapping(where, "tune.optimizer", sec.get("optimizer", {}), _OPTIMIZER_KEYS)
     method = opt.get("method", METHODS[0])
     if method not in METHODS:
@@ -256,17 +271,21 @@ def parse_tune(where: str, data: Any, scenario, controllers: tuple[str, ...]) ->
                 raise StudyError(f"{where}: tune.gains.{g.name}.bounds: the config's value {config_gains[g.name]:g} "
                                  f"lies outside {[g.low, g.high]} (start_from_config needs it inside)")
     return Tune(controller=variant, section=section, gains=tuple(gains), metric=metric, percentile=pct,
-                saturation_weight=w, failure_penalty_m=pen, method=method, popsize=popsize, maxiter=maxiter,
+                saturation_weight=w, failure_penalty_m=pen, diverged_term=diverged_term, method=method,
+                popsize=popsize, maxiter=maxiter,
                 seed=seed, start_from_config=start, config_gains=config_gains)
 
 
 # --------------------------------------------------------------------------- the objective
 def plant_term(tune: Tune, row: Mapping[str, Any]) -> float:
     """``J`` of one run's row (m): the metric times ``1 + saturation_weight x saturation
-    fraction``, or ``failure_penalty_m`` for a failed, diverged or metric-less run."""
+    fraction``, or ``failure_penalty_m`` for a failed, diverged or metric-less run
+    (``failure_penalty_m`` + the metric for a diverged one with ``penalty_plus_metric``)."""
     v = row.get(tune.metric)
-    if row.get("status") != "ok" or row.get("diverged") or v is None or not math.isfinite(float(v)):
+    if row.get("status") != "ok" or v is None or not math.isfinite(float(v)):
         return tune.failure_penalty_m
+    if row.get("diverged"):
+        return tune.failure_penalty_m + (float(v) if tune.diverged_term == "penalty_plus_metric" else 0.0)
     sat = row.get("saturation_fraction") or 0.0
     return float(v) * (1.0 + tune.saturation_weight * float(sat))
 

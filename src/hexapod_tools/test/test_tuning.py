@@ -4,6 +4,7 @@ a real Dask LocalCluster of 2 worker processes (the proposed gains file, the com
 with the config's gains on the same plants, config/ unchanged, --resume runs nothing)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import pathlib
@@ -78,6 +79,7 @@ def _config_bytes() -> dict[str, bytes]:
     (_tiny(objective__percentile=101), "tune.objective.percentile", "[0, 100]"),
     (_tiny(objective__failure_penalty_m=0.0), "tune.objective.failure_penalty_m", "> 0"),
     (_tiny(objective__saturation_weight=-1.0), "tune.objective.saturation_weight", ">= 0"),
+    (_tiny(objective__diverged_term="metric"), "tune.objective.diverged_term", "penalty, penalty_plus_metric"),
     (_tiny(optimizer__method="nelder_mead"), "tune.optimizer.method", "differential_evolution"),
     (_tiny(optimizer__popsize=0), "tune.optimizer.popsize", "integer >= 1"),
     (_tiny(optimizer__maxiter=-1), "tune.optimizer.maxiter", "integer >= 0"),
@@ -155,6 +157,12 @@ def test_the_objective_is_the_percentile_of_the_plant_terms_by_hand(tmp_path):
     assert objective(tune, rows[:1]) == pytest.approx(1.0e-3)
     with pytest.raises(ValueError):
         objective(tune, [])
+    # penalty_plus_metric: a diverged run 1 m + its metric, a failed one 1 m
+    graded = dataclasses.replace(tune, diverged_term="penalty_plus_metric")
+    assert plant_term(graded, diverged) == pytest.approx(1.002)
+    assert plant_term(graded, {"status": "failed", "leg_error_max_m": None}) == 1.0
+    assert objective(graded, rows[:6] + [diverged, dict(diverged, leg_error_max_m=0.25)]) == pytest.approx(
+        1.002 + 0.65 * (1.25 - 1.002))
     assert beats(0.9, 1.0) and not beats(1.0, 1.0) and not beats(1.0 - 1e-13, 1.0)
 
 
