@@ -60,6 +60,7 @@ class PIDController:
             raise ValueError("params must be a PIDParams")
         self.params = params
         self._state = np.zeros((_k.PID_ROWS, 6))
+        self._sat_buf = np.empty(6, dtype=bool)   # step_block's saturation flags (not returned)
         self.derivative = FilteredDerivative.from_time_constant(
             params.derivative_tau_s, "derivative_tau_s", block=self._state[_k.R_DER:_k.R_DER + 3])
         p = np.zeros(_k.PID_SIZE)
@@ -119,6 +120,21 @@ class PIDController:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
         return self._step(dt_s, sensors, ref, False)
+
+    def step_block(self, t_s: float, dt_s: float, sens: np.ndarray, ref: np.ndarray, out: np.ndarray,
+                   theta_out: np.ndarray) -> int:
+        """:meth:`step` on the kernel's blocks (see
+        :meth:`~hexapod_control.sliding_mode.NCFSController.step_block`): fills ``out`` (4, 6)
+        with ``u``, ``e``, ``s`` (0), ``load_force_used_n``; ``theta_out`` (6, 4) is left as
+        it is (the PID's ``theta_hat`` is zeros); returns the kernel's bits (a rejected
+        sample: ``out`` zeroed as :func:`safe_output`)."""
+        if check_time(t_s, dt_s):
+            bits = _k.REJECTED
+        else:
+            bits = _k.pid_step(self._p, self._state, sens, ref, float(dt_s), True, out, self._sat_buf)
+        if bits & _k.REJECTED:
+            out[...] = 0.0
+        return bits
 
     def _step(self, dt_s, sensors, ref, check):
         out = np.empty((4, 6))

@@ -265,6 +265,7 @@ class _SlidingModeController:
         self._state = np.zeros((_k.SM_ROWS, 6))
         self._theta = np.zeros((6, 4))
         self._p = np.zeros(_k.SM_SIZE)
+        self._sat_buf, self._bound_buf = np.empty(6, dtype=bool), np.empty((6, 4), dtype=bool)   # step_block's
         st, est = self._state, estimators
         self.bias_tracker = None
         vel = st[_k.S_VEL:_k.S_VEL + 6]
@@ -422,6 +423,40 @@ class _SlidingModeController:
         """:meth:`step` for inputs that :func:`~hexapod_control.interface.check_inputs`
         has already accepted (the supervisor checks every sample once)."""
         return self._step(t_s, dt_s, sensors, ref, False)
+
+    def step_block(self, t_s: float, dt_s: float, sens: np.ndarray, ref: np.ndarray, out: np.ndarray,
+                   theta_out: np.ndarray) -> int:
+        """:meth:`step` on the kernel's blocks, for a loop that owns its buffers (the offline
+        simulator): no LegSensors, LegReference or ControlOutput built.
+
+        Parameters
+        ----------
+        t_s, dt_s : float
+            As in :meth:`step` (same checks).
+        sens : ndarray, (IN_ROWS, 6) float64, read-only
+            A LegSensors block (:meth:`LegSensors.from_block`'s layout).
+        ref : ndarray, (4, 6) float64, read-only
+            A LegReference block (stroke, velocity, acceleration, jerk).
+        out : ndarray, (4, 6) float64
+            Filled with the ControlOutput's ``u``, ``e``, ``s``, ``load_force_used_n``.
+        theta_out : ndarray, (6, 4) float64
+            Filled with its ``theta_hat``.
+
+        Returns
+        -------
+        int
+            The kernel's bits (``kernels.ACTIVE``, ``SATURATED``, ``REJECTED*``); a rejected
+            sample (state untouched) fills ``out`` and ``theta_out`` as :func:`safe_output`.
+        """
+        if check_time(t_s, dt_s):
+            bits = _k.REJECTED
+        else:
+            bits = _k.sliding_mode_step(self._p, self._state, self._theta, self._obs, sens, ref, float(t_s),
+                                        float(dt_s), True, out, theta_out, self._sat_buf, self._bound_buf)
+        if bits & _k.REJECTED:
+            out[...] = 0.0
+            theta_out[...] = self._theta
+        return bits
 
     def _step(self, t_s, dt_s, sensors, ref, check):
         out = np.empty((4, 6))

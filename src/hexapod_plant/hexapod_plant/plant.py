@@ -388,18 +388,41 @@ class HexapodPlant:
         lsb = (hi - lo) / (2 ** bits)
         return np.clip(lo + np.round((x - lo) / lsb) * lsb, lo, hi)
 
+    def _reading(self) -> np.ndarray:
+        """The DAQ's 25 channels (strokes, P1, P2, F_d, P_s) after the low-pass and the ADC
+        (sensors on only; a new array)."""
+        f = self._filt
+        if self.params.sensors.adc_bits > 0:   # = _quant per channel group, all 25 channels in one pass
+            lo = self._qlo
+            return np.clip(lo + np.round((f - lo) / self._qlsb) * self._qlsb, lo, self._qhi)
+        return f.copy()
+
     def measure(self) -> Measurement:
         p = self.params
         if not self._sensors_on:
             b = self._legs()[_k.M_Q:_k.M_FD + 1].copy()
             return Measurement(self._t, b[0], b[1], b[2], b[3], p.supply_pressure_pa)
-        f = self._filt
-        if p.sensors.adc_bits > 0:   # = _quant per channel group, all 25 channels in one pass
-            lo = self._qlo
-            f = np.clip(lo + np.round((f - lo) / self._qlsb) * self._qlsb, lo, self._qhi)
-        else:
-            f = f.copy()
+        f = self._reading()
         return Measurement(self._t, f[0:6] + self._q0, f[6:12], f[12:18], f[18:24], float(f[24]))
+
+    def measure_into(self, rows: np.ndarray) -> float:
+        """:meth:`measure` into caller-owned memory: ``rows`` (4, 6) receives the leg lengths,
+        cap and rod pressures and load forces (the same values); returns the supply pressure."""
+        if not self._sensors_on:
+            rows[...] = self._legs()[_k.M_Q:_k.M_FD + 1]
+            return self.params.supply_pressure_pa
+        f = self._reading()
+        np.add(f[0:6], self._q0, out=rows[0])
+        rows[1:4] = f[6:24].reshape(3, 6)
+        return float(f[24])
+
+    def truth_into(self, pose: np.ndarray, stroke: np.ndarray, disturbance: np.ndarray) -> None:
+        """Three fields of :meth:`truth` into caller-owned (6,) arrays (a recorder's rows):
+        ``pose``, ``stroke_m`` and ``disturbance_n``."""
+        m = self._legs()
+        pose[...] = self._y[0:6]
+        stroke[...] = m[_k.M_XL]
+        disturbance[...] = m[_k.M_D]
 
     def truth(self) -> TrueState:
         m = self._legs()

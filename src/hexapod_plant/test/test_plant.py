@@ -668,3 +668,20 @@ def test_bench_prints_one_json_line(capsys):
     for k in ("rtf_plant", "rtf_ivp", "speedup_vs_ivp", "plant_pose_err", "ivp_rtol", "target_rtf"):
         assert k in d
     assert d["rtf_plant"] > 0
+
+
+@pytest.mark.parametrize("profile", ["paper", "realistic"])
+def test_measure_into_and_truth_into_copy_measure_and_truth(geom, inertia, profile):
+    # the recorder's copies into caller-owned rows: the same values as the tuples
+    p = make(geom, inertia, profile, dist="paper", seed=3)
+    for k in range(5):
+        p.step(np.full(6, 0.4 * (-1) ** k), 0.002)
+        rows, pose, stroke, dist = np.full((4, 6), np.nan), np.empty(6), np.empty(6), np.empty(6)
+        ps = p.measure_into(rows)
+        p.truth_into(pose, stroke, dist)
+        m, tr = p.measure(), p.truth()
+        for row, v in zip(rows, (m.leg_length_m, m.cap_pressure_pa, m.rod_pressure_pa, m.load_force_n)):
+            np.testing.assert_array_equal(row, v)
+        assert ps == m.supply_pressure_pa
+        for got, want in ((pose, tr.pose), (stroke, tr.stroke_m), (dist, tr.disturbance_n)):
+            np.testing.assert_array_equal(got, want)

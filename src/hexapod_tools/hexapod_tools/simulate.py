@@ -146,7 +146,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     from hexapod_plant.disturbance import onset_s
     from hexapod_plant.scenario import plant_from_scenario
 
-    from hexapod_control.kernels import IN_F, IN_ROWS, IN_X
+    from hexapod_control.kernels import IN_F, IN_MISC, IN_ROWS, IN_X
     from .progress import Progress
     from .results import RunRecord
 
@@ -195,6 +195,9 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     bar = Progress(n * dt, f"{sc.name}/{controller}", quiet=not progress)
     every = max(n // 100, 1)               # progress checked each 1 %, not each step
     u_prev = np.zeros(6)
+    # without per-step callers the loop runs on blocks (the controllers' step_block), else on
+    # the objects a hook or sensors_fn sees; both give the same values
+    fast = hook is None and sensors_fn is None and hasattr(ctl, "step_block")
     wall0 = pc()
     for k0 in range(0, n, _CHUNK):
         k1 = min(n, k0 + _CHUNK)
@@ -209,7 +212,41 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         # the chunk's sensor blocks (a new array per chunk: a LegSensors is never rewritten)
         S_c = np.zeros((k1 - k0, IN_ROWS, 6))
         tk += pc() - a
-        for k in range(k0, k1):
+        if fast:
+            # the same steps on the blocks: the plant writes its sample into S_c, the
+            # controller its u, e, s, F_d into O_c and theta_hat into the record; no
+            # per-step objects (nothing outside the loop sees them)
+            S_ro = S_c.view()
+            S_ro.setflags(write=False)           # the kernels' read-only sample, as a LegSensors' block
+            O_c = np.empty((k1 - k0, 4, 6))
+            for k in range(k0, k1):
+                j = k - k0
+                t = k * dt
+                blk = S_c[j]
+                a = pc()
+                blk[IN_MISC, 0] = plant.measure_into(blk[IN_X:IN_F + 1])   # 1. measure
+                c = pc()
+                np.subtract(blk[IN_X], q0, out=blk[IN_X])                  # 2. (reference: R_c row j)
+                ctl.step_block(t, dt, S_ro[j], R_c[j, 1:], O_c[j], th_rec[k])   # 3. -> u_k
+                d = pc()
+                plant.truth_into(pose_true[k], stroke_true[k], dist[k])   # 4. record row k
+                e = pc()
+                if delay > 0.0:                                             # 5. plant.step(u_k), ZOH
+                    plant.step_schedule([(0.0, u_prev), (delay, O_c[j, 0])], dt)
+                    u_prev = O_c[j, 0]
+                else:
+                    plant.step(O_c[j, 0], dt)
+                f = pc()
+                tp += (c - a) + (f - e)
+                tc += d - c
+                tr += e - d
+                if (k + 1) % every == 0 or k + 1 == n:
+                    bar.update((k + 1) * dt)
+            a = pc()
+            u_rec[k0:k1] = O_c[:, 0]
+            s_rec[k0:k1] = O_c[:, 2]
+            tr += pc() - a
+        for k in (() if fast else range(k0, k1)):
             t = k * dt
             a = pc()
             meas = plant.measure()                                  # 1. measure

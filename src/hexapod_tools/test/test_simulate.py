@@ -337,6 +337,57 @@ def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
     assert not np.array_equal(whole.valve_input, plain.valve_input)
 
 
+@pytest.mark.parametrize("scenario, delay_s", [("paper_sim", 0.0), ("paper_circle", 0.0), ("paper_sim", 7e-4)])
+@pytest.mark.parametrize("law", ["ncfs", "ncfo", "pid"])
+def test_block_loop_records_what_the_object_loop_records(monkeypatch, scenario, delay_s, law):
+    # without a hook the loop runs on blocks (step_block, measure_into, truth_into); a hook
+    # that does nothing selects the per-step objects: the records are the same bit for bit
+    import hexapod_tools.simulate as sim
+    monkeypatch.setattr(sim, "_CHUNK", 40)                      # chunk boundaries inside the run
+    sc = load_scenario(scenario)
+    blocks, _ = run_scenario(sc, law, duration_s=0.2, command_delay_s=delay_s, compensate_delay=delay_s > 0)
+    objects, _ = run_scenario(sc, law, duration_s=0.2, command_delay_s=delay_s, compensate_delay=delay_s > 0,
+                              hook=lambda *args: None)
+    for name in ("t_s", "pose_desired", "pose_true", "stroke_desired_m", "stroke_true_m", "stroke_measured_m",
+                 "valve_input", "sliding_variable", "theta_hat", "load_force_n", "disturbance_n"):
+        np.testing.assert_array_equal(getattr(blocks, name), getattr(objects, name), err_msg=name)
+
+
+def test_step_block_refuses_what_step_refuses():
+    # a non-finite sample or time: the safe output's values, state untouched
+    import hexapod_kinematics as hk
+    from hexapod_control import kernels
+    from hexapod_control.interface import LegReference, LegSensors
+    from hexapod_tools.simulate import build_controller
+    cfgs = controller_configs(load_scenario("paper_sim"))
+    x = np.full(6, 0.25)
+    for law in ("ncfs", "ncfo", "pid"):
+        ctl = build_controller(law, cfgs[law][1], hk.Geometry())
+        ctl.reset(x)
+        sens = LegSensors(x, np.full(6, 1e6), np.full(6, 0.9e6), np.full(6, 1e3), 2e6)
+        ref = LegReference.hold(x)
+        bad = sens._kernel.copy()
+        bad[kernels.IN_P1, 2] = np.nan
+        bad.setflags(write=False)
+        state = ctl._state.copy()
+        for t, s in ((0.0, bad), (np.nan, sens._kernel)):
+            out, th = np.full((4, 6), 7.0), np.full((6, 4), 7.0 if law != "pid" else 0.0)
+            bits = ctl.step_block(t, 0.002, s, ref._kernel, out, th)
+            assert bits & kernels.REJECTED
+            assert not out.any()
+            safe = ctl.step(t, 0.002, LegSensors.from_block(s.copy()) if s is bad else sens, ref)
+            assert safe.input_rejected
+            np.testing.assert_array_equal(th, safe.theta_hat)
+            np.testing.assert_array_equal(ctl._state, state)
+        out, th = np.empty((4, 6)), np.zeros((6, 4))
+        ctl.step_block(0.0, 0.002, sens._kernel, ref._kernel, out, th)
+        ctl._state[...] = state
+        want = ctl.step(0.0, 0.002, sens, ref)
+        for row, name in enumerate(("u", "e", "s", "load_force_used_n")):
+            np.testing.assert_array_equal(out[row], getattr(want, name))
+        np.testing.assert_array_equal(th, want.theta_hat)
+
+
 def test_plant_and_controller_start_from_the_one_nominal_cylinder(tmp_path, monkeypatch):
     """config/table1.yaml is read by both sides (no copies in plant.yaml or
     controllers.yaml), the library defaults agree with it, and a change there reaches both."""
