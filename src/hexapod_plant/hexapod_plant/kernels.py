@@ -258,19 +258,15 @@ def period(y, mech, uin, t, h, n, te, cached, geo, prm, dist):
     lost positive definiteness.
     """
     N = y.shape[0]
-    k1 = np.empty(N)
-    k2 = np.empty(N)
-    k3 = np.empty(N)
-    dy = np.empty(N)
-    s = np.empty(N)
-    L = np.empty(12)
-    E = np.empty(12)
-    Lz = np.empty(12)
-    J = np.empty((6, 6))
-    qb = np.empty(6)
-    M = np.empty((6, 6))
-    hb = np.empty(6)
-    Fh = np.empty(6)
+    # the work arrays are views of one allocation (a dozen small ones cost ~0.5 us a period)
+    w = np.empty(5 * N + 3 * 12 + 2 * 36 + 3 * 6)
+    k1, k2, k3, dy, s = w[0:N], w[N:2 * N], w[2 * N:3 * N], w[3 * N:4 * N], w[4 * N:5 * N]
+    o = 5 * N
+    L, E, Lz = w[o:o + 12], w[o + 12:o + 24], w[o + 24:o + 36]
+    o += 36
+    J, M = w[o:o + 36].reshape(6, 6), w[o + 36:o + 72].reshape(6, 6)
+    o += 72
+    qb, hb, Fh = w[o:o + 6], w[o + 6:o + 12], w[o + 12:o + 18]
     noext = np.empty((0, 6))
     pmin, prel = prm[I_PMIN], prm[I_PREL]
     h2 = 0.5 * h
