@@ -310,10 +310,11 @@ def rotation_series(psi_c, R_c):
     R_c : ndarray, shape (4, 3, 3)
         Filled with ``R^(k)(t0) / k!`` (1/s^k).
     """
-    a = np.empty(4)
-    sx, cx = np.empty(4), np.empty(4)
-    sy, cy = np.empty(4), np.empty(4)
-    sz, cz = np.empty(4), np.empty(4)
+    # the eleven (4,) series are views of one allocation (small allocations cost about as
+    # much as the arithmetic here); R_c is written element by element, no temporaries
+    w = np.empty(44)
+    a, sx, cx, sy, cy, sz, cz = w[0:4], w[4:8], w[8:12], w[12:16], w[16:20], w[20:24], w[24:28]
+    czsy, szsy, t1, t2 = w[28:32], w[32:36], w[36:40], w[40:44]
     for k in range(4):
         a[k] = psi_c[k, 0]
     _series_sin_cos(a, sx, cx)
@@ -323,31 +324,37 @@ def rotation_series(psi_c, R_c):
     for k in range(4):
         a[k] = psi_c[k, 2]
     _series_sin_cos(a, sz, cz)
-    czsy, szsy = np.empty(4), np.empty(4)
     _series_mul(cz, sy, czsy)
     _series_mul(sz, sy, szsy)
-    t1, t2 = np.empty(4), np.empty(4)
     _series_mul(cz, cy, t1)
-    R_c[:, 0, 0] = t1
+    for k in range(4):
+        R_c[k, 0, 0] = t1[k]
     _series_mul(czsy, sx, t1)
     _series_mul(sz, cx, t2)
-    R_c[:, 0, 1] = t1 - t2
+    for k in range(4):
+        R_c[k, 0, 1] = t1[k] - t2[k]
     _series_mul(czsy, cx, t1)
     _series_mul(sz, sx, t2)
-    R_c[:, 0, 2] = t1 + t2
+    for k in range(4):
+        R_c[k, 0, 2] = t1[k] + t2[k]
     _series_mul(sz, cy, t1)
-    R_c[:, 1, 0] = t1
+    for k in range(4):
+        R_c[k, 1, 0] = t1[k]
     _series_mul(szsy, sx, t1)
     _series_mul(cz, cx, t2)
-    R_c[:, 1, 1] = t1 + t2
+    for k in range(4):
+        R_c[k, 1, 1] = t1[k] + t2[k]
     _series_mul(szsy, cx, t1)
     _series_mul(cz, sx, t2)
-    R_c[:, 1, 2] = t1 - t2
-    R_c[:, 2, 0] = -sy
+    for k in range(4):
+        R_c[k, 1, 2] = t1[k] - t2[k]
+        R_c[k, 2, 0] = -sy[k]
     _series_mul(cy, sx, t1)
-    R_c[:, 2, 1] = t1
+    for k in range(4):
+        R_c[k, 2, 1] = t1[k]
     _series_mul(cy, cx, t1)
-    R_c[:, 2, 2] = t1
+    for k in range(4):
+        R_c[k, 2, 2] = t1[k]
 
 
 @njit
@@ -364,13 +371,14 @@ def leg_series(A, B, X_c, q_c):
         Filled with ``q^(k)(t0) / k!`` (m/s^k), one column per leg. Coefficient ``k``
         depends only on ``X_c[:k + 1]``.
     """
-    psi_c = np.empty((4, 3))
+    w = np.empty(12 + 36 + 12)           # psi_c, R_c and l: views of one allocation
+    psi_c = w[0:12].reshape(4, 3)
     for k in range(4):
         for j in range(3):
             psi_c[k, j] = X_c[k, 3 + j]
-    R_c = np.empty((4, 3, 3))
+    R_c = w[12:48].reshape(4, 3, 3)
     rotation_series(psi_c, R_c)
-    l = np.empty((4, 3))
+    l = w[48:60].reshape(4, 3)
     for i in range(6):
         # l_i = p + R b_i - a_i as a series
         for k in range(4):
@@ -408,13 +416,14 @@ def leg_derivatives(A, B, X, Xd, Xdd, Xddd, q, qd, qdd, qddd):
     q, qd, qdd, qddd : ndarray, shape (6,)
         Filled with the leg lengths (m) and their derivatives (m/s, m/s^2, m/s^3).
     """
-    X_c = np.empty((4, 6))
+    w = np.empty((2, 4, 6))              # X_c and q_c: one allocation
+    X_c = w[0]
     for j in range(6):
         X_c[0, j] = X[j]
         X_c[1, j] = Xd[j]
         X_c[2, j] = 0.5 * Xdd[j]
         X_c[3, j] = Xddd[j] / 6.0
-    q_c = np.empty((4, 6))
+    q_c = w[1]
     leg_series(A, B, X_c, q_c)
     for i in range(6):
         q[i] = q_c[0, i]
