@@ -3,8 +3,9 @@
 
 Prints ONE JSON line: wall time and real-time factor (simulated / wall seconds) of the
 scenario with the controller through :func:`hexapod_tools.simulate.run_scenario`,
-plus the per-step time split (plant = ``measure`` + ``step``; kinematics = trajectory
-and leg references; controller = ``LegController.step``; record = truth and row copy),
+plus the per-step time split (plant = ``measure_into`` + ``step``; kinematics = trajectory
+and leg references; controller = the sample's strokes and ``step_block``, the
+controller's step on the loop's blocks; record = ``truth_into`` and the chunks' copies),
 in microseconds per step and as fractions.  Target: RTF >= 50 for paper_sim + NCFS (100 s).
 """
 from __future__ import annotations

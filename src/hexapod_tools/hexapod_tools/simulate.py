@@ -137,9 +137,11 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         (before ``plant.step``); for diagnostics and tests.
     timing : dict, optional
         Filled with cumulative wall times (s) and ``steps``: ``plant_s`` (measure and
-        step), ``controller_s`` (the sensor sample and ``LegController.step``),
-        ``kinematics_s`` (each chunk's references and each step's LegReference),
-        ``record_s`` (truth, the rows, and each chunk's copies from its blocks).
+        step), ``controller_s`` (the sensor sample and the controller's step:
+        ``step_block`` on the loop's blocks, ``LegController.step`` with a hook or
+        sensors_fn), ``kinematics_s`` (each chunk's references, and each step's
+        LegReference on the object loop), ``record_s`` (truth, the rows, and each chunk's
+        copies from its blocks).
     """
     import hexapod_kinematics as hk
     from hexapod_kinematics.reference import LegReferenceGenerator
