@@ -55,7 +55,10 @@ def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = No
     ctl = simulate.build_controller(law, cfg)          # compiled/loaded (warm-up) here, not in the loop
     steps, kern, strokes = [], [], []
     ctl.step = _timed(ctl.step, steps)                 # the instance's public step, as run_scenario calls it
-    hook = (lambda k, t, meas, sens, ref, out, plant: strokes.append(sens.stroke_m)) if law == "ncfo" else None
+    # a hook (here one that does nothing but for NCFO's strokes) runs run_scenario's object loop,
+    # the one that calls LegController.step (without one it runs the controllers' step_block)
+    hook = ((lambda k, t, meas, sens, ref, out, plant: strokes.append(sens.stroke_m)) if law == "ncfo"
+            else (lambda *args: None))
     rec, wall = simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl, hook=hook)
     # run 2, the same loop: the bare kernel call inside the step timed
     ctl = simulate.build_controller(law, cfg)
@@ -63,7 +66,7 @@ def measure(law: str, scenario: str = "paper_sim", duration_s: float | None = No
     real_kernel = getattr(kernels, name)
     setattr(kernels, name, _timed(real_kernel, kern))
     try:
-        simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl)
+        simulate.run_scenario(sc, law, duration_s=duration_s, controller_obj=ctl, hook=lambda *args: None)
     finally:
         setattr(kernels, name, real_kernel)
     n = len(rec.t_s)

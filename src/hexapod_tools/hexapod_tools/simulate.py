@@ -102,6 +102,14 @@ def _sample_builders():
     return LegReference.from_block, sensors
 
 
+def _steps_on_blocks(ctl) -> bool:
+    """True if ``ctl.step`` is the step beside the ``step_block`` of its class (not replaced on
+    the instance or overridden in a subclass), so that the block loop runs what step would."""
+    cls = type(ctl)
+    owner = next((c for c in cls.__mro__ if "step_block" in vars(c)), None)
+    return owner is not None and "step" not in vars(ctl) and getattr(cls, "step", None) is vars(owner).get("step")
+
+
 def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = None, seed: int | None = None,
                  progress: bool = False, *, hook: Callable | None = None, timing: dict | None = None,
                  sensors_fn: Callable | None = None, controller_obj=None, command_delay_s: float = 0.0,
@@ -199,7 +207,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     u_prev = np.zeros(6)
     # without per-step callers the loop runs on blocks (the controllers' step_block), else on
     # the objects a hook or sensors_fn sees; both give the same values
-    fast = hook is None and sensors_fn is None and hasattr(ctl, "step_block")
+    fast = hook is None and sensors_fn is None and _steps_on_blocks(ctl)
     wall0 = pc()
     for k0 in range(0, n, _CHUNK):
         k1 = min(n, k0 + _CHUNK)

@@ -418,3 +418,24 @@ def test_plant_and_controller_start_from_the_one_nominal_cylinder(tmp_path, monk
     from hexapod_plant.scenario import plant_from_scenario
     assert controller_configs(sc)["ncfs"][1].hydraulics.cap_dead_volume_m3 == 3.0e-4
     assert plant_from_scenario(sc).params.cap_dead_volume_m3 == 3.0e-4
+
+
+def test_block_loop_only_for_the_step_beside_step_block():
+    # a controller whose step is replaced (on the instance, or in a subclass) runs the object loop
+    import hexapod_kinematics as hk
+    from hexapod_control.sliding_mode import NCFSController
+    from hexapod_tools.simulate import _steps_on_blocks, build_controller
+    cfgs = controller_configs(load_scenario("paper_sim"))
+    for law in ("ncfs", "ncfo", "pid"):
+        assert _steps_on_blocks(build_controller(law, cfgs[law][1], hk.Geometry()))
+    ctl = build_controller("ncfs", cfgs["ncfs"][1], hk.Geometry())
+    ctl.step = ctl.step
+    assert not _steps_on_blocks(ctl)
+
+    class Custom(NCFSController):
+        def step(self, t_s, dt_s, sensors, ref):
+            return super().step(t_s, dt_s, sensors, ref)
+
+    c = cfgs["ncfs"][1]
+    assert not _steps_on_blocks(Custom(c.ncfs, c.hydraulics, c.estimators))
+    assert not _steps_on_blocks(object())
