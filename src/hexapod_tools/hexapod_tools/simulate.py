@@ -102,6 +102,14 @@ def _sample_builders():
     return LegReference.from_block, sensors
 
 
+def _steps_on_blocks(ctl) -> bool:
+    """True if ``ctl.step`` is the step beside the ``step_block`` of its class (not replaced on
+    the instance or overridden in a subclass), so that the block loop runs what step would."""
+    cls = type(ctl)
+    owner = next((c for c in cls.__mro__ if "step_block" in vars(c)), None)
+    return owner is not None and "step" not in vars(ctl) and getattr(cls, "step", None) is vars(owner).get("step")
+
+
 def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = None, seed: int | None = None,
                  progress: bool = False, *, hook: Callable | None = None, timing: dict | None = None,
                  sensors_fn: Callable | None = None, controller_obj=None, command_delay_s: float = 0.0,
@@ -137,16 +145,18 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         (before ``plant.step``); for diagnostics and tests.
     timing : dict, optional
         Filled with cumulative wall times (s) and ``steps``: ``plant_s`` (measure and
-        step), ``controller_s`` (the sensor sample and ``LegController.step``),
-        ``kinematics_s`` (each chunk's references and each step's LegReference),
-        ``record_s`` (truth, the rows, and each chunk's copies from its blocks).
+        step), ``controller_s`` (the sensor sample and the controller's step:
+        ``step_block`` on the loop's blocks, ``LegController.step`` with a hook or
+        sensors_fn), ``kinematics_s`` (each chunk's references, and each step's
+        LegReference on the object loop), ``record_s`` (truth, the rows, and each chunk's
+        copies from its blocks).
     """
     import hexapod_kinematics as hk
     from hexapod_kinematics.reference import LegReferenceGenerator
     from hexapod_plant.disturbance import onset_s
     from hexapod_plant.scenario import plant_from_scenario
 
-    from hexapod_control.kernels import IN_F, IN_ROWS, IN_X
+    from hexapod_control.kernels import IN_F, IN_MISC, IN_ROWS, IN_X
     from .progress import Progress
     from .results import RunRecord
 
@@ -195,6 +205,9 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     bar = Progress(n * dt, f"{sc.name}/{controller}", quiet=not progress)
     every = max(n // 100, 1)               # progress checked each 1 %, not each step
     u_prev = np.zeros(6)
+    # without per-step callers the loop runs on blocks (the controllers' step_block), else on
+    # the objects a hook or sensors_fn sees; both give the same values
+    fast = hook is None and sensors_fn is None and _steps_on_blocks(ctl)
     wall0 = pc()
     for k0 in range(0, n, _CHUNK):
         k1 = min(n, k0 + _CHUNK)
@@ -209,7 +222,41 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         # the chunk's sensor blocks (a new array per chunk: a LegSensors is never rewritten)
         S_c = np.zeros((k1 - k0, IN_ROWS, 6))
         tk += pc() - a
-        for k in range(k0, k1):
+        if fast:
+            # the same steps on the blocks: the plant writes its sample into S_c, the
+            # controller its u, e, s, F_d into O_c and theta_hat into the record; no
+            # per-step objects (nothing outside the loop sees them)
+            S_ro = S_c.view()
+            S_ro.setflags(write=False)           # the kernels' read-only sample, as a LegSensors' block
+            O_c = np.empty((k1 - k0, 4, 6))
+            for k in range(k0, k1):
+                j = k - k0
+                t = k * dt
+                blk = S_c[j]
+                a = pc()
+                blk[IN_MISC, 0] = plant.measure_into(blk[IN_X:IN_F + 1])   # 1. measure
+                c = pc()
+                np.subtract(blk[IN_X], q0, out=blk[IN_X])                  # 2. (reference: R_c row j)
+                ctl.step_block(t, dt, S_ro[j], R_c[j, 1:], O_c[j], th_rec[k])   # 3. -> u_k
+                d = pc()
+                plant.truth_into(pose_true[k], stroke_true[k], dist[k])   # 4. record row k
+                e = pc()
+                if delay > 0.0:                                             # 5. plant.step(u_k), ZOH
+                    plant.step_schedule([(0.0, u_prev), (delay, O_c[j, 0])], dt)
+                    u_prev = O_c[j, 0]
+                else:
+                    plant.step(O_c[j, 0], dt)
+                f = pc()
+                tp += (c - a) + (f - e)
+                tc += d - c
+                tr += e - d
+                if (k + 1) % every == 0 or k + 1 == n:
+                    bar.update((k + 1) * dt)
+            a = pc()
+            u_rec[k0:k1] = O_c[:, 0]
+            s_rec[k0:k1] = O_c[:, 2]
+            tr += pc() - a
+        for k in (() if fast else range(k0, k1)):
             t = k * dt
             a = pc()
             meas = plant.measure()                                  # 1. measure
