@@ -81,27 +81,6 @@ def build_controller(law: str, cfg, geometry=None):
 _CHUNK = 2048
 
 
-def _sample_builders():
-    """``(reference(block), sensors(buf, meas, q0))``: the LegReference whose rows are
-    ``block`` (4, 6), and the LegSensors of a plant measurement written into ``buf``
-    (``kernels.IN_ROWS``, 6), the step kernels' layout: what ``LegReference(*block)`` and
-    ``LegSensors(meas.leg_length_m - q0, meas.cap_pressure_pa, meas.rod_pressure_pa,
-    meas.load_force_n, meas.supply_pressure_pa)`` build, without their second copy, on
-    blocks the loop owns and never writes again."""
-    from hexapod_control.interface import LegReference, LegSensors
-    from hexapod_control.kernels import IN_F, IN_MISC, IN_P1, IN_P2, IN_X
-
-    def sensors(buf, meas, q0):
-        np.subtract(meas.leg_length_m, q0, out=buf[IN_X])
-        buf[IN_P1] = meas.cap_pressure_pa
-        buf[IN_P2] = meas.rod_pressure_pa
-        buf[IN_F] = meas.load_force_n
-        buf[IN_MISC, 0] = meas.supply_pressure_pa
-        return LegSensors.from_block(buf)
-
-    return LegReference.from_block, sensors
-
-
 def _steps_on_blocks(ctl) -> bool:
     """True if ``ctl.step`` is the step beside the ``step_block`` of its class (not replaced on
     the instance or overridden in a subclass), so that the block loop runs what step would."""
@@ -156,6 +135,7 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     from hexapod_plant.disturbance import onset_s
     from hexapod_plant.scenario import plant_from_scenario
 
+    from hexapod_control.interface import LegReference, LegSensors
     from hexapod_control.kernels import IN_F, IN_MISC, IN_ROWS, IN_X
     from .progress import Progress
     from .results import RunRecord
@@ -188,7 +168,6 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         ctl.set_command_delay(delay)
     q0 = geom.q0_m
 
-    _reference, _sensors = _sample_builders()
     meas0 = plant.measure()
     ctl.reset(np.asarray(meas0.leg_length_m) - q0)
 
@@ -205,8 +184,9 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
     bar = Progress(n * dt, f"{sc.name}/{controller}", quiet=not progress)
     every = max(n // 100, 1)               # progress checked each 1 %, not each step
     u_prev = np.zeros(6)
-    # without per-step callers the loop runs on blocks (the controllers' step_block), else on
-    # the objects a hook or sensors_fn sees; both give the same values
+    # without per-step callers the controller steps on the loop's blocks (step_block), else
+    # on the objects a hook, sensors_fn or a replaced step sees (LegSensors/LegReference views
+    # of the same blocks, no copies)
     fast = hook is None and sensors_fn is None and _steps_on_blocks(ctl)
     wall0 = pc()
     for k0 in range(0, n, _CHUNK):
@@ -222,75 +202,48 @@ def run_scenario(scenario: Mapping, controller: str, duration_s: float | None = 
         # the chunk's sensor blocks (a new array per chunk: a LegSensors is never rewritten)
         S_c = np.zeros((k1 - k0, IN_ROWS, 6))
         tk += pc() - a
-        if fast:
-            # the same steps on the blocks: the plant writes its sample into S_c, the
-            # controller its u, e, s, F_d into O_c and theta_hat into the record; no
-            # per-step objects (nothing outside the loop sees them)
-            S_ro = S_c.view()
-            S_ro.setflags(write=False)           # the kernels' read-only sample, as a LegSensors' block
-            O_c = np.empty((k1 - k0, 4, 6))
-            for k in range(k0, k1):
-                j = k - k0
-                t = k * dt
-                blk = S_c[j]
-                a = pc()
-                blk[IN_MISC, 0] = plant.measure_into(blk[IN_X:IN_F + 1])   # 1. measure
-                c = pc()
-                np.subtract(blk[IN_X], q0, out=blk[IN_X])                  # 2. (reference: R_c row j)
-                ctl.step_block(t, dt, S_ro[j], R_c[j, 1:], O_c[j], th_rec[k])   # 3. -> u_k
-                d = pc()
-                plant.truth_into(pose_true[k], stroke_true[k], dist[k])   # 4. record row k
-                e = pc()
-                if delay > 0.0:                                             # 5. plant.step(u_k), ZOH
-                    plant.step_schedule([(0.0, u_prev), (delay, O_c[j, 0])], dt)
-                    u_prev = O_c[j, 0]
-                else:
-                    plant.step(O_c[j, 0], dt)
-                f = pc()
-                tp += (c - a) + (f - e)
-                tc += d - c
-                tr += e - d
-                if (k + 1) % every == 0 or k + 1 == n:
-                    bar.update((k + 1) * dt)
-            a = pc()
-            u_rec[k0:k1] = O_c[:, 0]
-            s_rec[k0:k1] = O_c[:, 2]
-            tr += pc() - a
-        for k in (() if fast else range(k0, k1)):
+        S_ro = S_c.view()
+        S_ro.setflags(write=False)               # the kernels' read-only sample, as a LegSensors' block
+        O_c = np.empty((k1 - k0, 4, 6))          # u, e, s, F_d of each step
+        for k in range(k0, k1):
+            j = k - k0
             t = k * dt
+            blk = S_c[j]
             a = pc()
-            meas = plant.measure()                                  # 1. measure
-            b = pc()
-            ref = _reference(R_c[k - k0, 1:])                       # 2. reference k
+            blk[IN_MISC, 0] = plant.measure_into(blk[IN_X:IN_F + 1])   # 1. measure
+            np.subtract(blk[IN_X], q0, out=blk[IN_X])                  #    lengths -> strokes
             c = pc()
-            sens = _sensors(S_c[k - k0], meas, q0)
-            if sensors_fn is not None:
-                sens = sensors_fn(sens, plant)
-                xm_rec[k] = sens.stroke_m
-            out = ctl.step(t, dt, sens, ref)                        # 3. controller step -> u_k
+            if fast:                                                    # 2.-3. reference k (R_c row j) -> u_k
+                ctl.step_block(t, dt, S_ro[j], R_c[j, 1:], O_c[j], th_rec[k])
+            else:   # the per-step objects, for the hook, sensors_fn or a replaced step
+                ref = LegReference.from_block(R_c[j, 1:])
+                sens = LegSensors.from_block(S_c[j])
+                if sensors_fn is not None:
+                    sens = sensors_fn(sens, plant)
+                    xm_rec[k] = sens.stroke_m
+                out = ctl.step(t, dt, sens, ref)
+                if hook is not None:
+                    hook(k, t, plant.measure(), sens, ref, out, plant)
+                O_c[j] = (out.u, out.e, out.s, out.load_force_used_n)
+                th_rec[k] = out.theta_hat
             d = pc()
-            if hook is not None:
-                hook(k, t, meas, sens, ref, out, plant)
-            tru = plant.truth()                                     # 4. record row k
-            pose_true[k] = tru.pose
-            stroke_true[k] = tru.stroke_m
-            dist[k] = tru.disturbance_n
-            u_rec[k] = out.u
-            s_rec[k] = out.s
-            th_rec[k] = out.theta_hat
+            plant.truth_into(pose_true[k], stroke_true[k], dist[k])    # 4. record row k
             e = pc()
-            if delay > 0.0:                                         # 5. plant.step(u_k), ZOH
-                plant.step_schedule([(0.0, u_prev), (delay, out.u)], dt)
-                u_prev = out.u
+            if delay > 0.0:                                             # 5. plant.step(u_k), ZOH
+                plant.step_schedule([(0.0, u_prev), (delay, O_c[j, 0])], dt)
+                u_prev = O_c[j, 0]
             else:
-                plant.step(out.u, dt)
+                plant.step(O_c[j, 0], dt)
             f = pc()
-            tp += (b - a) + (f - e)
-            tk += c - b
+            tp += (c - a) + (f - e)
             tc += d - c
             tr += e - d
             if (k + 1) % every == 0 or k + 1 == n:
                 bar.update((k + 1) * dt)
+        a = pc()
+        u_rec[k0:k1] = O_c[:, 0]
+        s_rec[k0:k1] = O_c[:, 2]
+        tr += pc() - a
         a = pc()
         if sensors_fn is None:
             xm_rec[k0:k1] = S_c[:, IN_X]

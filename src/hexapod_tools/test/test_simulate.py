@@ -264,16 +264,15 @@ def test_command_delay_is_validated_and_felt(tmp_path, capsys):
     assert err["pid", 1e-3] < 1.5 * err["pid", 0.0], err
 
 
-def test_sample_builders_build_what_the_constructors_build():
-    # the loop's LegSensors/LegReference skip the constructors' copies: same fields, same
-    # read-only float64 blocks (so the step kernels see one array type), same values
+def test_the_loops_samples_are_what_the_constructors_build():
+    # the loop's LegSensors/LegReference skip the constructors' copies: the plant measures
+    # into the kernels' block, strokes in place, a view of it; same fields, same read-only
+    # float64 blocks (so the step kernels see one array type), same values
     import hexapod_kinematics as hk
     import numba
     from hexapod_control import kernels
     from hexapod_control.interface import LegReference, LegSensors
-    from hexapod_tools.simulate import _sample_builders
     from hexapod_plant.scenario import plant_from_scenario
-    reference, sensors = _sample_builders()
     g = hk.Geometry()
     for profile in ("paper_sim", "paper_circle"):      # ideal and realistic sensors
         plant = plant_from_scenario(load_scenario(profile), geometry=g, inertia=hk.PlatformInertia())
@@ -281,7 +280,10 @@ def test_sample_builders_build_what_the_constructors_build():
         meas = plant.measure()
         want = LegSensors(np.asarray(meas.leg_length_m) - g.q0_m, meas.cap_pressure_pa, meas.rod_pressure_pa,
                           meas.load_force_n, meas.supply_pressure_pa)
-        got = sensors(np.zeros((kernels.IN_ROWS, 6)), meas, g.q0_m)
+        buf = np.zeros((kernels.IN_ROWS, 6))
+        buf[kernels.IN_MISC, 0] = plant.measure_into(buf[kernels.IN_X:kernels.IN_F + 1])
+        np.subtract(buf[kernels.IN_X], g.q0_m, out=buf[kernels.IN_X])
+        got = LegSensors.from_block(buf)
         assert sorted(vars(got)) == sorted(vars(want))
         for name, v in vars(want).items():
             w = getattr(got, name)
@@ -292,7 +294,7 @@ def test_sample_builders_build_what_the_constructors_build():
                 assert w == v, name
     block = np.random.default_rng(1).standard_normal((3, 5, 6))
     block.setflags(write=False)
-    want, got = LegReference(*block[1, 1:]), reference(block[1, 1:])
+    want, got = LegReference(*block[1, 1:]), LegReference.from_block(block[1, 1:])
     assert sorted(vars(got)) == sorted(vars(want))
     for name, v in vars(want).items():
         np.testing.assert_array_equal(getattr(got, name), v, err_msg=name)
@@ -340,8 +342,8 @@ def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
 @pytest.mark.parametrize("scenario, delay_s", [("paper_sim", 0.0), ("paper_circle", 0.0), ("paper_sim", 7e-4)])
 @pytest.mark.parametrize("law", ["ncfs", "ncfo", "pid"])
 def test_block_loop_records_what_the_object_loop_records(monkeypatch, scenario, delay_s, law):
-    # without a hook the loop runs on blocks (step_block, measure_into, truth_into); a hook
-    # that does nothing selects the per-step objects: the records are the same bit for bit
+    # without a hook the controller steps on the loop's blocks (step_block); a hook that does
+    # nothing makes it step on per-step LegSensors/LegReference (step): the same bit for bit
     import hexapod_tools.simulate as sim
     monkeypatch.setattr(sim, "_CHUNK", 40)                      # chunk boundaries inside the run
     sc = load_scenario(scenario)
