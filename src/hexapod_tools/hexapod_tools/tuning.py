@@ -63,7 +63,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .study import Study, StudyError
+from .study import Study, StudyError, _finite, _int
 from .study_run import METRICS, RunStore
 
 __all__ = ["Gain", "Tune", "parse_tune", "objective", "plant_term", "beats", "Evaluator", "TuneStore", "run_tuning",
@@ -175,18 +175,6 @@ class Tune:
                               "seed": self.seed, "start_from_config": self.start_from_config}}
 
 
-def _num(where: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise StudyError(f"{where}: {key}: must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _int(where: str, key: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise StudyError(f"{where}: {key}: must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def _mapping(where: str, key: str, value: Any, known: Sequence[str]) -> dict:
     if not isinstance(value, Mapping):
         raise StudyError(f"{where}: {key}: must be a mapping, got {value!r}")
@@ -223,7 +211,7 @@ def parse_tune(where: str, data: Any, scenario, controllers: tuple[str, ...]) ->
         b = spec.get("bounds")
         if not isinstance(b, (list, tuple)) or len(b) != 2:
             raise StudyError(f"{where}: {key}.bounds: must be [low, high], got {b!r}")
-        lo, hi = (_num(where, f"{key}.bounds", v) for v in b)
+        lo, hi = (_finite(where, f"{key}.bounds", v) for v in b)
         if not lo < hi:
             raise StudyError(f"{where}: {key}.bounds: must be [low, high] with low < high, got {list(b)}")
         scale = spec.get("scale", "linear")
@@ -237,13 +225,13 @@ def parse_tune(where: str, data: Any, scenario, controllers: tuple[str, ...]) ->
     metric = obj.get("metric", "leg_error_max_m")
     if metric not in METRICS:
         raise StudyError(f"{where}: tune.objective.metric: must be one of {', '.join(METRICS)}, got {metric!r}")
-    pct = _num(where, "tune.objective.percentile", obj.get("percentile", 95.0))
+    pct = _finite(where, "tune.objective.percentile", obj.get("percentile", 95.0))
     if not 0.0 <= pct <= 100.0:
         raise StudyError(f"{where}: tune.objective.percentile: must lie in [0, 100], got {pct:g}")
-    w = _num(where, "tune.objective.saturation_weight", obj.get("saturation_weight", 10.0))
+    w = _finite(where, "tune.objective.saturation_weight", obj.get("saturation_weight", 10.0))
     if w < 0.0:
         raise StudyError(f"{where}: tune.objective.saturation_weight: must be >= 0, got {w:g}")
-    pen = _num(where, "tune.objective.failure_penalty_m", obj.get("failure_penalty_m", 1.0))
+    pen = _finite(where, "tune.objective.failure_penalty_m", obj.get("failure_penalty_m", 1.0))
     if not pen > 0.0:
         raise StudyError(f"{where}: tune.objective.failure_penalty_m: must be > 0, got {pen:g}")
 
