@@ -12,10 +12,11 @@ Measured in the same run (paper_sim; realtime law ``--realtime-controller``, def
 * realtime_graph tracking: leg error max/p99 after a 2.5 s warm-up, leg_error_max_vs_lockstep
 * realtime_graph CPU: cpu_cores of graph.sh's session over the window (/proc), cpu_cores_by_process, SCHED_FIFO
 * realtime_graph_no_rt: the same realtime run with ``--rt-priority off`` (``--skip-no-rt`` leaves it out)
-* realtime_graph_views: the realtime run with ``--markers --foxglove`` and a Foxglove client subscribed
-  to every channel, between realtime_graph and realtime_graph_repeat (the same run as the first, views
-  off); views_effect: its overruns, period error and latency against the two runs without, and whether
-  they lie within the run-to-run spread (``--skip-views`` leaves the three out)
+* realtime_graph_views: ``--views-repeats`` N realtime runs with ``--markers --foxglove`` and a Foxglove
+  client subscribed to every channel, each followed by one without (realtime_graph_repeat); views_effect:
+  overruns, period error, latency and safe-state fraction, the median of the runs with the views against
+  the median of the N + 1 without (realtime_graph first), and whether the difference lies within the
+  spread of the runs without (``--skip-views`` leaves them out)
 * realtime_graph_joiners/_shared_memory (``--joiners N``): N participants join mid-run (fastdds xml / ROS LOCALHOST)
 * ``--no-delay-compensation``: the realtime runs with realtime.delay_compensation off (parameter service)
 
@@ -488,20 +489,22 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
 
 
 VIEW_KEYS = ('overrun_fraction', 'period_error_p99_ms', 'sensor_to_command_latency_p99_ms', 'safe_state_fraction')
+RUN_KEYS = VIEW_KEYS + ('mean_rate_hz', 'leg_error_max_mm', 'cpu_cores', 'cpu_cores_by_process', 'views_client')
 
 
-def views_effect(off_a: dict, off_b: dict, on: dict) -> dict:
-    """Each of :data:`VIEW_KEYS` with the views on against two runs without: ``difference``
-    (on minus the mean of the two), ``spread`` (between the two runs without), and
-    ``within_spread`` (the difference no larger than the spread)."""
+def views_effect(off: list[dict], on: list[dict]) -> dict:
+    """Each of :data:`VIEW_KEYS` with the views on against the runs without: ``difference``
+    (the median of ``on`` minus the median of ``off``), ``spread`` (max minus min of
+    ``off``, the run-to-run spread) and ``within_spread`` (``|difference| <= spread``)."""
     out = {}
     for k in VIEW_KEYS:
-        a, b, v = off_a.get(k), off_b.get(k), on.get(k)
-        if None in (a, b, v):
+        a = [r.get(k) for r in off]
+        v = [r.get(k) for r in on]
+        if None in a or None in v or not a or not v:
             out[k] = None
             continue
-        spread, diff = abs(a - b), v - 0.5 * (a + b)
-        out[k] = {'off': [a, b], 'on': v, 'difference': diff, 'spread': spread, 'within_spread': abs(diff) <= spread}
+        spread, diff = max(a) - min(a), float(np.median(v) - np.median(a))
+        out[k] = {'off': a, 'on': v, 'difference': diff, 'spread': spread, 'within_spread': abs(diff) <= spread}
     out['all_within_spread'] = all(e['within_spread'] for e in out.values() if isinstance(e, dict))
     return out
 
@@ -522,6 +525,8 @@ def main(argv=None) -> int:
     ap.add_argument('--skip-views', action='store_true',
                     help='leave out realtime_graph_views and realtime_graph_repeat (the views on and their baseline)')
     ap.add_argument('--views-port', type=int, default=8799, help='the live server\'s port in realtime_graph_views')
+    ap.add_argument('--views-repeats', type=int, default=2,
+                    help='realtime runs with the views on, each followed by one without (default 2)')
     args = ap.parse_args(argv)
     os.environ.update(_child_env(args.domain))   # this process's own listeners too
     work = pathlib.Path(tempfile.mkdtemp(prefix='hexapod-bench-graph-'))
@@ -552,11 +557,15 @@ def main(argv=None) -> int:
         no_rt['leg_error_max_vs_lockstep'] = no_rt['leg_error_max_mm'] / ref_err
         lat99_no_rt = no_rt['sensor_to_command_latency_p99_ms']
         no_rt['latency_p99_above_bare_ms'] = None if lat99_no_rt is None else lat99_no_rt - pp['bare_two_hop_p99_ms']
-    if not args.skip_views:
-        for key, port in (('realtime_graph_views', args.views_port), ('realtime_graph_repeat', None)):
-            result[key] = graph_realtime(args.domain, args.realtime_s, work, rc, not args.no_delay_compensation,
-                                         views_port=port)
-        result['views_effect'] = views_effect(rt, result['realtime_graph_repeat'], result['realtime_graph_views'])
+    if not args.skip_views and args.views_repeats > 0:
+        on, off = [], [rt]
+        for _ in range(args.views_repeats):
+            for runs, port in ((on, args.views_port), (off, None)):
+                runs.append(graph_realtime(args.domain, args.realtime_s, work, rc, not args.no_delay_compensation,
+                                           views_port=port))
+        result['realtime_graph_views'] = [{k: r.get(k) for k in RUN_KEYS} for r in on]
+        result['realtime_graph_repeat'] = [{k: r.get(k) for k in RUN_KEYS} for r in off[1:]]
+        result['views_effect'] = views_effect(off, on)
     vs_pp = result['lockstep_graph']['real_time_factor'] / pp['real_time_factor']
     result['targets'] = {
         'lockstep_rtf_min': 3.0,
