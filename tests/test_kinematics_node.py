@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import math
+import os
+import signal
 import time
 
 import numpy as np
@@ -135,14 +137,20 @@ def test_references_exact_refusals_held(kin_node):
 
 
 def test_a_burst_is_answered_newest_first(kin_node):
-    """A burst of setpoints faster than the realtime node answers them: its shallow queue
-    drops the oldest, never the newest; every setpoint is answered or counted as a gap."""
+    """A burst of setpoints the realtime node cannot answer as they come (it is stopped while
+    they are sent): its shallow queue drops the oldest, never the newest; every setpoint is
+    answered or counted as a gap."""
     from hexapod_kinematics import Geometry
 
     h, proc, _ = kin_node
     n = 300
-    for k in range(n):
-        h.sp_pub.publish(_setpoint(k, Geometry().neutral_pose))
+    os.kill(proc.pid, signal.SIGSTOP)
+    try:
+        for k in range(n):
+            h.sp_pub.publish(_setpoint(k, Geometry().neutral_pose))
+        time.sleep(0.2)
+    finally:
+        os.kill(proc.pid, signal.SIGCONT)
     h.wait(lambda: h.refs and h.refs[-1].sequence == n - 1, what='the last setpoint answered')
     seq = [r.sequence for r in h.refs]
     assert seq == sorted(set(seq)), 'answered out of order or twice'
@@ -150,9 +158,9 @@ def test_a_burst_is_answered_newest_first(kin_node):
     gaps = int(h.counters()['setpoint_sequence_gaps'])
     print(f'[kinematics] burst of {n}: {len(seq)} answered, {gaps} dropped by the queue')
     assert seq[0] + len(seq) + gaps == n   # a gap is counted from the first one answered
-    # answering one (IK, a publish) takes longer than publishing one: a deep queue would
-    # answer all n, late
-    assert gaps > 0, 'no setpoint of the burst was dropped: the realtime queue is deep'
+    # all n wait at once when the node resumes: a keep-last-10 queue answers about 10 of them
+    # (more only as fast as the node takes them while DDS delivers the rest), a deep one all n
+    assert len(seq) < n // 2, f'{len(seq)} of {n} answered: the realtime queue is deep'
     assert proc.poll() is None
 
 
