@@ -241,6 +241,17 @@ benchmarks:
         unit: x
         format: '.2f'
         target: {op: '<=', value: 1.5}
+      - label: views on (scene + live server + client), overrun fraction, median on minus off
+        key: views_effect.overrun_fraction.difference
+        format: '.4f'
+        baseline: views_effect.overrun_fraction.spread
+        baseline_label: spread of the runs without
+      - label: views on, latency p99, median on minus off
+        key: views_effect.sensor_to_command_latency_p99_ms.difference
+        unit: ms
+        format: '.3f'
+        baseline: views_effect.sensor_to_command_latency_p99_ms.spread
+        baseline_label: spread of the runs without
   - name: recorder
     title: the bag recorder
     description: >-
