@@ -16,7 +16,8 @@
 #
 # Results in DIR (default results/demo): DIR/<scenario>-<controller>/bag (rosbag2, MCAP),
 # metrics.json and figures; DIR/claims.md, DIR/figures/ (the paper-layout figures),
-# DIR/report.md; DIR/demo_timing.txt (simulated s per wall s, bags and report included).
+# DIR/report.md; DIR/animation/platform.gif (the first run's bag); DIR/demo_timing.txt
+# (simulated s per wall s, bags, report and animation included).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -30,7 +31,7 @@ while [[ $# -gt 0 ]]; do
     --scenario) SCENARIO="${2:?}"; shift 2 ;;
     --out) OUT="${2:?}"; shift 2 ;;
     --quiet) QUIET=(--quiet); shift ;;
-    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -65,6 +66,9 @@ for run in "${RUNS[@]}"; do
   SIMULATED="$(python -c "import sys; print(float(sys.argv[1]) + float(sys.argv[2]))" "$SIMULATED" "$duration")"
 done
 "$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[@]}" --out "$OUT" "${QUIET[@]}"
+# the platform moving, from the first run's bag: platform.gif and platform.png (the frame of
+# the largest leg error)
+"$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[0]}" --out "$OUT/animation" --animation "${QUIET[@]}"
 wall=$(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$demo_start")
 python -c "import sys; s, w, n = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]); print(f'[demo] {s:g} s simulated ({n} runs, bags and report included) in {w:.1f} s wall: {s / w:.2f} simulated s per wall s')" "$SIMULATED" "$wall" "${#RUNS[@]}" | tee "$OUT/demo_timing.txt" >&2
 echo
@@ -72,4 +76,5 @@ sed -n '/^| # |/,/^$/p' "$OUT/claims.md"
 echo
 echo "[demo] claims:  $OUT/claims.md   (figures in the paper's layout: $OUT/figures/)"
 echo "[demo] report:  $OUT/report.md"
+echo "[demo] the platform moving: $OUT/animation/platform.gif (from ${BAGS[0]})"
 echo "[demo] bags:    $OUT/<scenario>-<controller>/bag   (ros2 bag info / play, Foxglove, PlotJuggler)"
