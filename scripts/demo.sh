@@ -70,7 +70,7 @@ done
 # the largest leg error)
 "$ROOT/install/hexapod_tools/lib/hexapod_tools/report" "${BAGS[0]}" --out "$OUT/animation" --animation "${QUIET[@]}"
 wall=$(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$demo_start")
-python -c "import sys; s, w, n = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]); print(f'[demo] {s:g} s simulated ({n} runs, bags and report included) in {w:.1f} s wall: {s / w:.2f} simulated s per wall s')" "$SIMULATED" "$wall" "${#RUNS[@]}" | tee "$OUT/demo_timing.txt" >&2
+python -c "import sys; s, w, n = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]); print(f'[demo] {s:g} s simulated ({n} runs, bags, report and animation included) in {w:.1f} s wall: {s / w:.2f} simulated s per wall s')" "$SIMULATED" "$wall" "${#RUNS[@]}" | tee "$OUT/demo_timing.txt" >&2
 echo
 sed -n '/^| # |/,/^$/p' "$OUT/claims.md"
 echo
