@@ -188,3 +188,49 @@ def test_foxglove_live_refuses_a_non_loopback_address(ros_env, tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 1, run.stdout + run.stderr
     assert "foxglove host '0.0.0.0' is not a loopback address" in run.stderr
+
+
+def test_live_client_subscribes_to_every_channel_and_counts(ros_env, rclpy_context, tmp_path):
+    """hexapod_tools.live_client (the benchmark's stand-in for a Foxglove app): connects,
+    subscribes to every advertised channel and counts what arrives, at most what was sent."""
+    import rclpy
+
+    from hexapod_msgs.msg import LegState
+    from hexapod_ros.qos import VOLATILE_STEP_QOS
+    from hexapod_tools.live_client import watch
+
+    exe = installed_executable('hexapod_tools', 'foxglove_live')
+    log = tmp_path / 'foxglove_live.log'
+    proc = start_process([str(exe), '--ros-args', '-p', 'port:=0'], ros_env, log)
+    node = rclpy.create_node('live_client_feeder', context=rclpy_context)
+    pub = node.create_publisher(LegState, '/hexapod/leg_state', VOLATILE_STEP_QOS)
+    stop, sent = threading.Event(), [0]
+
+    def feed():
+        while not stop.wait(0.002):
+            pub.publish(LegState(sequence=sent[0], writer='/plant_node'))
+            sent[0] += 1
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        port = None
+        while port is None:
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            m = re.search(r'foxglove server on ws://127\.0\.0\.1:(\d+)', log.read_text())
+            port = int(m.group(1)) if m else None
+            time.sleep(0.1)
+        feeder.start()
+        got = asyncio.run(watch(port, 3.0, connect_timeout_s=10.0))
+    finally:
+        stop.set()
+        feeder.join(timeout=5.0)
+        node.destroy_node()
+        stop_process(proc)
+    assert got['connected'], got
+    assert {'/hexapod/scene', '/hexapod/leg_state', '/hexapod/valve_command',
+            '/hexapod/controller/status'} <= set(got['channels']), got
+    n = got['messages'].get('/hexapod/leg_state', 0)
+    assert 0 < n <= sent[0], (n, sent[0])
+    assert got['bytes'] > 0 and got['seconds'] >= 2.999, got   # it received for the whole 3 s
+    assert asyncio.run(watch(1, 0.1, connect_timeout_s=0.5))['connected'] is False   # nothing listens on port 1
