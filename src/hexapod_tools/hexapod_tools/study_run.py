@@ -177,20 +177,30 @@ class RunStore:
 
     def store(self, row: Mapping[str, Any], session: int) -> None:
         """Write one run at once (committed: a crash of the driver loses nothing stored)."""
-        full = {n: None for n, _ in _COLUMNS}
+        self._insert("runs", _COLUMNS, row, session)
+
+    def rows(self, study_hash: str) -> list[dict[str, Any]]:
+        """The stored runs of ``study_hash``, by sample index then controller."""
+        return self._select("SELECT * FROM runs WHERE study_hash = ? ORDER BY sample_index, controller",
+                            (study_hash,))
+
+    def _insert(self, table: str, columns, row: Mapping[str, Any], session: int) -> dict[str, Any]:
+        """One row of ``table`` (its ``columns``: (name, type) pairs) from ``row``, the missing
+        columns NULL, the flags as 0/1, with ``session`` and the time; committed; the row."""
+        full = {n: None for n, _ in columns}
         full.update({k: v for k, v in row.items() if k in full})
         full.update(session=session, stored_unix_s=time.time())
         for k in ("end_stop_hit", "diverged"):
             full[k] = None if full[k] is None else int(bool(full[k]))
-        names = [n for n, _ in _COLUMNS]
-        self.db.execute(f"INSERT INTO runs ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})",
+        names = [n for n, _ in columns]
+        self.db.execute(f"INSERT INTO {table} ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})",
                         [full[n] for n in names])
         self.db.commit()
+        return full
 
-    def rows(self, study_hash: str) -> list[dict[str, Any]]:
-        """The stored runs of ``study_hash``, by sample index then controller."""
-        cur = self.db.execute("SELECT * FROM runs WHERE study_hash = ? ORDER BY sample_index, controller",
-                              (study_hash,))
+    def _select(self, sql: str, args: tuple) -> list[dict[str, Any]]:
+        """The rows of a query as dicts by column name."""
+        cur = self.db.execute(sql, args)
         names = [d[0] for d in cur.description]
         return [dict(zip(names, r)) for r in cur]
 

@@ -315,9 +315,7 @@ class TuneStore(RunStore):
 
     def evaluations(self, study_hash: str) -> dict[tuple[str, int], dict[str, Any]]:
         """The stored runs of ``study_hash`` by (candidate, sample index)."""
-        cur = self.db.execute("SELECT * FROM evaluations WHERE study_hash = ?", (study_hash,))
-        names = [d[0] for d in cur.description]
-        rows = [dict(zip(names, r)) for r in cur]
+        rows = self._select("SELECT * FROM evaluations WHERE study_hash = ?", (study_hash,))
         return {(r["candidate"], int(r["sample_index"])): r for r in rows}
 
     def delete(self, study_hash: str) -> int:
@@ -328,16 +326,7 @@ class TuneStore(RunStore):
 
     def store_evaluation(self, row: Mapping[str, Any], session: int) -> dict[str, Any]:
         """Write one run of a candidate at once (committed); the stored row."""
-        full = {n: None for n, _ in _EVAL_COLUMNS}
-        full.update({k: v for k, v in row.items() if k in full})
-        full.update(session=session, stored_unix_s=time.time())
-        for k in ("end_stop_hit", "diverged"):
-            full[k] = None if full[k] is None else int(bool(full[k]))
-        names = [n for n, _ in _EVAL_COLUMNS]
-        self.db.execute(f"INSERT INTO evaluations ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})",
-                        [full[n] for n in names])
-        self.db.commit()
-        return full
+        return self._insert("evaluations", _EVAL_COLUMNS, row, session)
 
 
 # --------------------------------------------------------------------------- the engine
