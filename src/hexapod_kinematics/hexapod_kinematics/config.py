@@ -65,6 +65,13 @@ def find_named_file(name_or_path: str | os.PathLike, folder: str, kind: str) -> 
     raise ConfigError(f"{path}: no such file")
 
 
+def read_named_yaml(name_or_path: str | os.PathLike, folder: str, kind: str) -> tuple[pathlib.Path, Any]:
+    """:func:`find_named_file` then :func:`read_yaml`: the file's path and its document;
+    ConfigError naming the name or the file."""
+    path = find_named_file(name_or_path, folder, kind)
+    return path, read_yaml(path)
+
+
 def read_yaml(path: str | os.PathLike) -> Any:
     """The YAML document of ``path``; ConfigError naming the file when it is missing or
     not YAML."""

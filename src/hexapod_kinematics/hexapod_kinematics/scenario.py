@@ -42,7 +42,7 @@ import pathlib
 import types
 from typing import Any, Mapping
 
-from .config import ConfigError, config_file, find_named_file, read_yaml
+from .config import ConfigError, config_file, find_named_file, read_named_yaml
 
 __all__ = ["Scenario", "PlantSection", "DisturbanceSection", "TrajectorySection", "ControllerVariant",
            "ScenarioError", "LAWS", "find_scenario", "load_scenario", "parse_scenario"]
@@ -176,9 +176,8 @@ def find_scenario(name_or_path: str | os.PathLike) -> pathlib.Path:
 
 def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     """Read and parse a scenario file (a path, or a name in ``config/scenarios/``)."""
-    path = find_scenario(name_or_path)
     try:
-        data = read_yaml(path)
+        path, data = read_named_yaml(name_or_path, "scenarios", "scenario")
     except ConfigError as exc:
         raise ScenarioError(str(exc)) from None
     return parse_scenario(data, path)

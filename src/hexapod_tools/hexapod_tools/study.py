@@ -56,7 +56,7 @@ import numpy as np
 
 from hexapod_kinematics.scenario import Scenario, ScenarioError
 
-__all__ = ["Study", "Quantity", "StudyError", "SAMPLERS", "find_study", "load_study", "parse_study"]
+__all__ = ["Study", "Quantity", "StudyError", "SAMPLERS", "load_study", "parse_study"]
 
 #: The samplers of ``sampler:`` (scipy.stats.qmc).
 SAMPLERS = ("lhs", "sobol")
@@ -183,21 +183,11 @@ def apply_values(scenario: Scenario, values: Mapping[str, float]) -> tuple[Scena
     return out, delay_s
 
 
-def find_study(name_or_path: str | os.PathLike) -> pathlib.Path:
-    """A study file: ``name_or_path`` when it exists, else ``config/studies/NAME.yaml``."""
-    from hexapod_kinematics.config import ConfigError, find_named_file
-    try:
-        return find_named_file(name_or_path, "studies", "study")
-    except ConfigError as exc:
-        raise StudyError(str(exc)) from None
-
-
 def load_study(name_or_path: str | os.PathLike) -> Study:
     """Read, parse and check a study file (a path, or a name in ``config/studies/``)."""
-    from hexapod_kinematics.config import ConfigError, read_yaml
-    path = find_study(name_or_path)
+    from hexapod_kinematics.config import ConfigError, read_named_yaml
     try:
-        data = read_yaml(path)
+        path, data = read_named_yaml(name_or_path, "studies", "study")
     except ConfigError as exc:
         raise StudyError(str(exc)) from None
     return parse_study(data, path)
