@@ -398,12 +398,9 @@ class HexapodPlant:
         return f.copy()
 
     def measure(self) -> Measurement:
-        p = self.params
-        if not self._sensors_on:
-            b = self._legs()[_k.M_Q:_k.M_FD + 1].copy()
-            return Measurement(self._t, b[0], b[1], b[2], b[3], p.supply_pressure_pa)
-        f = self._reading()
-        return Measurement(self._t, f[0:6] + self._q0, f[6:12], f[12:18], f[18:24], float(f[24]))
+        b = np.empty((4, 6))
+        supply_pressure_pa = self.measure_into(b)
+        return Measurement(self._t, b[0], b[1], b[2], b[3], supply_pressure_pa)
 
     def measure_into(self, rows: np.ndarray) -> float:
         """:meth:`measure` into caller-owned memory: ``rows`` (4, 6) receives the leg lengths,
