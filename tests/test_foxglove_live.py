@@ -87,6 +87,17 @@ def _leg_state(k: int):
     return (0.25 + 0.001 * np.arange(6) + 1e-6 * k, 1e7 + np.arange(6) * k, 5e6 - np.arange(6) * k, _force(k))
 
 
+def _server_port(proc, log, timeout_s: float = 60.0) -> int:
+    """The port the live server (started with port:=0) says it bound, from its log."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+        m = re.search(r'foxglove server on ws://127\.0\.0\.1:(\d+)', log.read_text())
+        if m:
+            return int(m.group(1))
+        time.sleep(0.1)
+
+
 async def _client(port: int, on_subscribed, warm: threading.Event, done: threading.Event, timeout_s: float):
     import websockets
 
@@ -137,13 +148,7 @@ def test_foxglove_live_serves_scene_and_leg_states(ros_env, rclpy_context, tmp_p
     node = rclpy.create_node('foxglove_feeder', context=rclpy_context)
     warm, done = threading.Event(), threading.Event()
     try:
-        deadline = time.monotonic() + 60.0
-        port = None
-        while port is None:
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            m = re.search(r'foxglove server on ws://127\.0\.0\.1:(\d+)', log.read_text())
-            port = int(m.group(1)) if m else None
-            time.sleep(0.1)
+        port = _server_port(proc, log)
         feeder = threading.Thread(target=_publish, args=(node, STEPS, warm, done), daemon=True)
         channels, scenes, states = asyncio.run(_client(port, feeder.start, warm, done, 60.0))
         feeder.join(timeout=30.0)
@@ -213,13 +218,7 @@ def test_live_client_subscribes_to_every_channel_and_counts(ros_env, rclpy_conte
 
     feeder = threading.Thread(target=feed, daemon=True)
     try:
-        deadline = time.monotonic() + 60.0
-        port = None
-        while port is None:
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            m = re.search(r'foxglove server on ws://127\.0\.0\.1:(\d+)', log.read_text())
-            port = int(m.group(1)) if m else None
-            time.sleep(0.1)
+        port = _server_port(proc, log)
         feeder.start()
         got = asyncio.run(watch(port, 3.0, connect_timeout_s=10.0))
     finally:
