@@ -20,7 +20,12 @@
   machine as LOCALHOST did. Socket buffers of 4 MiB (the kernel caps them at
   net.core.rmem_max / wmem_max): the OS default of 208 KiB let a busy reader's socket
   overflow (the kernel's UDP RcvbufErrors counter rising by thousands per run and a bag
-  missing LegStates). Two machines (graph.sh role target and host): set
+  missing LegStates). Writers send a heartbeat every 100 ms (Fast-DDS's default: 3 s): a
+  reliable volatile writer drops the samples its readers acknowledged, which they do on a
+  heartbeat, so with 3 s a writer at 500 Hz freed up to 1000 samples at once, holding its
+  publish() ~4 ms every 3 s (the controller's watchdog tripped on the plant's LegState);
+  with 100 ms at most 50 (publish max 1.3 ms in 12 s, was 4.1 ms), and a sample lost
+  on a link is repaired within 100 ms instead of 3 s. Two machines (graph.sh role target and host): set
   ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET yourself; then this file is not applied.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -52,5 +57,10 @@
         </defaultUnicastLocatorList>
       </rtps>
     </participant>
+    <data_writer profile_name="hexapod_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>

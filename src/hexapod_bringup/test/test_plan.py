@@ -298,6 +298,15 @@ def test_peer_environment_and_profile(tmp_path):
     assert addr('.//d:metatrafficUnicastLocatorList') == ['10.77.0.1']
     assert addr('.//d:defaultUnicastLocatorList') == ['10.77.0.1']
     assert root.find('.//d:useBuiltinTransports', ns).text == 'false'      # no shared memory
+    # the same buffers, peer range and writer heartbeat as the one-machine profile
+    local = ET.parse(pathlib.Path(__file__).resolve().parents[3] / 'config' / 'fastdds_localhost.xml').getroot()
+    for tag in ('sendBufferSize', 'receiveBufferSize', 'maxInitialPeersRange'):
+        assert root.find(f'.//d:{tag}', ns).text == local.find(f'.//d:{tag}', ns).text, tag
+    for profile in (root, local):
+        writer = profile.find('.//d:data_writer', ns)
+        assert writer.get('is_default_profile') == 'true'
+        assert writer.find('.//d:heartbeatPeriod/d:sec', ns).text == '0'
+        assert writer.find('.//d:heartbeatPeriod/d:nanosec', ns).text == '100000000'
     with pytest.raises(GraphError, match='is an address of this machine'):
         local_address_towards('127.0.0.2')
 

@@ -53,13 +53,15 @@ def ros_localhost_env(env: Mapping[str, str]) -> dict[str, str]:
 
 #: The participant ports Fast-DDS probes per initial peer (the localhost profile's value).
 PEER_PORTS_RANGE = 32
+#: A writer's heartbeat period, ns (the localhost profile's value; why: its comment).
+HEARTBEAT_PERIOD_NS = 100_000_000
 
 
 def peer_profile_xml(local_address: str, peer_address: str) -> str:
     """A Fast-DDS profile for a graph split over one link: UDPv4 on ``local_address``
     only (this side's end of the link; no shared memory, which two network namespaces of
     one host would share, and no multicast), discovery by unicast to this side's and the
-    peer's address.  Same buffers and peer range as ``config/fastdds_localhost.xml``."""
+    peer's address.  Same buffers, peer range and writer heartbeat as ``config/fastdds_localhost.xml``."""
     def loc(address: str) -> str:
         return f'<locator><udpv4><address>{address}</address></udpv4></locator>'
     return f'''<?xml version="1.0" encoding="UTF-8" ?>
@@ -87,6 +89,11 @@ def peer_profile_xml(local_address: str, peer_address: str) -> str:
         <defaultUnicastLocatorList>{loc(local_address)}</defaultUnicastLocatorList>
       </rtps>
     </participant>
+    <data_writer profile_name="hexapod_link_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_PERIOD_NS}</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 '''
