@@ -154,8 +154,10 @@ def permitted_rt_priority(options: GraphOptions, stream: TextIO) -> int:
 
 def command(node: NodeLaunch, root: pathlib.Path, ros2: str | None) -> list[str]:
     """The command line of ``node``: through ``ros2 run`` if ``ros2`` is given, else the
-    installed executable; ``chrt -f N`` first when the node has a priority."""
-    prefix = ['chrt', '-f', str(node.priority)] if node.priority > 0 else []
+    installed executable; ``chrt -f N`` first when the node has a priority, ``nice -n N``
+    when it has a nice value."""
+    prefix = (['chrt', '-f', str(node.priority)] if node.priority > 0 else []) + \
+        (['nice', '-n', str(node.nice)] if node.nice else [])
     if ros2:
         cmd = [ros2, 'run'] + (['--prefix', ' '.join(prefix)] if prefix else []) + [node.package, node.executable]
     else:

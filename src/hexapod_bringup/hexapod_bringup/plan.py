@@ -26,6 +26,9 @@ from typing import Mapping
 CONTROLLERS = ('ncfs', 'ncfo', 'pid')
 MODES = ('lockstep', 'realtime')
 ROLES = ('all', 'target', 'host')
+#: The realtime recorder's nice value where the FIFO policy is permitted: a weight ~9x
+#: a normal process's (kernel sched_prio_to_weight: 9548 against 1024).
+RECORDER_NICE = -10
 #: ``--rt-priority auto``: the plant's SCHED_FIFO priority where that policy is permitted.
 AUTO_RT_PRIORITY = 50
 #: Lowest explicit ``--rt-priority``: the trajectory node runs at N - 3 >= 0.
@@ -242,6 +245,7 @@ class NodeLaunch:
     """One node process: ``PACKAGE EXECUTABLE --ros-args *ros_args``.
 
     ``priority`` > 0 runs it under SCHED_FIFO at that priority (0: the normal policy);
+    ``nice`` < 0 runs it at that nice value of the normal policy (0: unchanged);
     ``stop_last`` ends it after all the others (the recorder, so it sees all they sent).
     """
 
@@ -249,6 +253,7 @@ class NodeLaunch:
     executable: str
     ros_args: tuple[str, ...]
     priority: int = 0
+    nice: int = 0
     gates: Gates | None = None
     stop_last: bool = False
 
@@ -394,9 +399,11 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
             # report's real-time factor (simulated span / bag span) means something in lockstep.
             # The normal policy: under SCHED_FIFO its CPU time would count against the kernel's
             # RT budget (95 % of each second), which, once spent, holds the loop's FIFO nodes.
+            # Where the FIFO policy is permitted (so is a negative nice), ahead of ordinary
+            # work, which starved it behind the writers' 2 s of history (docs/REALTIME.md).
             nodes.append(NodeLaunch('hexapod_tools', 'recorder_node', _gated(
                 _params(('use_sim_time', 'false'), ('bag_path', str(options.bag))), rec_gates),
-                gates=rec_gates, stop_last=True))
+                gates=rec_gates, stop_last=True, nice=RECORDER_NICE if n > 0 else 0))
 
     give_up = None
     if options.role == 'host':

@@ -7,7 +7,7 @@ import pathlib
 
 import pytest
 
-from hexapod_bringup.plan import GraphOptions, plan, requested_rt_priority
+from hexapod_bringup.plan import RECORDER_NICE, GraphOptions, plan, requested_rt_priority
 
 ROOT = pathlib.Path('/ws')                        # plan only joins paths below it
 SCENARIO = pathlib.Path('/ws/config/scenarios/paper_sim.yaml')
@@ -223,6 +223,22 @@ def test_fifo_priorities(role, bag, expected):
     # the lowest priority: the reference source at 3 - 3 = 0, the normal policy, the recorder too
     low = _plan(rt_priority=3, mode='realtime', bag='/nonexistent/bag')
     assert low.node('trajectory_node').priority == 0 and low.node('recorder_node').priority == 0
+    # the recorder ahead of ordinary work where the FIFO policy (so a negative nice) is
+    # permitted; every other node, and all of them without it, at the default nice
+    nice = {n.executable: n.nice for n in p.nodes}
+    assert nice == {k: (RECORDER_NICE if k == 'recorder_node' else 0) for k in expected}
+    assert all(n.nice == 0 for n in _plan(mode='realtime', role=role, bag=bag).nodes)
+
+
+def test_the_command_runs_a_node_under_its_policy_and_nice_value():
+    from hexapod_bringup.graph import command
+    p = _plan(rt_priority=50, mode='realtime', bag='/nonexistent/bag')
+    ros2 = '/opt/ros/jazzy/bin/ros2'
+    assert command(p.node('plant_node'), ROOT, ros2)[:4] == [ros2, 'run', '--prefix', 'chrt -f 50']
+    assert command(p.node('recorder_node'), ROOT, ros2)[:4] == [ros2, 'run', '--prefix', f'nice -n {RECORDER_NICE}']
+    assert command(p.node('trajectory_node'), ROOT, ros2)[:3] == [ros2, 'run', '--prefix']
+    assert command(_plan(mode='realtime', bag='/nonexistent/bag').node('recorder_node'), ROOT, ros2)[:3] == \
+        [ros2, 'run', 'hexapod_tools']
 
 
 @pytest.mark.parametrize('kw, n', [
