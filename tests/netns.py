@@ -1,17 +1,21 @@
-"""Two network namespaces joined by a veth pair: two "machines" on one host for the tests.
+"""Two network namespaces joined by a cable with a settable fault: two "machines" on one host.
 
-:class:`LinkedNamespaces` makes two namespaces with unique names, a veth pair between
-them with private /30 addresses, loopback up in each and no other route (nothing leaves
-the pair), and removes them all again (:meth:`close`; also when a set-up step fails).
-:func:`why_not` says why they cannot be made here (not root, no ``ip``/``tc``, namespaces
-not permitted), for a clear skip.  Faults on the link are applied from outside:
-:meth:`LinkedNamespaces.set_link` (link down / up) and :meth:`netem` (``tc netem``).
+:class:`LinkedNamespaces` makes namespaces ``a`` and ``b`` with private /30 addresses,
+loopback up in each and no other route (nothing leaves them), joined through a third,
+``m``, where :mod:`link_relay` copies Ethernet frames between two veth pairs (a-m, m-b):
+one segment, as over a cable, on which :meth:`LinkedNamespaces.impair` sets a delay or a
+loss (``tc netem`` in user space: this VM's kernel has no ``sch_netem``) and
+:meth:`LinkedNamespaces.set_link` takes side A's end down.  :meth:`close` removes them all
+(also when a set-up step fails).  :func:`why_not` says why they cannot be made here (not
+root, no ``ip``, namespaces not permitted), for a clear skip.
 """
 from __future__ import annotations
 
 import os
+import pathlib
 import shutil
 import subprocess
+import sys
 import uuid
 
 #: The /30 of the link: side A .1, side B .2 (the third octet keeps parallel sets apart).
@@ -24,9 +28,8 @@ def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
 
 def why_not() -> str | None:
     """None when namespaces and veth pairs can be made here, else the reason."""
-    for tool in ('ip', 'tc'):
-        if shutil.which(tool) is None:
-            return f'`{tool}` (iproute2) is not installed'
+    if shutil.which('ip') is None:
+        return '`ip` (iproute2) is not installed'
     if os.geteuid() != 0:
         return 'network namespaces need root (CAP_NET_ADMIN, CAP_SYS_ADMIN)'
     name = f'hxp-probe-{uuid.uuid4().hex[:6]}'
@@ -43,28 +46,44 @@ def why_not() -> str | None:
 
 
 class LinkedNamespaces:
-    """Namespaces ``a`` and ``b`` with veth ``dev_a``/``dev_b`` at ``addr_a``/``addr_b``."""
+    """Namespaces ``a`` and ``b`` with ``dev_a``/``dev_b`` at ``addr_a``/``addr_b``, joined
+    through the relay in namespace ``m``."""
 
     def __init__(self) -> None:
         tag = uuid.uuid4().hex[:6]
-        self.a, self.b = f'hxp-{tag}-a', f'hxp-{tag}-b'
+        self.a, self.b, self.m = f'hxp-{tag}-a', f'hxp-{tag}-b', f'hxp-{tag}-m'
         self.dev_a, self.dev_b = f'hxp{tag}a', f'hxp{tag}b'
+        relay_a, relay_b = f'hxp{tag}ma', f'hxp{tag}mb'
         octet = int(tag, 16) % 250 + 1
         self.addr_a, self.addr_b = f'{SUBNET_PREFIX}.{octet}.1', f'{SUBNET_PREFIX}.{octet}.2'
         self._made: list[str] = []
+        self.relay: subprocess.Popen | None = None
         try:
-            for ns in (self.a, self.b):
+            for ns in (self.a, self.b, self.m):
                 _ip('netns', 'add', ns)
                 self._made.append(ns)
                 _ip('-n', ns, 'link', 'set', 'lo', 'up')
-            _ip('-n', self.a, 'link', 'add', self.dev_a, 'type', 'veth', 'peer', 'name', self.dev_b,
-                'netns', self.b)
+            for ns, dev, peer in ((self.a, self.dev_a, relay_a), (self.b, self.dev_b, relay_b)):
+                _ip('-n', ns, 'link', 'add', dev, 'type', 'veth', 'peer', 'name', peer, 'netns', self.m)
+                _ip('-n', self.m, 'link', 'set', peer, 'promisc', 'on', 'up')
             for ns, dev, addr in ((self.a, self.dev_a, self.addr_a), (self.b, self.dev_b, self.addr_b)):
                 _ip('-n', ns, 'addr', 'add', f'{addr}/30', 'dev', dev)
                 _ip('-n', ns, 'link', 'set', dev, 'up')
-        except subprocess.CalledProcessError as exc:
+            self.relay = subprocess.Popen(
+                self.exec_prefix(self.m) + [sys.executable, str(pathlib.Path(__file__).with_name('link_relay.py')),
+                                            relay_a, relay_b],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+            self._answer('ready')
+        except (subprocess.CalledProcessError, RuntimeError) as exc:
             self.close()
-            raise RuntimeError(f'network namespace set-up failed: {" ".join(exc.cmd)}: {exc.stderr.strip()}') from None
+            what = f'{" ".join(exc.cmd)}: {exc.stderr.strip()}' if isinstance(exc, subprocess.CalledProcessError) else exc
+            raise RuntimeError(f'network namespace set-up failed: {what}') from None
+
+    def _answer(self, what: str) -> str:
+        line = self.relay.stdout.readline().strip()
+        if not line.startswith('ok'):
+            raise RuntimeError(f'the link relay did not answer {what}: {line!r} (exit {self.relay.poll()})')
+        return line
 
     def exec_prefix(self, ns: str) -> list[str]:
         """The command prefix that runs a program in namespace ``ns``."""
@@ -75,30 +94,25 @@ class LinkedNamespaces:
         return _ip('-n', ns, 'route', 'show').stdout
 
     def set_link(self, up: bool) -> None:
-        """Side A's end of the veth up or down (the carrier of both ends follows)."""
+        """Side A's end of the cable up or down (the relay's end loses its carrier)."""
         _ip('-n', self.a, 'link', 'set', self.dev_a, 'up' if up else 'down')
 
-    def netem(self, spec: list[str] | None) -> None:
-        """``tc qdisc replace ... netem SPEC`` on both ends (None: remove it); both ends, so
-        each direction of the link sees the fault once."""
-        for ns, dev in ((self.a, self.dev_a), (self.b, self.dev_b)):
-            if spec is None:
-                subprocess.run(['ip', 'netns', 'exec', ns, 'tc', 'qdisc', 'del', 'dev', dev, 'root'],
-                               capture_output=True, text=True)
-            else:
-                subprocess.run(['ip', 'netns', 'exec', ns, 'tc', 'qdisc', 'replace', 'dev', dev, 'root',
-                                'netem', *spec], capture_output=True, text=True, check=True)
-
-    def netem_missing(self) -> str | None:
-        """None when ``tc netem`` works on the link, else why not (a kernel without sch_netem)."""
-        r = subprocess.run(['ip', 'netns', 'exec', self.a, 'tc', 'qdisc', 'replace', 'dev', self.dev_a, 'root',
-                            'netem', 'delay', '1ms'], capture_output=True, text=True)
-        if r.returncode != 0:
-            return f'tc netem is not available here ({r.stderr.strip() or "exit " + str(r.returncode)})'
-        self.netem(None)
-        return None
+    def impair(self, delay_s: float = 0.0, loss: float = 0.0) -> str:
+        """Every frame, both ways, held ``delay_s`` and dropped with probability ``loss``
+        (0, 0: a clean cable); returns the relay's confirmation once it holds."""
+        self.relay.stdin.write(f'delay {delay_s}\nloss {loss}\n')
+        self.relay.stdin.flush()
+        self._answer('delay')
+        return self._answer('loss')
 
     def close(self) -> None:
-        """Remove the namespaces (the veth pair goes with them); safe to call twice."""
+        """Stop the relay and remove the namespaces (the veth pairs go with them); safe to
+        call twice."""
+        if self.relay is not None and self.relay.poll() is None:
+            self.relay.stdin.close()
+            try:
+                self.relay.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.relay.kill()
         while self._made:
             _ip('netns', 'del', self._made.pop(), check=False)

@@ -8,8 +8,9 @@ Namespaces A and B are joined by a veth pair (private /30 addresses, no other ro
    peer) must see none of its topics, and one in A, as a control, must see them;
 2. the split: ``--role target --expect-recorder --peer B`` in A, ``--role host --bag
    --peer A`` in B (DDS only on the link, :func:`hexapod_ros.dds.peer_profile_xml`), with
-   faults applied on the link from outside in sequence: 5 ms delay, 5 % loss (``tc
-   netem``; skipped, said so, where the kernel has no netem) and the link down for 500 ms.
+   faults applied on the link from outside in sequence: 5 ms delay, 5 % loss (each way,
+   set on the link's relay: :meth:`netns.LinkedNamespaces.impair`) and the link down for
+   500 ms.
 
 The figures of both (published periods, tracking error, sample-to-command latency, the
 bag's completeness) are printed side by side (``pytest -s``).  Every bound is the
@@ -29,6 +30,7 @@ import numpy as np
 import pytest
 
 import netns
+from hexapod_ros.dds import HEARTBEAT_PERIOD_NS
 from hexapod_testing import REPO
 
 pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
@@ -39,12 +41,14 @@ PERIOD_S = 0.002
 #: controller realtime.reference_timeout_s (config/controller_node.yaml): the reference is
 #: bridged by its derivatives up to this age, then the valves go safe.
 REFERENCE_TIMEOUT_S = 0.020
-#: Fast-DDS's default heartbeat period of a reliable writer: a reader that lost samples
-#: (the link down) gets them repaired, and the later ones delivered, after at most one.
-HEARTBEAT_PERIOD_S = 3.0
-#: The faults, in seconds from the plant's first sample: (name, start, end, netem spec).
-FAULTS = (('delay 5 ms', 2.5, 5.5, ['delay', '5ms']),
-          ('loss 5 %', 6.5, 9.5, ['loss', '5%']),
+#: A reliable writer's heartbeat period on the link (hexapod_ros.dds.peer_profile_xml): a
+#: reader that lost samples (the link down) gets them repaired, and the later ones
+#: delivered, after at most one.
+HEARTBEAT_PERIOD_S = HEARTBEAT_PERIOD_NS * 1e-9
+#: The faults, in seconds from the plant's first sample: (name, start, end, the link's
+#: impairment; None: the link down).
+FAULTS = (('delay 5 ms', 2.5, 5.5, {'delay_s': 0.005}),
+          ('loss 5 %', 6.5, 9.5, {'loss': 0.05}),
           ('link down 500 ms', 11.0, 11.5, None))
 #: The plant publishes each period but those it catches up after a late tick; the realtime
 #: bag test's bound on those (this VM's vCPUs stall for a few ms at times).
@@ -142,7 +146,6 @@ def one_namespace(link, ros_env, tmp_path_factory):
 def split(link, ros_env, one_namespace, tmp_path_factory):
     """The split run with the faults on the link; their wall times (None: not applied)."""
     d = tmp_path_factory.mktemp('split')
-    netem_missing = link.netem_missing()
     target = _graph(link, link.a, ['--role', 'target', '--expect-recorder', '--duration', str(DURATION_S),
                                    '--peer', link.addr_b, '--log-dir', str(d / 'target')], ros_env, d / 'target.out')
     host = _graph(link, link.b, ['--role', 'host', '--duration', str(DURATION_S), '--bag', str(d / 'bag'),
@@ -152,22 +155,19 @@ def split(link, ros_env, one_namespace, tmp_path_factory):
     try:
         t0 = _clock_start(d / 'target' / 'plant_node.log', [target, host])
         for name, start, end, spec in FAULTS:
-            if spec is not None and netem_missing:
-                applied[name] = None
-                continue
             _sleep_until(t0 + start)
             t_cmd = time.time()         # before the command: the fault holds from no earlier
             if spec is None:
                 link.set_link(False)
             else:
-                link.netem(spec)
+                link.impair(**spec)
             t_on = time.time()          # after the command: the fault holds from here
             _sleep_until(t0 + end)
             t_off0 = time.time()        # before the command: the fault held until here
             if spec is None:
                 link.set_link(True)
             else:
-                link.netem(None)
+                link.impair()
             applied[name] = (t_cmd, t_on, t_off0)
         target.wait(timeout=DURATION_S + 120)
         t_target = time.monotonic()
@@ -175,12 +175,12 @@ def split(link, ros_env, one_namespace, tmp_path_factory):
         t_host = time.monotonic()
     finally:
         link.set_link(True)
-        link.netem(None)
+        link.impair()
         _end([target, host], 0.1)
     logs = _logs(d / 'target', d / 'host')
     assert target.returncode == 0, (d / 'target.out').read_text()[-3000:] + logs
     assert host.returncode == 0, (d / 'host.out').read_text()[-3000:] + logs
-    return {'dir': d, 't0': t0, 'faults': applied, 'netem_missing': netem_missing,
+    return {'dir': d, 't0': t0, 'faults': applied,
             'host_after_target_s': t_host - t_target, 'logs': logs}
 
 
@@ -263,8 +263,6 @@ def figures(one_namespace, split):
     print(f'[split]   one namespace: {one["completeness"]}')
     print(f'[split]   split:         {two["completeness"]}')
     print(f'[split]   host ended {split["host_after_target_s"]:.2f} s after the target')
-    if split['netem_missing']:
-        print(f'[split]   delay and loss NOT applied: {split["netem_missing"]}')
     return {'one': one, 'split': two}
 
 
@@ -384,16 +382,18 @@ def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
 @pytest.mark.netns_split
 @pytest.mark.parametrize('fault', ['delay 5 ms', 'loss 5 %'])
 def test_delay_and_loss_keep_the_loop(split, figures, fault):
-    if split['faults'].get(fault) is None:
-        pytest.skip(f'{fault} not applied: {split["netem_missing"]}')
     _, t_on, t_off = split['faults'][fault]
     b = figures['split']['bag']
     st = _window(b['status'], t_on, t_off)
     safe = [s for s in st if s[1]]
     print(f'[split] {fault}: {len(st)} statuses, {len(safe)} safe '
           f'({sorted({s[2].split(" for ")[0] for s in safe})})')
-    # the link carries only the reference to the target: any safe state it causes names it
-    assert all('leg_reference' in s[2] for s in safe), {s[2] for s in safe}
+    # The reference is all the target takes over the link, and the controller bridges it by
+    # its derivatives up to the 20 ms timeout: 5 ms more, or a lost sample (best-effort
+    # loop inputs: a gap, not a wait for the repair; 10 lost in a row at 5 %: p ~ 1e-13),
+    # gives no safe state. A stalled target's own trips (leg_state) are not the link's.
+    from_link = [s for s in safe if 'leg_reference' in s[2]]
+    assert not from_link, f'{len(from_link)} safe outputs from the reference: {sorted({s[2] for s in from_link})}'
     seqs = [s[1] for s in _window(b['state'], t_on, t_off)]
     assert seqs and seqs[-1] - seqs[0] >= (t_off - t_on) / PERIOD_S - 10
     # recovered before the next fault (a second later): out of the safe state again

@@ -30,6 +30,8 @@ nodes announce once DDS matched their writers to the recorder (``hexapod_ros.gat
 and the realtime plant starts its clock only then (``realtime.wait_for_ready``).
 Realtime readers of these topics, then, must be VOLATILE too (a transient-local reader
 is incompatible with a volatile writer): ``step_input_qos`` and ``VOLATILE_STEP_QOS``.
+The loop's own realtime readers are best effort (``REALTIME_INPUT_QOS``); the recorder's
+stay reliable, to repair what a link lost.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -50,12 +52,17 @@ LATCHED_QOS = QoSProfile(
 REALTIME_INPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
 """A realtime loop input (the plant's commands, the controller's states and references, the
 kinematics node's setpoints): a reader that falls behind keeps the newest 10 samples and
-drops older ones, so a flood on the topic cannot build a backlog the valid samples wait behind."""
+drops older ones, so a flood on the topic cannot build a backlog the valid samples wait behind.
+Best effort: a lost sample is a gap the loop bridges (the plant holds its command, the
+controller shifts the newest reference, a missing state is a skipped step), where a
+reliable reader holds every later sample until the lost one is repaired, a heartbeat
+later (100 ms): over a link losing 5 % of its frames the controller was in its safe state
+80 % of the time (tests/test_split_netns.py)."""
 
 VOLATILE_STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
