@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import pathlib
 import subprocess
 import sys
@@ -49,26 +48,9 @@ def last_counters(bag: pathlib.Path) -> dict:
     return out
 
 
-_STAMP = re.compile(r'^\[\w+\] \[(\d+\.\d+)\]')
-
-
-def trips_before_end(logs: pathlib.Path) -> int | None:
-    """Watchdog trips the controller logged before the plant's last step (the one after it,
-    when the plant has ended and the controller has not, is the watchdog doing its job)."""
-    try:
-        plant = (logs / 'plant_node.log').read_text().splitlines()
-        ctl = (logs / 'controller_node.log').read_text().splitlines()
-    except OSError:
-        return None
-    end = [float(m.group(1)) for ln in plant if 'duration reached' in ln and (m := _STAMP.match(ln))]
-    if not end:
-        return None
-    return sum(1 for ln in ctl if re.search(r'\(trip \d+\)', ln) and (m := _STAMP.match(ln))
-               and float(m.group(1)) < end[0])
-
-
 def one_run(i: int, seconds: float, out: pathlib.Path) -> dict:
     from hexapod_tools.report import completeness, read_bag
+    from hexapod_tools.run_logs import loop_stalls
 
     bag, logs = out / f'run{i:02d}', out / f'logs{i:02d}'
     e0, t0 = udp_rcvbuf_errors(), time.monotonic()
@@ -84,8 +66,12 @@ def one_run(i: int, seconds: float, out: pathlib.Path) -> dict:
     except Exception as exc:   # a bag the report cannot read is this run's result
         return {**r, 'complete': False, 'completeness': f'unreadable: {exc}'}
     ctl, plant = c.get('controller', {}), c.get('plant', {})
+    try:
+        trips = loop_stalls(logs).trips
+    except FileNotFoundError:
+        trips = None
     return {**r, 'complete': complete, 'completeness': text,
-            'watchdog_trips': trips_before_end(logs), 'watchdog_trips_incl_end': int(ctl.get('watchdog_trips', -1)),
+            'watchdog_trips': trips, 'watchdog_trips_incl_end': int(ctl.get('watchdog_trips', -1)),
             'plant_lost_periods': int(plant.get('lost_periods', -1)),
             'plant_stale_steps': int(plant.get('stale_steps', -1))}
 

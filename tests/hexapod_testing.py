@@ -97,3 +97,56 @@ def sine_leg_reference(geom, t_s: float):
     q, qd, qdd, qddd = hk.leg_derivatives(geom, X, A * w * np.cos(w * t_s + ph),
                                           -A * w * w * np.sin(w * t_s + ph), -A * w ** 3 * np.cos(w * t_s + ph))
     return LegReference(q - geom.q0_m, qd, qdd, qddd)
+
+
+#: The controller's period (s) and the realtime tests' bounds, from what the design holds
+#: (docs/REALTIME.md, "What the realtime tests assert"): the plant's clock keeps 500 Hz,
+#: a sample lost to a stall is caught up, not stepped, so the controller's step rate is
+#: within 2 % of it; away from the safe state the realtime loop is the lockstep loop
+#: delayed by the transport, which the delay compensation takes back, so its error is
+#: that of the lockstep run over the same steps within a factor of 5.
+PERIOD_S = 0.002
+RATE_TOLERANCE = 0.02
+ERROR_VS_LOCKSTEP_MAX = 5.0
+#: After a safe state the controller re-enters along a path that closes the gap at
+#: 0.02 m/s and matches the reference's velocity (at most 0.113 m/s on the paper's
+#: trajectories) within 0.5 m/s^2 and 50 m/s^3: 5.81 x 0.113 / 0.5 = 1.3 s
+#: (hexapod_control.reentry); then the law settles on its sliding surface (lambda =
+#: 20 1/s: 0.2 s). Samples closer than this after a safe one are not the loop's own.
+SETTLE_S = 2.0
+
+
+def settled(sequences, safe, settle_s: float = SETTLE_S, period_s: float = PERIOD_S):
+    """Mask of the samples at least ``settle_s`` after every safe-state sample and every
+    gap in ``sequences`` (a safe episode the listener may not have received).
+
+    Parameters
+    ----------
+    sequences : (n,) ints, increasing
+        The steps' sequences (the LegState each answered).
+    safe : (n,) bools
+        Whether each step was the safe output.
+    """
+    import numpy as np
+
+    seq = np.asarray(sequences, dtype=np.int64)
+    far_back = -(1 << 40)
+    bad = np.where(np.asarray(safe, dtype=bool), seq, far_back)       # the last bad step at each
+    bad[1:] = np.maximum(bad[1:], np.where(np.diff(seq) > 1, seq[1:] - 1, far_back))   # a missed one
+    last_bad = np.maximum.accumulate(bad)
+    return seq - last_bad >= round(settle_s / period_s)
+
+
+def error_vs_lockstep(sequences, error_m, offline) -> tuple[float, float, float]:
+    """``(realtime max, lockstep max, ratio)``: the largest |leg error| (m) of the realtime
+    steps ``sequences`` (their rows ``error_m``, (n, 6)) against the offline run's (the
+    lockstep graph's, to 1e-9 m) over the same steps."""
+    import numpy as np
+
+    seq = np.asarray(sequences, dtype=np.int64)
+    offline_err = np.abs(offline.stroke_measured_m - offline.stroke_desired_m)
+    rows = np.rint((seq * PERIOD_S - offline.t_s[0]) / PERIOD_S).astype(np.int64)
+    if rows.max() >= len(offline_err):
+        raise ValueError(f'the offline run ends before step {int(seq.max())}')
+    rt, lk = float(np.abs(np.asarray(error_m)).max()), float(offline_err[rows].max())
+    return rt, lk, rt / lk

@@ -2,10 +2,11 @@
 
 One graph, several checks in sequence (starting a realtime graph costs seconds):
 
-1. 20 s of closed-loop tracking: the controller runs, mostly out of the safe state,
-   and tracks. Timing is reported, not asserted tightly (machines here are shared
-   and noisy; the precise figures are scripts/bench.sh graph's): the assertions are
-   loose functional bounds, the measured numbers go to the test's output.
+1. 20 s of closed-loop tracking: the controller steps at 500 Hz within 2 %, and away
+   from its safe states (a stall of this VM trips the watchdog, as designed) its error
+   is within 5x the lockstep run's over the same steps (hexapod_testing: the bounds and
+   why they hold). The figures go to the test's output; scripts/bench.sh graph measures
+   them on a quiet machine.
 2. ``mode`` switched (ncfs -> pid) through the parameter service: the valve commands change
    controller without a jump; an invalid mode is refused with a reason.
 3. The watchdog: the plant process is stopped (SIGSTOP), the controller goes to its
@@ -21,7 +22,8 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import REPO, spin_for, spin_until
+from hexapod_testing import (ERROR_VS_LOCKSTEP_MAX, PERIOD_S, RATE_TOLERANCE, REPO, error_vs_lockstep, settled,
+                             spin_for, spin_until)
 
 pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
 
@@ -138,28 +140,28 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         realtime_max_err = float(np.abs(err).max())
         leg_err = np.abs(err).max(axis=1)
         t_max_s = float(stamps[int(np.argmax(leg_err))] - stamps[0])
-        above_s = float(np.sum(leg_err > 0.5e-3)) * 0.002
-        half_max_err = float(np.abs(err[len(err) // 2:]).max())
-        p99_err = float(np.percentile(np.abs(err).max(axis=1), 99))
-        rms_err = float(np.sqrt(np.mean(err ** 2)))
+        above_s = float(np.sum(leg_err > 0.5e-3)) * PERIOD_S
+        # the loop's own error: the steps away from any safe state (and any status this
+        # listener missed), against the lockstep run's over the same steps
+        seqs = np.array([m.sequence for m in st])
+        away = settled(seqs, [m.safe_state for m in st])
         scenario = yaml.safe_load((REPO / 'config' / 'scenarios' / f'{SCENARIO}.yaml').read_text())
-        offline, _ = run_scenario(scenario, START, duration_s=25.0)
-        offline_max_err = float(np.abs(offline.stroke_measured_m - offline.stroke_desired_m).max())
+        offline, _ = run_scenario(scenario, START, duration_s=(int(seqs.max()) + 10) * PERIOD_S)
+        clean_s = float(away.sum()) * PERIOD_S
+        rt_err = lk_err = ratio = float('nan')
+        if away.any():
+            rt_err, lk_err, ratio = error_vs_lockstep(seqs[away], np.array([m.tracking_error_m for m in st])[away],
+                                                      offline)
         print(f'[realtime] rate {rate_hz:.2f} Hz ({100 * (rate_hz / 500 - 1):+.2f} %), overruns '
-              f'{overruns}/{steps} ({100 * overruns / steps:.2f} %), safe-state fraction {safe:.4f}, '
-              f'max leg error {1e3 * realtime_max_err:.3f} mm vs lockstep/offline '
-              f'{1e3 * offline_max_err:.3f} mm (x{realtime_max_err / offline_max_err:.2f}); '
-              f'at {t_max_s:.2f} s of 20, {above_s:.2f} s above 0.5 mm; '
-              f'second half {1e3 * half_max_err:.3f} mm; p99 {1e3 * p99_err:.3f} mm, rms {1e3 * rms_err:.4f} mm '
-              f'(lockstep rms {1e3 * float(np.sqrt(np.mean((offline.stroke_measured_m - offline.stroke_desired_m) ** 2))):.4f} mm)')
-        assert rate_hz > 250.0, 'the controller loop is far from 500 Hz'
+              f'{overruns}/{steps} ({100 * overruns / steps:.2f} %), safe-state fraction {safe:.4f}; '
+              f'max leg error {1e3 * realtime_max_err:.3f} mm (at {t_max_s:.2f} s of 20, {above_s:.2f} s above '
+              f'0.5 mm); away from safe states ({clean_s:.1f} s of {len(st) * PERIOD_S:.1f}) '
+              f'{1e3 * rt_err:.4f} mm vs lockstep {1e3 * lk_err:.4f} mm over the same steps (x{ratio:.2f})')
+        assert abs(rate_hz / 500.0 - 1.0) <= RATE_TOLERANCE, f'the controller stepped at {rate_hz:.1f} Hz'
         assert safe < 0.2, 'the controller spent most of the run in its safe state'
-        # Sanity only (a diverging loop reaches the end stops, ~0.25 m): the issue's
-        # "within 2x of lockstep" is a performance figure, printed above and measured by
-        # scripts/bench.sh graph, not asserted on a shared machine.
-        # (on this VM, stalling since its fork, 12-52 mm were measured; the end stops lie
-        # ~250 mm away)
-        assert realtime_max_err < 0.1, 'realtime tracking diverged'
+        assert clean_s >= 5.0, f'only {clean_s:.1f} s of the 20 s away from a safe state (or a missed status)'
+        assert ratio <= ERROR_VS_LOCKSTEP_MAX, \
+            f'realtime error {1e3 * rt_err:.4f} mm, {ratio:.2f} x the lockstep run\'s {1e3 * lk_err:.4f} mm'
 
         # --- 2. mode switch through the parameter service -------------------------
         bad = lis.set_mode('lqr')

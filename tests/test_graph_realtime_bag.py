@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hexapod_testing import bag_sequences, run_graph
+from hexapod_testing import ERROR_VS_LOCKSTEP_MAX, bag_sequences, run_graph
 
 pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
 
@@ -24,6 +24,8 @@ DURATION_S = 3.0
 
 def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     from hexapod_tools.report import record_from_bag
+    from hexapod_tools.run_logs import loop_stalls
+    from hexapod_tools.simulate import load_scenario, run_scenario
 
     bag = tmp_path / 'bag'
     run, logs = run_graph(['--mode', 'realtime', '--scenario', 'paper_sim_nominal', '--controller', 'pid',
@@ -40,7 +42,7 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     # 50 us), the recorder beside it is starved too and the bag's completeness is not
     # this design's to guarantee (issue 15): then the report's accounting is checked
     # on the bag as it is, and what completeness showed is printed.
-    stalls = logs.count('period(s) caught up') + logs.count('valves to the safe state (trip')
+    stalls = loop_stalls(tmp_path / 'logs')     # before the plant's end: the trip after it is the watchdog's job
     only = sorted(set(ls) ^ set(seqs['/hexapod/plant/truth']))
     first = {t: seqs[t][0] for t in ('/hexapod/leg_reference', '/hexapod/valve_command',
                                      '/hexapod/controller/status')}
@@ -54,10 +56,10 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     # 165-1389 on). Reference 0 answers LegState 0, so the first answer is to LegState 1
     # (2 when the reference is late); a stalled start delays it by the stall's periods
     # (the longest logged here ~60 ms: 30 periods), so 50 when the loop stalled.
-    limit = 50 if stalls else 3
+    limit = 50 if stalls.any else 3
     assert first['/hexapod/valve_command'] <= limit and first['/hexapod/controller/status'] <= limit, \
         f'{first}\n{logs}'
-    if stalls:
+    if stalls.any:
         notes: list[str] = []
         rec, _ = record_from_bag(bag, notes=notes, max_missing_fraction=1.0)
         print('[realtime bag] (loop stalled: completeness not judged)', '; '.join(notes))
@@ -79,8 +81,13 @@ def test_realtime_bag_starts_with_the_run_and_reports(ros_env, tmp_path):
     assert rec.n_steps >= n + 1 - len(missing) - 0.05 * n
     assert np.ptp(rec.stroke_true_m[:, 0]) > 1e-3     # the platform moved
     leg_err = np.abs(rec.stroke_true_m - rec.stroke_desired_m).max()
-    msg = f'[realtime bag] max leg error {1e3 * leg_err:.4f} mm (stamp join)'
+    # the run had no stall: the loop's own error, against the lockstep run's over the
+    # same 3 s (hexapod_testing.ERROR_VS_LOCKSTEP_MAX: why 5x)
+    offline, _ = run_scenario(load_scenario('paper_sim_nominal'), 'pid', duration_s=DURATION_S)
+    lockstep_err = np.abs(offline.stroke_true_m - offline.stroke_desired_m).max()
+    msg = (f'[realtime bag] max leg error {1e3 * leg_err:.4f} mm (stamp join) vs lockstep '
+           f'{1e3 * lockstep_err:.4f} mm (x{leg_err / lockstep_err:.2f})')
     if by_seq is not None:
         msg += f', {1e3 * np.abs(by_seq.stroke_true_m - by_seq.stroke_desired_m).max():.4f} mm (sequence join)'
     print(msg)
-    assert leg_err < 0.05, 'realtime tracking diverged'
+    assert leg_err <= ERROR_VS_LOCKSTEP_MAX * lockstep_err, 'realtime tracking is not the lockstep loop\'s'
