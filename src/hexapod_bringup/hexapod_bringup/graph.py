@@ -466,16 +466,26 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def main(argv=None) -> int:
-    """The command line; returns the exit status (130 for a Ctrl-C that comes before the
-    runner's own handlers, while the scenario is checked: no node has started then)."""
+    """The command line; returns the exit status (130 for a Ctrl-C before any node started).
+
+    SIGINT and SIGTERM are only noted until the runner takes them over: a KeyboardInterrupt
+    raised in the imports of the scenario check can be lost (CPython ignores an exception
+    raised in importlib's module-lock callback; seen: the graph started after a Ctrl-C
+    0.3 s into the run), a noted signal cannot."""
+    early: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, _frame: early.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        return _main(argv)
-    except KeyboardInterrupt:
+        return _main(argv, early)
+    except KeyboardInterrupt:                # before the handlers above (interpreter start-up)
         print('[graph] interrupted before any node started', file=sys.stderr)
         return 130
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
-def _main(argv=None) -> int:
+def _main(argv, early: list[int]) -> int:
     args = parse_args(argv)
     stream = sys.stderr
     try:
@@ -495,6 +505,9 @@ def _main(argv=None) -> int:
     except ValueError as exc:
         print(f'[graph] ERROR: {exc}', file=stream)
         return 2
+    if early:
+        print('[graph] interrupted before any node started', file=stream)
+        return 130
     ros2 = shutil.which('ros2')
     tmp = None if options.log_dir else tempfile.mkdtemp(prefix='hexapod-graph-')
     log_dir = options.log_dir or pathlib.Path(tmp)
@@ -514,7 +527,13 @@ def _main(argv=None) -> int:
     runner = Runner(graph_plan, commands, log_dir=log_dir, env=env, cwd=root,
                     echo=tmp is not None, quiet=args.quiet, keep_going=options.keep_going, stream=stream,
                     progress_label=f'{options.scenario.stem}/{options.controller}' if progress else None)
-    previous = {s: signal.signal(s, runner.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, runner.on_signal)
+    if early:
+        print('[graph] interrupted before any node started', file=stream)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        return 130
     try:
         try:
             runner.start()
@@ -527,8 +546,6 @@ def _main(argv=None) -> int:
         status = runner.watch()
     finally:
         runner.stop()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
     return status
