@@ -31,4 +31,8 @@ def warm_up() -> float:
     from .controller_loop import reference_bounds, reference_violation   # the node's reference check
     from hexapod_kinematics.reference import LegRateLimits
     reference_violation(LegReference.hold(x), reference_bounds(0.5, LegRateLimits()))
+    from .reentry import ReentryPath                  # the first resume after a safe state
+    path = ReentryPath()
+    path.start(0.0, x + 0.01, LegReference(x, 0.1 + 0 * x, 0 * x, 0 * x))
+    path.apply(0.01, LegReference.hold(x))
     return time.perf_counter() - t0

@@ -13,7 +13,8 @@ from hexapod_kinematics import jit
 from hexapod_tools import warm_cache
 
 # After warm_all(), closed loops of every controller, both plant profiles, every disturbance,
-# delayed commands and the kinematics node's reference/FK path must compile nothing.
+# delayed commands, the controller's re-entry path and the kinematics node's reference/FK
+# path must compile nothing.
 _LOOPS = r'''
 import json
 import numpy as np
@@ -33,6 +34,11 @@ for profile in ("paper", "realistic"):
         s = dict(sc.to_dict(), plant={"profile": profile}, disturbance={"kind": dist, "onset_s": 0.0, "t0_s": 0.0,
                                                               "mass_kg": 50.0, "std_n": 100.0})
         run_scenario(s, "ncfs", duration_s=0.02)
+from hexapod_control import LegReference
+from hexapod_control.reentry import ReentryPath   # the controller's first resume after a safe state
+path = ReentryPath()
+path.start(0.0, np.full(6, 0.26), LegReference(np.full(6, 0.25), np.full(6, 0.1), np.zeros(6), np.zeros(6)))
+path.apply(0.01, LegReference.hold(np.full(6, 0.25)))
 g = hk.Geometry()
 traj = hk.make_trajectory({"type": "paper_sim"})
 gen, est = LegReferenceGenerator(g), PoseEstimator(g)
