@@ -1,4 +1,5 @@
-"""Faults of real processes: a recorder killed with SIGKILL, its bag recovered.
+"""Faults of real processes: a recorder killed with SIGKILL, its bag recovered; a flood from
+a rogue writer; kill -9 of each node of a running realtime graph, and the restarts.
 
 The recorder (the installed ``recorder_node``) records LegStates this process publishes
 at ~500 Hz, then only a /diagnostics marker every 0.1 s, which closes the chunk the last
@@ -11,15 +12,18 @@ one, all a kill loses, held less than that.
 """
 from __future__ import annotations
 
+import os
 import pathlib
+import re
 import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from hexapod_testing import installed_executable, start_process
+from hexapod_testing import PERIOD_S, REPO, installed_executable, spin_for, spin_until, start_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -223,3 +227,213 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
             os.killpg(graph.pid, signal.SIGKILL)
         ex.shutdown()
         node.destroy_node()
+
+
+# --- kill -9 of each node of a running realtime graph, and the restarts ----------------
+#
+# One realtime graph (--keep-going: the runner reports a dead node and leaves the rest
+# running), NCFS on paper_sim_nominal. In turn the controller, the kinematics node, the
+# trajectory node and the plant get SIGKILL; each time the valves must go to u = 0 within
+# the watchdog that covers the loss. The controller and the kinematics node are started
+# again from the command lines the runner printed, and the loop must come back along the
+# re-entry path (hexapod_control.reentry: the legs leave their held position at rest and
+# close the gap at 0.02 m/s; without it the law closes tens of mm at the valves' full
+# speed). The trajectory node, restarted, starts its trajectory again at t = 0: the loop
+# must come back, the path is not checked (docs/FINDINGS.md: what it does then).
+
+#: config/controller_node.yaml: the LegState watchdog (periods, checked on the 2 ms timer or
+#: the next sample) and the reference timeout; hexapod_plant.node_params: a command older
+#: than 3 periods at a tick is stale.
+WATCHDOG_PERIODS = 3
+REFERENCE_TIMEOUT_S = 0.020
+COMMAND_TIMEOUT_PERIODS = 3
+#: How long each node stays dead before its restart (s).
+DEAD_S = 1.0
+#: The stretch of the re-entry compared with the path (s), and how far the legs may be from
+#: it: the loop's tracking error on the path (0.4-2.1 mm measured, most of it from the
+#: 50 ms blend into the law at the resume, the path then moving at up to 0.05 m/s) with a
+#: margin. Without the path the law closes the gap (17-160 mm here) at up to the valves'
+#: 0.25 m/s: 10 mm or more off it within 0.1 s.
+REENTRY_WINDOW_S = 1.5
+PATH_TOLERANCE_M = 5e-3
+
+_STAMP = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$', re.M)
+
+
+def _graph_lines(text: str) -> dict[str, tuple[int, str]]:
+    """executable -> (pid, the command line the runner printed for it)."""
+    return {m[1]: (int(m[2]), m[3]) for m in re.finditer(r'^\[graph\] (\w+) \(pid (\d+)\): (.*)$', text, re.M)}
+
+
+def _log_lines(path, after_s: float) -> list[tuple[float, str]]:
+    return [(float(t), msg) for t, _, msg in _STAMP.findall(path.read_text()) if float(t) > after_s]
+
+
+class _Listener:
+    def __init__(self, context):
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+
+        from hexapod_msgs.msg import ControllerStatus, LegReference, LegState, ValveCommand
+        from hexapod_ros import topics
+        from hexapod_ros.qos import VOLATILE_STEP_QOS
+
+        self.node = rclpy.create_node('kill_restart_test', context=context)
+        self.status, self.cmds, self.states, self.refs = [], [], [], []
+
+        def stamp(h):
+            return h.stamp.sec + 1e-9 * h.stamp.nanosec
+        sub = self.node.create_subscription
+        sub(ControllerStatus, topics.CONTROLLER_STATUS,
+            lambda m: self.status.append((time.time(), stamp(m.header), bool(m.safe_state), m.message)),
+            VOLATILE_STEP_QOS)
+        sub(ValveCommand, topics.VALVE_COMMAND,
+            lambda m: self.cmds.append((stamp(m.header), m.controller, float(np.abs(m.input).max()))),
+            VOLATILE_STEP_QOS)
+        sub(LegState, topics.LEG_STATE,
+            lambda m: self.states.append((stamp(m.header), int(m.sequence), np.array(m.stroke_m))), VOLATILE_STEP_QOS)
+        sub(LegReference, topics.LEG_REFERENCE,
+            lambda m: self.refs.append((time.time(), stamp(m.header), np.array(
+                [m.stroke_m, m.velocity_m_s, m.acceleration_m_s2, m.jerk_m_s3]))), VOLATILE_STEP_QOS)
+        self.ex = EventsExecutor(context=context)   # four topics at 500 Hz: the single-threaded one falls behind
+        self.ex.add_node(self.node)
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+def _restart(line: str, log, env) -> subprocess.Popen:
+    """The printed command line, pasted into a shell, its output appended to ``log``."""
+    return subprocess.Popen(['bash', '-c', f'source {REPO}/scripts/env.sh; exec {line}'], env=env,
+                            stdout=open(log, 'a'), stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _off_the_path(lis: _Listener, t_resume: float, limits) -> tuple[float, float, float, int]:
+    """``(largest |gap| at the resume (m), the first path's duration (s), the legs' largest
+    distance from the path (m), the resumes in the window)``: the re-entry path the
+    controller starts at each sample it resumes on (its first answer out of the safe state,
+    from ``t_resume`` on: :class:`hexapod_control.reentry.ReentryPath` from the legs there
+    and the reference interpolated to its stamp), against the legs (LegState) over the
+    window; the samples it answered safe are left out."""
+    from hexapod_control import LegReference
+    from hexapod_control.reentry import ReentryPath
+
+    refs = sorted((r[1], r[2]) for r in lis.refs)     # stamp, (4, 6): position and 3 derivatives
+    rs, rv = np.array([r[0] for r in refs]), np.array([r[1] for r in refs]).reshape(len(refs), 24)
+    end = t_resume + REENTRY_WINDOW_S
+    safe_at = {st: safe for _, st, safe, _ in lis.status if t_resume <= st <= end}
+    st = [(s, k, x) for s, k, x in lis.states if t_resume <= s <= end and s in safe_at]
+    ts = np.array([s for s, _, _ in st])
+    ref = np.stack([np.interp(ts, rs, rv[:, c]) for c in range(24)], axis=1).reshape(len(ts), 4, 6)
+    path, was_safe, gap0, duration, off, resumes = ReentryPath(limits), True, None, None, 0.0, 0
+    for (s, k, x), r in zip(st, ref):
+        if safe_at[s]:
+            was_safe = True
+            continue
+        r = LegReference(*r)
+        if was_safe:                                   # the controller starts a path here
+            d = path.start(k * PERIOD_S, x, r)
+            resumes += 1
+            if gap0 is None:
+                gap0, duration = float(np.abs(x - r.stroke_m).max()), d
+            was_safe = False
+        off = max(off, float(np.abs(x - path.apply(k * PERIOD_S, r).stroke_m).max()))
+    return gap0, duration, off, resumes
+
+
+@pytest.mark.realtime
+def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_rate_limited(tmp_path, ros_env, rclpy_context):
+    from hexapod_control.reentry import ReentryLimits
+
+    limits = ReentryLimits()
+    logs = tmp_path / 'logs'
+    out = tmp_path / 'graph.out'
+    graph = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime', '--keep-going',
+                              '--scenario', 'paper_sim_nominal', '--controller', 'ncfs', '--log-dir', str(logs)],
+                             env=ros_env, start_new_session=True, stdout=open(out, 'w'), stderr=subprocess.STDOUT)
+    lis = _Listener(rclpy_context)
+    restarted: list[subprocess.Popen] = []
+
+    def running(after_s: float, n: int = 250) -> bool:
+        """``n`` answers out of the safe state received after ``after_s`` (the newest first:
+        this runs after every callback, and a full scan would let the listener fall behind)."""
+        count = 0
+        for t, _, safe, _ in reversed(lis.status):
+            if t <= after_s:
+                break
+            count += not safe
+        return count >= n
+
+    try:
+        spin_until(lis.ex, lambda: running(0.0, 500), 90, 'the controller running out of its safe state')
+        lines = _graph_lines(out.read_text())
+        ctl_log = logs / 'controller_node.log'
+        for name in ('controller_node', 'kinematics_node', 'trajectory_node'):
+            pid, line = lines[name]
+            spin_for(lis.ex, 1.0)
+            t_kill = time.time()
+            os.kill(pid, signal.SIGKILL)
+            spin_for(lis.ex, DEAD_S)
+            if name == 'controller_node':
+                # the plant's own watchdog: the held command is stale after 3 periods, u = 0
+                stale = [(t, m) for t, m in _log_lines(logs / 'plant_node.log', t_kill) if m.startswith('stale command')]
+                assert stale, f'the plant never held u = 0 after the controller died\n{out.read_text()[-2000:]}'
+                age_ms = float(re.search(r'\(([0-9.]+) ms old\)', stale[0][1]).group(1))
+                print(f'\n[kill] controller_node: the plant held u = 0 at a command age of {age_ms} ms '
+                      f'({1e3 * (stale[0][0] - t_kill):.1f} ms after the kill)')
+                assert age_ms <= 1e3 * (COMMAND_TIMEOUT_PERIODS + 1) * PERIOD_S
+            else:
+                # the reference stops: the controller's safe state once it is older than the timeout
+                trips = [(t, m) for t, m in _log_lines(ctl_log, t_kill)
+                         if 'valves to the safe state' in m]
+                assert trips, f'no safe state after {name} died\n{out.read_text()[-2000:]}'
+                age = re.search(r'no fresh leg_reference for ([0-9.]+) ms', trips[0][1])
+                assert age, trips[0][1]
+                print(f'[kill] {name}: safe at a reference age of {age.group(1)} ms '
+                      f'({1e3 * (trips[0][0] - t_kill):.1f} ms after the kill)')
+                assert float(age.group(1)) <= 1e3 * (REFERENCE_TIMEOUT_S + 2 * PERIOD_S)
+                # every command for a sample after the trip: safe, u = 0 (its stamp: the sample's)
+                safe_cmds = [c for c in lis.cmds if c[0] > trips[0][0] + PERIOD_S]
+                assert safe_cmds and all(c[1] == 'safe' and c[2] == 0.0 for c in safe_cmds), \
+                    {(c[1], c[2]) for c in safe_cmds}
+            t_restart = time.time()
+            restarted.append(_restart(line, logs / f'{name}.restart.log', ros_env))
+            spin_until(lis.ex, lambda: running(t_restart), 60, f'the loop back after {name} restarted')
+            t_resume = next(s for t, s, safe, _ in lis.status if t > t_restart and not safe)
+            spin_for(lis.ex, REENTRY_WINDOW_S + 0.2)
+            gap0, duration, off, resumes = _off_the_path(lis, t_resume, limits)
+            print(f'[kill] {name} restarted: back {t_resume - t_restart:.2f} s after its start, gap {1e3 * gap0:.1f} '
+                  f'mm, closed over a {duration:.1f} s path; legs within {1e3 * off:.2f} mm of it over '
+                  f'{REENTRY_WINDOW_S} s ({resumes} resume(s) in it)')
+            if name == 'trajectory_node':
+                continue    # its reference starts again at t = 0: the path is not checked (FINDINGS.md)
+            assert gap0 > 2 * PATH_TOLERANCE_M, 'the gap is too small for the check to tell a path from none'
+            assert off <= PATH_TOLERANCE_M, 'the legs left the rate-limited re-entry path'
+            if name == 'controller_node':
+                ctl_log = logs / 'controller_node.restart.log'
+        # the plant: the controller's LegState watchdog
+        pid = lines['plant_node'][0]
+        t_kill = time.time()
+        os.kill(pid, signal.SIGKILL)
+        spin_for(lis.ex, 0.5)
+        trips = [(t, m) for t, m in _log_lines(ctl_log, t_kill)
+                 if 'valves to the safe state' in m]
+        assert trips, f'no safe state after the plant died\n{out.read_text()[-2000:]}'
+        age = re.search(r'no fresh leg_state for ([0-9.]+) ms', trips[0][1])
+        print(f'[kill] plant_node: the controller safe at a LegState age of {age and age.group(1)} ms')
+        assert age and float(age.group(1)) <= 1e3 * (WATCHDOG_PERIODS + 1) * PERIOD_S, trips[0][1]
+        # the runner named each death and left the rest running (it ends once none of its own is left)
+        for name in ('controller_node', 'kinematics_node', 'trajectory_node', 'plant_node'):
+            spin_until(lis.ex, lambda: f'{name} exited early with status -9 (killed by SIGKILL)' in out.read_text(),
+                       5, f'the runner naming {name}')
+    finally:
+        for p in [graph, *restarted]:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+        for p in [graph, *restarted]:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+        lis.close()
