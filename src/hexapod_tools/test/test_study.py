@@ -250,21 +250,26 @@ def test_a_worker_killed_mid_study_still_gives_every_run_exactly_once(tmp_path, 
     assert killed[0] not in workers_after.values()   # the nanny started a new worker process
 
 
-def test_ctrl_c_of_the_driver_keeps_what_finished_and_resume_runs_only_the_rest(tmp_path, smoke_study):
-    study = smoke_study
+def test_ctrl_c_of_the_driver_keeps_what_finished_and_resume_runs_only_the_rest(tmp_path):
+    # the smoke study with 30 s runs (~0.5 s each): the Ctrl-C after the first stored run
+    # comes seconds before the last (with 2 s runs all eight were done within ~0.3 s of the
+    # first, and a Ctrl-C once found nothing left to stop)
+    path = _write(tmp_path, dict(_smoke_data(), duration_s=30.0), name="smoke_30s.yaml")
+    study = load_study(path)
+    out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(REPO / "src" / p) for p in ("hexapod_tools", "hexapod_control", "hexapod_plant", "hexapod_kinematics",
                                          "hexapod_ros")] + [os.environ.get("PYTHONPATH", "")]))
-    cmd = [sys.executable, "-m", "hexapod_tools.study_run", str(SMOKE), "--workers", "1", "--out", str(tmp_path),
+    cmd = [sys.executable, "-m", "hexapod_tools.study_run", str(path), "--workers", "1", "--out", str(out),
            "--no-figures", "--quiet"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    db = tmp_path / "runs.sqlite"
+    db = out / "runs.sqlite"
     deadline = time.monotonic() + 120.0
     try:
         while time.monotonic() < deadline:           # wait for the first stored run
             if db.exists():
                 try:
-                    if _db_rows(tmp_path):
+                    if _db_rows(out):
                         break
                 except sqlite3.OperationalError:     # the table not created yet
                     pass
@@ -278,7 +283,7 @@ def test_ctrl_c_of_the_driver_keeps_what_finished_and_resume_runs_only_the_rest(
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, err
-    before = _db_rows(tmp_path)
+    before = _db_rows(out)
     assert 1 <= len(before) < study.n_runs, len(before)
     assert all(r["session"] == 1 for r in before)
     # without --resume: refused, nothing run
@@ -286,7 +291,7 @@ def test_ctrl_c_of_the_driver_keeps_what_finished_and_resume_runs_only_the_rest(
     assert again.returncode == 2 and "--resume" in again.stderr
     resumed = subprocess.run(cmd + ["--resume"], env=env, capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr
-    after = _db_rows(tmp_path)
+    after = _db_rows(out)
     _assert_complete(study, after)
     # the runs stored before are untouched (same rows, same timestamps); the rest is new
     by_key = {(r["sample_index"], r["controller"]): r for r in after}
