@@ -26,6 +26,7 @@ import json
 import math
 import os
 import pathlib
+import signal
 import socket
 import sqlite3
 import sys
@@ -50,6 +51,8 @@ _COLUMNS = (("study_hash", "TEXT NOT NULL"), ("sample_index", "INTEGER NOT NULL"
             ("run_wall_s", "REAL"), ("worker", "TEXT"), ("session", "INTEGER NOT NULL"),
             ("stored_unix_s", "REAL NOT NULL"))
 _MAX_ERROR_CHARS = 2000
+#: How often execute looks for a completed task or a stop (s).
+_POLL_S = 0.05
 
 
 # --------------------------------------------------------------------------- the task
@@ -230,25 +233,34 @@ def close_client(client) -> None:
         cluster.close()
 
 
-def execute(client, specs: list[dict], on_result: Callable[[dict], None], *, retries: int = 2) -> None:
+def execute(client, specs: list[dict], on_result: Callable[[dict], None], *, retries: int = 2,
+            stop: Callable[[], bool] | None = None) -> None:
     """Submit one task per spec and call ``on_result(row)`` as each completes (in order of
     completion). A task whose worker died more than ``retries`` times gives a failed row.
-    A spec's ``task_key`` names its task (default from its study hash, sample and controller)."""
+    A spec's ``task_key`` names its task (default from its study hash, sample and controller).
+    ``stop()`` true (looked at every ``_POLL_S``): KeyboardInterrupt, the queued tasks dropped."""
     from dask.distributed import as_completed
     futures = {}
     for spec in specs:
         key = spec.get("task_key") or f"study-{spec['study_hash']}-{spec['sample_index']}-{spec['controller']}"
         futures[client.submit(run_task, spec, key=key, pure=False, retries=retries)] = spec
     try:
-        for fut in as_completed(futures):
-            spec = futures[fut]
-            try:
-                row = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after the retries
-                row = _row_head(spec)
-                row.update(values_json=json.dumps(spec["values"], sort_keys=True), status="failed",
-                           error=f"engine: {type(exc).__name__}: {exc}"[:_MAX_ERROR_CHARS])
-            on_result(row)
+        done = as_completed(futures)
+        while not done.is_empty():
+            if stop is not None and stop():
+                raise KeyboardInterrupt
+            batch = done.next_batch(block=False)
+            if not batch:
+                time.sleep(_POLL_S)
+            for fut in batch:
+                spec = futures[fut]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after the retries
+                    row = _row_head(spec)
+                    row.update(values_json=json.dumps(spec["values"], sort_keys=True), status="failed",
+                               error=f"engine: {type(exc).__name__}: {exc}"[:_MAX_ERROR_CHARS])
+                on_result(row)
     finally:                                         # on an interrupt: drop what is queued
         pending = [f for f in futures if not f.done()]
         if pending:
@@ -458,14 +470,19 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int = 2, add
                 bar.update(counts["ran"])
 
             t0 = time.perf_counter()
+            # Ctrl-C is noted, and execute stops at its next look: a KeyboardInterrupt raised
+            # inside the engine's client can be lost (seen: the study ran on to status 0)
+            interrupts: list[int] = []
+            previous = signal.signal(signal.SIGINT, lambda signum, _frame: interrupts.append(signum))
             client = start_client(workers, address)
             try:
-                execute(client, task_specs(study, pending), on_result, retries=retries)
+                execute(client, task_specs(study, pending), on_result, retries=retries, stop=lambda: bool(interrupts))
             except KeyboardInterrupt:
                 status = 130
                 bar.write(f"study: interrupted; {counts['ran']} runs stored this time, "
                           f"{len(pending) - counts['ran']} left (--resume completes them)")
             finally:
+                signal.signal(signal.SIGINT, previous)
                 bar.close()
                 close_client(client)
             if not quiet:
