@@ -116,9 +116,11 @@ ERROR_VS_LOCKSTEP_MAX = 5.0
 SETTLE_S = 2.0
 
 
-def settled(sequences, safe, settle_s: float = SETTLE_S, period_s: float = PERIOD_S):
-    """Mask of the samples at least ``settle_s`` after every safe-state sample and every
-    gap in ``sequences`` (a safe episode the listener may not have received).
+def settled(sequences, safe, settle_s: float = SETTLE_S, period_s: float = PERIOD_S,
+            gaps_may_hide_safe: bool = True):
+    """Mask of the samples at least ``settle_s`` after every safe-state sample and, unless
+    ``gaps_may_hide_safe`` is false, every gap in ``sequences`` (a safe episode the
+    listener may not have received).
 
     Parameters
     ----------
@@ -126,13 +128,17 @@ def settled(sequences, safe, settle_s: float = SETTLE_S, period_s: float = PERIO
         The steps' sequences (the LegState each answered).
     safe : (n,) bools
         Whether each step was the safe output.
+    gaps_may_hide_safe : bool
+        False when the controller's own count of safe steps over the window shows the
+        listener received every one (then a gap is only a status it dropped).
     """
     import numpy as np
 
     seq = np.asarray(sequences, dtype=np.int64)
     far_back = -(1 << 40)
     bad = np.where(np.asarray(safe, dtype=bool), seq, far_back)       # the last bad step at each
-    bad[1:] = np.maximum(bad[1:], np.where(np.diff(seq) > 1, seq[1:] - 1, far_back))   # a missed one
+    if gaps_may_hide_safe:
+        bad[1:] = np.maximum(bad[1:], np.where(np.diff(seq) > 1, seq[1:] - 1, far_back))   # a missed one
     last_bad = np.maximum.accumulate(bad)
     return seq - last_bad >= round(settle_s / period_s)
 

@@ -144,7 +144,15 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         # the loop's own error: the steps away from any safe state (and any status this
         # listener missed), against the lockstep run's over the same steps
         seqs = np.array([m.sequence for m in st])
-        away = settled(seqs, [m.safe_state for m in st])
+        # a gap in what this listener received hides a safe episode only if the controller
+        # counted more safe steps (from before the window to after it) than arrived here
+        n_counts = len(lis.counters)
+        lis.spin_until(lambda: len(lis.counters) > n_counts, 3, 'the controller\'s diagnostics after the window')
+        c2 = lis.counters[-1]
+        counted_safe = int(c2[1]['safe_steps']) - int(c0[1]['safe_steps'])
+        received_safe = sum(m.safe_state for m in st
+                            if c0[0] <= m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec <= c2[0])
+        away = settled(seqs, [m.safe_state for m in st], gaps_may_hide_safe=counted_safe > received_safe)
         scenario = yaml.safe_load((REPO / 'config' / 'scenarios' / f'{SCENARIO}.yaml').read_text())
         offline, _ = run_scenario(scenario, START, duration_s=(int(seqs.max()) + 10) * PERIOD_S)
         clean_s = float(away.sum()) * PERIOD_S
@@ -155,7 +163,8 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         print(f'[realtime] rate {rate_hz:.2f} Hz ({100 * (rate_hz / 500 - 1):+.2f} %), overruns '
               f'{overruns}/{steps} ({100 * overruns / steps:.2f} %), safe-state fraction {safe:.4f}; '
               f'max leg error {1e3 * realtime_max_err:.3f} mm (at {t_max_s:.2f} s of 20, {above_s:.2f} s above '
-              f'0.5 mm); away from safe states ({clean_s:.1f} s of {len(st) * PERIOD_S:.1f}) '
+              f'0.5 mm); safe steps counted {counted_safe}, received {received_safe}; away from safe states '
+              f'({clean_s:.1f} s of {len(st) * PERIOD_S:.1f} received) '
               f'{1e3 * rt_err:.4f} mm vs lockstep {1e3 * lk_err:.4f} mm over the same steps (x{ratio:.2f})')
         assert abs(rate_hz / 500.0 - 1.0) <= RATE_TOLERANCE, f'the controller stepped at {rate_hz:.1f} Hz'
         assert safe < 0.2, 'the controller spent most of the run in its safe state'

@@ -20,6 +20,9 @@ def test_steps_after_a_safe_state_or_a_missed_status_are_left_out_for_the_settli
     gap = np.delete(seq, [5000])                      # a status the listener did not get
     m = settled(gap, np.zeros(len(gap), bool))
     assert m[:5000].all() and not m[5000:5000 + n_settle - 1].any() and m[5000 + n_settle - 1:].all()
+    assert settled(gap, np.zeros(len(gap), bool), gaps_may_hide_safe=False).all()   # only a dropped status
+    m = settled(gap, np.isin(gap, [7000]), gaps_may_hide_safe=False)                 # the safe one still counts
+    assert not m[6999:6999 + n_settle].any() and m[:6999].all()
 
 
 def test_the_error_is_compared_over_the_same_steps():
