@@ -35,7 +35,8 @@ from .sampling import Decision, LockstepSequencer, Note, RealtimeSampler, Sample
 NOTE_LOG = {'restart': ('info', 0.0), 'duplicate': ('warning', 1.0), 'reference_missing': ('error', 1.0),
             'no_reference': ('warning', 1.0), 'trip': ('warning', 0.0), 'watchdog': ('warning', 1.0),
             'resumed': ('info', 0.0), 'mismatch': ('warning', 5.0), 'rejected': ('error', 1.0),
-            'reference_refused': ('error', 1.0), 'writer_state': ('error', 1.0), 'writer_reference': ('error', 1.0)}
+            'reference_refused': ('error', 1.0), 'writer_state': ('error', 1.0), 'writer_reference': ('error', 1.0),
+            'reentry': ('info', 0.0)}
 
 
 class LoopIO(Protocol):
@@ -188,7 +189,8 @@ class ControllerLoop:
         self.delay = CommandDelayEstimator(self.period_s) if self.realtime else None
         self.delay_compensation = bool(delay_compensation)
         self.counts = dict(safe_steps=0, rejected_inputs=0, rejected_references=0, rejected_writer_states=0,
-                           rejected_writer_references=0, mode_switches=0, gain_updates=0)   # steps: the timer's
+                           rejected_writer_references=0, mode_switches=0, gain_updates=0,
+                           reentry_paths=0)   # steps: the timer's
         self.safe_reason = ''
         self._perf_s, self._wall_ns, self._monotonic = perf_s, wall_ns, monotonic_s
         self._ref_bounds = reference_bounds(settings.stroke_m, settings.reference_limits)
@@ -315,6 +317,11 @@ class ControllerLoop:
             self.counts['rejected_inputs'] += 1
             self._note(Note('rejected', f'leg state {state.sequence} refused '
                                         f'({self.counts["rejected_inputs"]} so far): {so.reason}; safe output'))
+        if so.reentry_s > 0.0:
+            n = self.counts['reentry_paths'] = self.counts['reentry_paths'] + 1
+            self._note(Note('reentry', f're-entry path {n} from leg state {state.sequence}: largest gap '
+                                       f'{1e3 * self.sup.reentry.gap_m:.1f} mm, on the reference in '
+                                       f'{so.reentry_s:.2f} s'))
         if so.safe_state:
             self.counts['safe_steps'] += 1
             if so.reason != self.safe_reason:

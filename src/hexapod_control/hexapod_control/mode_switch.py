@@ -94,7 +94,8 @@ class SupervisedOutput:
     ``u`` the applied input (V, (6,)); ``controller`` the ValveCommand.controller
     (a mode or ``'safe'``); ``output`` the active law's ControlOutput (or the safe
     output); ``safe_state``/``reason``; ``blend_weight`` w of the blend (1 = none);
-    ``rejected`` True when the sample itself was refused (NaN/Inf).
+    ``rejected`` True when the sample itself was refused (NaN/Inf); ``reentry_s`` the
+    duration (s) of a re-entry path started at this step (0: none).
     """
 
     u: np.ndarray
@@ -105,6 +106,7 @@ class SupervisedOutput:
     reason: str
     blend_weight: float = 1.0
     rejected: bool = False
+    reentry_s: float = 0.0
 
 
 class ReferenceBuffer:
@@ -309,8 +311,9 @@ class Supervisor:
         if self._pending_params:
             self._apply_params(sensors, ref)
         ctl = self.controllers[self.mode]
+        reentry_s = 0.0
         if not self.started or self.in_safe:   # resuming: the path from the legs to the reference
-            self.reentry.start(t_s, sensors.stroke_m, ref)
+            reentry_s = self.reentry.start(t_s, sensors.stroke_m, ref)
         ref = self.reentry.apply(t_s, ref)
         if not self.started:
             for c in self.controllers.values():
@@ -340,4 +343,4 @@ class Supervisor:
         self.last_output = out
         self._shadow(t_s, dt_s, sensors, ref)
         return SupervisedOutput(u=u, controller=self.mode, mode=self.mode, output=out, safe_state=False,
-                                reason='', blend_weight=w)
+                                reason='', blend_weight=w, reentry_s=reentry_s)

@@ -3,19 +3,21 @@
 While the valves were held at u = 0 (watchdog, missing reference, a killed node) the
 reference went on and the legs did not, so on resuming the law would close the gap at
 the valves' full speed. Instead, from the resume at ``t0`` (``tau = t - t0``), the law
-tracks ``x_d(t) + o(tau)``,
+tracks the convex blend
 
-    o(tau) = o0 (1 - w(tau / T)) + o1 tau (1 - w(tau / T_v)),
+    x_p(tau) = (1 - w(tau / T)) x_h + w(tau / T) x_d(t0 + tau),
 
-``o0`` the legs minus the reference and ``o1`` minus its velocity at ``t0`` (the legs at
-rest: a held valve holds them), ``w`` the septic smoothstep
-(:func:`hexapod_kinematics.smoothstep7`, flat to third order at both ends): the path
-starts at the legs with zero velocity and joins the reference with every derivative to
-jerk continuous. The gap closes over ``T`` within ``max_leg_velocity_m_s`` and the
-acceleration and jerk limits; the velocity is matched over ``T_v`` within the
-acceleration and jerk limits. The durations follow from the closed-form peaks of the
-two shapes' derivatives (:data:`GAP_PEAKS`, :data:`RATE_PEAKS`). Gaps below
-``min_gap_m`` are joined at once (a normal start).
+``x_h`` the legs at ``t0`` (at rest: a held valve holds them), ``w`` the septic smoothstep
+(:func:`hexapod_kinematics.smoothstep7`, flat to third order at both ends). The path
+starts at the legs with zero velocity, joins the reference with every derivative to jerk
+continuous, and lies between the held legs and the reference at every instant, so inside
+the stroke wherever both are. For a reference at rest or at a constant velocity ``V``,
+the path minus the reference is a gap part ``(1 - w) (x_h - x_d(t0))`` and a velocity
+part ``-(1 - w) V tau``; ``T`` is the shortest duration keeping each part's velocity,
+acceleration and jerk within the limits, from the closed-form peaks of the two shapes'
+derivatives (:data:`GAP_PEAKS`, :data:`RATE_PEAKS`). The path's own speed then peaks at
+most :data:`SPEED_OVERSHOOT` ``V`` plus the gap part's. Gaps below ``min_gap_m`` are
+joined at once (a normal start).
 """
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ from .interface import LegReference
 GAP_PEAKS = (35.0 / 16.0, 7.513188404, 52.5)
 #: max |d^n/ds^n s (1 - w(s))| on [0, 1], n = 2, 3 (n = 1: 1, at s = 0).
 RATE_PEAKS = (5.811189766, 38.79181134)
+#: max d/ds (s w(s)) on [0, 1]: the path's peak speed over a constant reference speed.
+SPEED_OVERSHOOT = 1.883506775
 
 
 @dataclass(frozen=True)
@@ -41,9 +45,10 @@ class ReentryLimits:
     Parameters
     ----------
     max_leg_velocity_m_s : float
-        Largest |x'| of the gap-closing part of the offset (m/s), > 0.
+        Largest |x'| of the gap part of the path minus the reference (m/s), > 0.
     max_leg_acceleration_m_s2, max_leg_jerk_m_s3 : float
-        Largest |x''|, |x'''| of each part of the offset, > 0.
+        Largest |x''|, |x'''| of each part (gap, velocity) of the path minus the
+        reference, > 0.
     min_gap_m : float
         A largest leg gap below this (m, >= 0; inf: never) needs no path.
     """
@@ -74,68 +79,70 @@ class ReentryLimits:
                    (GAP_PEAKS[2] * g / self.max_leg_jerk_m_s3) ** (1.0 / 3.0))
 
     def rate_duration_s(self, rate_m_s: float) -> float:
-        """The shortest ``T_v`` (s) matching a velocity ``rate_m_s`` (m/s) within the
+        """The shortest ``T`` (s) taking up a velocity ``rate_m_s`` (m/s) within the
         acceleration and jerk limits."""
         r = abs(rate_m_s)
         return max(RATE_PEAKS[0] * r / self.max_leg_acceleration_m_s2,
                    math.sqrt(RATE_PEAKS[1] * r / self.max_leg_jerk_m_s3))
 
 
+
+
 class ReentryPath:
-    """The offset the law adds to the reference until it has joined it.
+    """The blend from the held legs onto the reference, until it has joined it.
 
     Parameters
     ----------
     limits : ReentryLimits
+
+    Attributes
+    ----------
+    gap_m : float
+        The largest leg gap (m) at the last path's start.
+    gap_s, rate_s : float
+        The durations (s) its gap and the reference's velocity there need.
     """
 
     def __init__(self, limits: ReentryLimits = ReentryLimits()) -> None:
         self.limits = limits
-        self._o0: np.ndarray | None = None
-        self._o1 = np.zeros(6)
+        self._held: np.ndarray | None = None
         self._t0 = 0.0
-        self.gap_s = self.rate_s = 0.0
+        self.gap_m = self.gap_s = self.rate_s = 0.0
 
     @property
     def active(self) -> bool:
-        return self._o0 is not None
+        return self._held is not None
 
     @property
     def duration_s(self) -> float:
-        """How long the path lasts from its start (s)."""
+        """``T`` (s): the longer of what the gap (:attr:`gap_s`) and the reference's velocity
+        at the start (:attr:`rate_s`) need."""
         return max(self.gap_s, self.rate_s)
 
     def start(self, t_s: float, stroke_m, ref: LegReference) -> float:
         """Resume at ``t_s`` (s) with the legs at rest at ``stroke_m`` (m, (6,)); returns the
         duration (s), 0 when the gap is below ``min_gap_m`` (no path)."""
-        gap = np.asarray(stroke_m, dtype=float).reshape(6) - ref.stroke_m
-        g = float(np.max(np.abs(gap)))
+        held = np.array(stroke_m, dtype=float).reshape(6)
+        g = float(np.max(np.abs(held - ref.stroke_m)))
         if not math.isfinite(g) or g < self.limits.min_gap_m:
-            self._o0, self.gap_s, self.rate_s = None, 0.0, 0.0
+            self._held, self.gap_s, self.rate_s = None, 0.0, 0.0
             return 0.0
-        self._o0, self._o1, self._t0 = gap, -ref.velocity_m_s, float(t_s)
+        self._held, self._t0, self.gap_m = held, float(t_s), g
         self.gap_s = self.limits.gap_duration_s(g)
-        self.rate_s = self.limits.rate_duration_s(float(np.max(np.abs(self._o1))))
+        self.rate_s = self.limits.rate_duration_s(float(np.max(np.abs(ref.velocity_m_s))))
         return self.duration_s
 
     def apply(self, t_s: float, ref: LegReference) -> LegReference:
-        """``ref`` with the offset at ``t_s`` (s) added (its derivatives too); ``ref`` itself
-        when no path is active, and once the path has joined it."""
-        if self._o0 is None:
+        """The path at ``t_s`` (s), with its derivatives to jerk, for the reference ``ref``
+        there; ``ref`` itself when no path is active, and once the path has joined it."""
+        if self._held is None:
             return ref
-        tau = t_s - self._t0
-        if tau >= self.duration_s:
-            self._o0 = None
+        T = self.duration_s
+        if t_s - self._t0 >= T:
+            self._held = None
             return ref
-        w = smoothstep7(tau, self.gap_s)
-        o0 = self._o0
-        o = [o0 * (1.0 - w[0]), -o0 * w[1], -o0 * w[2], -o0 * w[3]]
-        if tau < self.rate_s:
-            v = smoothstep7(tau, self.rate_s)   # the derivatives of tau (1 - v) by Leibniz
-            o1 = self._o1
-            o[0] = o[0] + o1 * tau * (1.0 - v[0])
-            o[1] = o[1] + o1 * ((1.0 - v[0]) - tau * v[1])
-            o[2] = o[2] - o1 * (2.0 * v[1] + tau * v[2])
-            o[3] = o[3] - o1 * (3.0 * v[2] + tau * v[3])
-        return LegReference(ref.stroke_m + o[0], ref.velocity_m_s + o[1], ref.acceleration_m_s2 + o[2],
-                            ref.jerk_m_s3 + o[3])
+        w, w1, w2, w3 = smoothstep7(t_s - self._t0, T)
+        e = self._held - ref.stroke_m          # x_p = x_d + (1 - w) e; Leibniz for its rates
+        v, a = ref.velocity_m_s, ref.acceleration_m_s2
+        return LegReference(ref.stroke_m + (1.0 - w) * e, w * v - w1 * e, w * a + 2.0 * w1 * v - w2 * e,
+                            w * ref.jerk_m_s3 + 3.0 * (w1 * a + w2 * v) - w3 * e)

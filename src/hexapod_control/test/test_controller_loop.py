@@ -47,7 +47,7 @@ class _Clock:
         self.mono += s
 
 
-def _loop(clock_mode='lockstep', trigger='sample', mode='pid', writers=('', ''), **sampler):
+def _loop(clock_mode='lockstep', trigger='sample', mode='pid', writers=('', ''), reentry=None, **sampler):
     cfg = ControllerConfig()
     flat = {s: flatten(getattr(cfg, s)) for s in ('ncfs', 'ncfo', 'pid')}
     io = _IO()
@@ -56,7 +56,7 @@ def _loop(clock_mode='lockstep', trigger='sample', mode='pid', writers=('', ''),
                                    **sampler})
     loop = ControllerLoop(LoopSettings(T, clock_mode, trigger, sampler_cfg, state_writer=writers[0],
                                        reference_writer=writers[1]),
-                          Supervisor(build_controllers(cfg), mode, T, 0.05, reentry=None), ControllerParameters(flat), io,
+                          Supervisor(build_controllers(cfg), mode, T, 0.05, reentry=reentry), ControllerParameters(flat), io,
                           perf_s=lambda: clock.perf, wall_ns=lambda: clock.wall, monotonic_s=lambda: clock.mono)
     return loop, io, clock
 
@@ -138,6 +138,28 @@ def test_realtime_watchdog_gives_a_stale_safe_output_and_fresh_data_resumes():
     loop.on_reference(_ref(5, t_ns=clock.wall), clock.wall, clock.perf)
     loop.on_state(_state(5, t_ns=clock.wall), clock.wall, clock.perf)
     assert not io.commands[-1].output.safe_state and io.commands[-1].sequence == 5
+
+
+def test_each_re_entry_path_is_logged_with_its_leg_state_and_counted():
+    """The start (legs 10 mm from the reference) and the resume after a watchdog trip each
+    begin a path: logged at once with the sample it starts on, its gap and duration."""
+    from hexapod_control.reentry import ReentryLimits
+
+    limits = ReentryLimits()
+    loop, io, clock = _loop('realtime', reentry=limits)
+    loop.on_reference(_ref(0, t_ns=clock.wall), clock.wall, clock.perf)
+    loop.on_state(_state(0, t_ns=clock.wall), clock.wall, clock.perf)
+    clock.advance(4 * T)
+    loop.on_tick()                                              # the watchdog trips
+    clock.advance(T)
+    loop.on_reference(_ref(5, stroke=0.28, t_ns=clock.wall), clock.wall, clock.perf)
+    loop.on_state(_state(5, t_ns=clock.wall), clock.wall, clock.perf)
+    paths = [m for lvl, m in io.logs if m.startswith('re-entry path')]
+    assert paths == [f're-entry path 1 from leg state 0: largest gap 10.0 mm, on the reference in '
+                     f'{limits.gap_duration_s(0.01):.2f} s',
+                     f're-entry path 2 from leg state 5: largest gap 30.0 mm, on the reference in '
+                     f'{limits.gap_duration_s(0.03):.2f} s']
+    assert loop.diagnostics()['reentry_paths'] == 2
 
 
 def test_parameters_are_checked_as_a_whole_and_applied_from_the_next_step():

@@ -84,7 +84,7 @@ def test_switch_from_warm_standby_into_sliding_mode_is_bumpless(target):
     from hexapod_control.params import load_controller_config
 
     cfg = load_controller_config(CONFIG)
-    k0 = 600
+    k0 = 2500          # 5 s: on the reference, after the start's re-entry path (3.8 s here)
     u, names = _closed_loop(cfg, {k0: target}, k0 + 60, 0.0, warm_standby=True)
     assert names[k0 - 1] == 'pid' and names[k0] == target
     warm = switch_ratio(u, k0, 0)
@@ -135,7 +135,9 @@ def test_resume_after_an_outage_rejoins_along_the_rate_limited_path(law):
     """After 0.5 s of safe state the legs lag the reference by centimetres; the law rejoins
     it along the re-entry path: no leg faster than the reference's own speed plus the
     path's limit (+10 % for the tracking error), where resuming onto the reference at
-    once is more than 1.5 times as fast."""
+    once is more than 1.5 times as fast. (The path allows up to SPEED_OVERSHOOT times the
+    reference's speed, for a reference that keeps one speed through the whole path; the
+    sine here turns within it.)"""
     from hexapod_control.params import load_controller_config
     from hexapod_control.reentry import ReentryLimits
 
