@@ -7,7 +7,7 @@
   <maintainer email="hexapod@example.com">Hexapod maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- The runner imports only hexapod_tools (scenario check, progress) and hexapod_ros.dds;
+  <!-- The runner imports only hexapod_tools (scenario check, progress), hexapod_ros.dds and .sched;
        it starts the nodes of the others, so it depends on all of them and none on it. -->
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>hexapod_tools</exec_depend>

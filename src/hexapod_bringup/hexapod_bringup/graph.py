@@ -7,8 +7,8 @@ Before any node starts the options and the scenario file are checked (exit statu
 with the reason). Then each node of :func:`hexapod_bringup.plan.plan` is started with
 ``ros2 run PKG EXE --ros-args ...`` when a ``ros2`` CLI is on PATH (a Jazzy install),
 else as the installed executable ``install/PKG/lib/PKG/EXE`` with the same arguments;
-under ``chrt -f N`` when its plan gives it a SCHED_FIFO priority and the system permits
-that policy.
+with ``--sched-fifo N`` when its plan gives it a SCHED_FIFO priority and the system
+permits that policy (the node enters it once ready: :mod:`hexapod_ros.sched`).
 
 Each node writes its output to ``<executable>.log`` in ``--log-dir``, or, without it, in
 a temporary directory whose lines the runner copies to its stderr (removed at the end).
@@ -51,6 +51,8 @@ import sys
 import tempfile
 import time
 from typing import TextIO
+
+from hexapod_ros.sched import OPTION as SCHED_OPTION
 
 from .plan import GraphOptions, GraphPlan, NodeLaunch, plan, requested_rt_priority
 
@@ -140,12 +142,14 @@ def node_environment(root: pathlib.Path, environ=None, peer: str | None = None,
 
 
 def permitted_rt_priority(options: GraphOptions, stream: TextIO) -> int:
-    """The plant's SCHED_FIFO priority to use: the requested one if ``chrt`` exists and
-    may set it here (root, CAP_SYS_NICE or an rtprio limit), else 0 (said on ``stream``)."""
+    """The plant's SCHED_FIFO priority to use: the requested one if a process may enter that
+    policy here (root, CAP_SYS_NICE or an rtprio limit: tried in a child), else 0 (said on
+    ``stream``)."""
     n = requested_rt_priority(options)
-    if n == 0 or shutil.which('chrt') is None:
+    if n == 0:
         return 0
-    if subprocess.run(['chrt', '-f', str(n), 'true'], stdout=subprocess.DEVNULL,
+    try_it = f'import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param({n}))'
+    if subprocess.run([sys.executable, '-c', try_it], stdout=subprocess.DEVNULL,
                       stderr=subprocess.DEVNULL).returncode == 0:
         return n
     print('[graph] SCHED_FIFO not permitted here: the target nodes run with the normal policy', file=stream)
@@ -154,15 +158,14 @@ def permitted_rt_priority(options: GraphOptions, stream: TextIO) -> int:
 
 def command(node: NodeLaunch, root: pathlib.Path, ros2: str | None) -> list[str]:
     """The command line of ``node``: through ``ros2 run`` if ``ros2`` is given, else the
-    installed executable; ``chrt -f N`` first when the node has a priority, ``nice -n N``
-    when it has a nice value."""
-    prefix = (['chrt', '-f', str(node.priority)] if node.priority > 0 else []) + \
-        (['nice', '-n', str(node.nice)] if node.nice else [])
+    installed executable; ``nice -n N`` first when the node has a nice value,
+    ``--sched-fifo N`` among its arguments when it has a priority."""
+    prefix = ['nice', '-n', str(node.nice)] if node.nice else []
     if ros2:
         cmd = [ros2, 'run'] + (['--prefix', ' '.join(prefix)] if prefix else []) + [node.package, node.executable]
     else:
         cmd = prefix + [str(installed_executable(node, root))]
-    return cmd + list(node.arguments)
+    return cmd + ([SCHED_OPTION, str(node.priority)] if node.priority > 0 else []) + list(node.arguments)
 
 
 def shell_line(cmd: list[str], env: dict[str, str], base_env=None) -> str:
@@ -537,7 +540,7 @@ def _main(argv, early: list[int]) -> int:
     try:
         try:
             runner.start()
-        except OSError as exc:                 # e.g. chrt or ros2 not executable
+        except OSError as exc:                 # e.g. nice or ros2 not executable
             runner.say(f'[graph] ERROR: cannot start a node: {exc}')
             return 1
         runner.say(f'[graph] scenario {options.scenario.stem}, controller {options.controller}, {options.mode}, '

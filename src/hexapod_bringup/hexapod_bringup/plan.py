@@ -244,7 +244,8 @@ _PARAMETER_NAMES = {
 class NodeLaunch:
     """One node process: ``PACKAGE EXECUTABLE --ros-args *ros_args``.
 
-    ``priority`` > 0 runs it under SCHED_FIFO at that priority (0: the normal policy);
+    ``priority`` > 0 runs it under SCHED_FIFO at that priority once it is ready (0: the
+    normal policy);
     ``nice`` < 0 runs it at that nice value of the normal policy (0: unchanged);
     ``stop_last`` ends it after all the others (the recorder, so it sees all they sent).
     """

@@ -234,9 +234,12 @@ def test_the_command_runs_a_node_under_its_policy_and_nice_value():
     from hexapod_bringup.graph import command
     p = _plan(rt_priority=50, mode='realtime', bag='/nonexistent/bag')
     ros2 = '/opt/ros/jazzy/bin/ros2'
-    assert command(p.node('plant_node'), ROOT, ros2)[:4] == [ros2, 'run', '--prefix', 'chrt -f 50']
+    assert command(p.node('plant_node'), ROOT, ros2)[:6] == [ros2, 'run', 'hexapod_plant', 'plant_node',
+                                                             '--sched-fifo', '50']
+    assert command(p.node('controller_node'), ROOT, ros2)[4:7] == ['--sched-fifo', '49', '--ros-args']
     assert command(p.node('recorder_node'), ROOT, ros2)[:4] == [ros2, 'run', '--prefix', f'nice -n {RECORDER_NICE}']
-    assert command(p.node('trajectory_node'), ROOT, ros2)[:3] == [ros2, 'run', '--prefix']
+    assert command(p.node('trajectory_node'), ROOT, ros2)[2:6] == ['hexapod_kinematics', 'trajectory_node',
+                                                                   '--sched-fifo', '47']
     assert command(_plan(mode='realtime', bag='/nonexistent/bag').node('recorder_node'), ROOT, ros2)[:3] == \
         [ros2, 'run', 'hexapod_tools']
 
@@ -373,9 +376,11 @@ def test_printed_command_line_is_the_command_and_its_environment():
     p = _plan(mode='realtime', rt_priority=50)
     base = {'HOME': '/root', 'FASTRTPS_DEFAULT_PROFILES_FILE': '/x.xml', 'ROS_DOMAIN_ID': '7'}
     env = {'HOME': '/root', 'ROS_DOMAIN_ID': '42', 'PYTHONUNBUFFERED': '1', 'X': "it's a value"}
+    mangled = [n.executable for n in p.nodes
+               if any("['" in a or ' ' in a for a in command(n, ROOT, '/opt/ros/jazzy/bin/ros2'))]
+    assert 'kinematics_node' in mangled and 'controller_node' in mangled, mangled   # lists a shell would split
     for node in p.nodes:
         cmd = command(node, ROOT, '/opt/ros/jazzy/bin/ros2')
-        assert any("['" in a or ' ' in a for a in cmd), cmd       # something a shell would mangle
         argv = shlex.split(shell_line(cmd, env, base))
         assert argv == ['env', '-u', 'FASTRTPS_DEFAULT_PROFILES_FILE', 'PYTHONUNBUFFERED=1',
                         'ROS_DOMAIN_ID=42', "X=it's a value"] + cmd

@@ -33,6 +33,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from hexapod_ros.run_end import INTERRUPT_ACK_TIMEOUT_S
+from hexapod_ros.sched import enter_fifo, fifo_priority
 from hexapod_ros.stop import StopSignal
 
 
@@ -102,7 +103,9 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None, spin=No
 
     ``warm_up`` (the node's packages' ``warmup.warm_up``) compiles or loads and runs the
     compiled kernels once, so none is compiled inside the node's loop; the node logs
-    ``ready`` with its start-up time before it spins; after a SIGINT/SIGTERM it calls the
+    ``ready`` with its start-up time before it spins, and with ``--sched-fifo N`` among the
+    arguments enters SCHED_FIFO at N then (:mod:`hexapod_ros.sched`; refused: a warning,
+    the normal policy); after a SIGINT/SIGTERM it calls the
     node's ``run_end.finish()`` if it has one (waiting at most ``INTERRUPT_ACK_TIMEOUT_S``
     for its readers). ``spin(executor, node, stop)``, when given, replaces the spin and the
     run end (the recorder drains its queues instead). Returns the process exit code: 0 on
@@ -110,9 +113,14 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None, spin=No
     built (one of ``build_errors``; its error is printed, not a traceback: bad parameters
     are a user error).
     """
+    argv = args if args is not None else sys.argv
     try:
-        rclpy.init(args=args if args is not None else sys.argv,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        fifo = fifo_priority(argv)
+    except ValueError as exc:
+        print(f'[hexapod] cannot start: {exc}', file=sys.stderr)
+        return 1
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rcl's parse errors are RCLError, not a ValueError subclass
         print(f'[hexapod] cannot start: invalid ROS arguments ({exc}); '
               'check the --ros-args part of the command line', file=sys.stderr)
@@ -142,6 +150,11 @@ def run(node_factory, args=None, executor: str = 'events', warm_up=None, spin=No
         kernels_at_start = _compiled_kernels()
         node.get_logger().info(f'ready: {process_age_s():.2f} s after process start '
                                f'(compiled kernels {kernels_s:.2f} s)')
+        if fifo:
+            try:
+                node.get_logger().info(f'SCHED_FIFO {fifo} on its {enter_fifo(fifo)} threads')
+            except PermissionError as exc:
+                node.get_logger().warning(f'SCHED_FIFO {fifo} refused ({exc}): the normal policy')
         if spin is not None:
             spin(ex, node, stop)
         else:
