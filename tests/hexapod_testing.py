@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -81,6 +82,11 @@ def run_graph(args: list[str], env: dict[str, str], log_dir: pathlib.Path,
                          env=env, capture_output=True, text=True, timeout=timeout_s)
     logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-3000:]}' for p in sorted(log_dir.glob('*.log')))
     return run, logs
+
+
+def graph_lines(out: str) -> dict[str, tuple[int, str]]:
+    """executable -> (pid, the command line) from the runner's '[graph] NAME (pid N): LINE'."""
+    return {m[1]: (int(m[2]), m[3]) for m in re.finditer(r'^\[graph\] (\w+) \(pid (\d+)\): (.*)$', out, re.M)}
 
 
 def sine_leg_reference(geom, t_s: float):

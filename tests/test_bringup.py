@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from hexapod_testing import REPO
+from hexapod_testing import REPO, graph_lines
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -46,8 +46,8 @@ def _alive(pid: int) -> bool:
 
 
 def _pids(out: str) -> dict[str, int]:
-    """executable -> pid from the runner's '[graph] NAME (pid N): ...' lines."""
-    return {m[1]: int(m[2]) for m in re.finditer(r'^\[graph\] (\w+) \(pid (\d+)\):', out, re.M)}
+    """executable -> pid from the runner's lines."""
+    return {name: pid for name, (pid, _) in graph_lines(out).items()}
 
 
 def _wait_for(cond, timeout_s: float, what: str) -> None:
@@ -168,22 +168,17 @@ def test_short_lockstep_run_shows_progress(quiet, ros_env, tmp_path):
     assert lines[-1].startswith('paper_sim/ncfs: 100 % (1.0 of 1.0 sim s, ') and 'sim s per wall s' in lines[-1]
 
 
-def _graph_lines(out) -> dict[str, str]:
-    """executable -> the command line the runner printed for it."""
-    return {m[1]: m[2] for m in re.finditer(r'^\[graph\] (\w+) \(pid \d+\): (.*)$', out.read_text(), re.M)}
-
-
 def test_a_printed_command_line_starts_its_node(ros_env, tmp_path):
     """The line printed for a node, pasted into a shell, starts that node (quoted lists,
     the environment the runner gave it)."""
     proc, out = _start_graph(['--mode', 'lockstep', '--log-dir', str(tmp_path / 'logs')], ros_env, tmp_path)
     try:
-        _wait_for(lambda: set(_graph_lines(out)) == set(NODES), 60, 'the five command lines')
+        _wait_for(lambda: set(graph_lines(out.read_text())) == set(NODES), 60, 'the five command lines')
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=30)
     finally:
         _end(proc)
-    line = _graph_lines(out)['kinematics_node']
+    line = graph_lines(out.read_text())['kinematics_node'][1]
     assert "['" in line or '"' in line, line          # its list parameters are quoted
     pasted = subprocess.Popen(['bash', '-c', f'source {REPO}/scripts/env.sh; exec {line}'], env=ros_env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -233,7 +228,7 @@ def test_ctrl_c_ends_the_graph_in_every_phase(phase, ros_env, tmp_path):
         if phase == 'checking':
             time.sleep(0.3)
         elif phase == 'starting':
-            _wait_for(lambda: _graph_lines(out), 60, 'the first node')
+            _wait_for(lambda: graph_lines(out.read_text()), 60, 'the first node')
         elif phase == 'gates':
             _wait_for(lambda: plant_log.exists() and 'start gate waiting' in plant_log.read_text(), 60, 'the gate')
             time.sleep(1.0)

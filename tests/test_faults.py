@@ -12,18 +12,23 @@ one, all a kill loses, held less than that.
 """
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 import re
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from hexapod_testing import PERIOD_S, REPO, installed_executable, spin_for, spin_until, start_process
+from hexapod_bringup.plan import AUTO_RT_PRIORITY
+from hexapod_ros.sched import thread_policies
+from hexapod_testing import PERIOD_S, REPO, graph_lines, installed_executable, spin_for, spin_until, start_process
+from hexapod_tools.run_logs import reentry_starts, stale_input_age_ms, stamped_lines, watchdog_trips
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -148,10 +153,6 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
     CartesianSetpoints (all zero). Each is refused before it is sampled, stepped or
     tracked, and counted; had the plant applied the commands the legs would run to their
     end stops (~250 mm). The timing figures under a flood are scripts/bench.sh flood's."""
-    import os
-    import sys
-
-    import numpy as np
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
@@ -159,7 +160,6 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
     from hexapod_msgs.msg import ControllerStatus
     from hexapod_ros import topics
     from hexapod_ros.qos import VOLATILE_STEP_QOS
-    from hexapod_testing import REPO, spin_for, spin_until
 
     sys.path.insert(0, str(REPO / 'scripts'))
     from bench_flood import FLOODER
@@ -234,13 +234,12 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
 # One realtime graph (--keep-going: the runner reports a dead node and leaves the rest
 # running), NCFS on paper_sim_nominal. In turn the controller, the kinematics node, the
 # trajectory node and the plant get SIGKILL; each time the valves must go to u = 0 within
-# the watchdog that covers the loss. The controller and the kinematics node are started
-# again from the command lines the runner printed (the trajectory node too: its trajectory
-# starts again at t = 0), and the loop must come back. How far the legs are from the
-# re-entry path (hexapod_control.reentry, rebuilt from the legs and the reference at the
-# resume; without it the law closes tens of mm at the valves' full speed) is printed: the
-# later restarts begin inside an unfinished path, whose target is not held to the stroke,
-# and the listener can drop what the rebuild needs (docs/FINDINGS.md).
+# the watchdog that covers the loss. The controller, the kinematics node and the trajectory
+# node (its trajectory starts again at t = 0) are started again from the command lines the
+# runner printed; the loop must come back, and the legs must follow the re-entry path the
+# controller logs at each resume (hexapod_control.reentry, rebuilt here from the legs at
+# its leg state and the reference): without it the law closes tens of mm at the valves'
+# full speed.
 
 #: config/controller_node.yaml: the LegState watchdog (periods, checked on the 2 ms timer or
 #: the next sample) and the reference timeout; hexapod_plant.node_params: a command older
@@ -250,23 +249,17 @@ REFERENCE_TIMEOUT_S = 0.020
 COMMAND_TIMEOUT_PERIODS = 3
 #: How long each node stays dead before its restart (s).
 DEAD_S = 1.0
-#: The stretch of the re-entry compared with the path (s), and the distance from it above
-#: which the test says so: the loop's tracking error on the path (0.4-2.1 mm measured, most
-#: of it from the 50 ms blend into the law at the resume) with a margin. Without the path
-#: the law closes the gap (17-160 mm here) at up to the valves' 0.25 m/s.
+#: The stretch of each restart's re-entry compared with the path (s), and the largest
+#: distance of the legs from it: the loop's tracking error on the path (0.02-0.76 mm
+#: measured, most of it from the 50 ms blend into the law at the resume) with a margin.
+#: Without the path the law closes the gap (4-218 mm here) at up to the valves' 0.25 m/s.
 REENTRY_WINDOW_S = 1.5
 PATH_TOLERANCE_M = 5e-3
-
-_STAMP = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$', re.M)
-
-
-def _graph_lines(text: str) -> dict[str, tuple[int, str]]:
-    """executable -> (pid, the command line the runner printed for it)."""
-    return {m[1]: (int(m[2]), m[3]) for m in re.finditer(r'^\[graph\] (\w+) \(pid (\d+)\): (.*)$', text, re.M)}
-
-
-def _log_lines(path, after_s: float) -> list[tuple[float, str]]:
-    return [(float(t), msg) for t, _, msg in _STAMP.findall(path.read_text()) if float(t) > after_s]
+#: A path starts from the legs at rest (0.2 mm drift in 0.4 s of safe state measured): the
+#: states before its leg state that may stand in for a missing one.
+HELD_STATES = 5
+#: hexapod_bringup.plan: each node's SCHED_FIFO priority below the plant's.
+NODE_PRIORITY_BELOW_PLANT = {'plant_node': 0, 'controller_node': 1, 'kinematics_node': 2, 'trajectory_node': 3}
 
 
 class _Listener:
@@ -280,12 +273,13 @@ class _Listener:
 
         self.node = rclpy.create_node('kill_restart_test', context=context)
         self.status, self.cmds, self.states, self.refs = [], [], [], []
+        self.answered = 0      # statuses out of the safe state so far (a count: a scan per callback lags)
 
         def stamp(h):
             return h.stamp.sec + 1e-9 * h.stamp.nanosec
         sub = self.node.create_subscription
         sub(ControllerStatus, topics.CONTROLLER_STATUS,
-            lambda m: self.status.append((time.time(), stamp(m.header), bool(m.safe_state), m.message)),
+            lambda m: self._on_status(time.time(), stamp(m.header), bool(m.safe_state), m.message),
             VOLATILE_STEP_QOS)
         sub(ValveCommand, topics.VALVE_COMMAND,
             lambda m: self.cmds.append((stamp(m.header), m.controller, float(np.abs(m.input).max()))),
@@ -298,6 +292,10 @@ class _Listener:
         self.ex = EventsExecutor(context=context)   # four topics at 500 Hz: the single-threaded one falls behind
         self.ex.add_node(self.node)
 
+    def _on_status(self, t, st, safe, message):
+        self.status.append((t, st, safe, message))
+        self.answered += not safe
+
     def close(self):
         self.ex.shutdown()
         self.node.destroy_node()
@@ -309,41 +307,49 @@ def _restart(line: str, log, env) -> subprocess.Popen:
                             stdout=open(log, 'a'), stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def _off_the_path(lis: _Listener, t_resume: float, limits) -> tuple[float, float, float, int]:
-    """``(largest |gap| at the resume (m), the first path's duration (s), the legs' largest
-    distance from the path (m), the resumes in the window)``: the re-entry path the
-    controller starts at each sample it resumes on (its first answer out of the safe state,
-    from ``t_resume`` on: :class:`hexapod_control.reentry.ReentryPath` from the legs there
-    and the reference interpolated to its stamp), against the legs (LegState) over the
-    window; the samples it answered safe are left out."""
+def _off_the_path(lis: _Listener, starts, t_end: float, limits) -> tuple[float, int]:
+    """The legs' largest distance (m) from the re-entry paths the controller logged
+    (``starts``: :class:`hexapod_tools.run_logs.ReentryStart`), each rebuilt as
+    :class:`hexapod_control.reentry.ReentryPath` from the legs at its leg state and the
+    reference there, over the samples up to the stamp ``t_end`` it answered out of the
+    safe state; and how many samples that was. The reference at a stamp is the one
+    received nearest to it, shifted by its derivatives (it jumps where a trajectory
+    restarted: no interpolation across)."""
     from hexapod_control import LegReference
     from hexapod_control.reentry import ReentryPath
 
-    refs = sorted((r[1], r[2]) for r in lis.refs)     # stamp, (4, 6): position and 3 derivatives
-    rs, rv = np.array([r[0] for r in refs]), np.array([r[1] for r in refs]).reshape(len(refs), 24)
-    end = t_resume + REENTRY_WINDOW_S
-    safe_at = {st: safe for _, st, safe, _ in lis.status if t_resume <= st <= end}
-    st = [(s, k, x) for s, k, x in lis.states if t_resume <= s <= end and s in safe_at]
-    ts = np.array([s for s, _, _ in st])
-    ref = np.stack([np.interp(ts, rs, rv[:, c]) for c in range(24)], axis=1).reshape(len(ts), 4, 6)
-    path, was_safe, gap0, duration, off, resumes = ReentryPath(limits), True, None, None, 0.0, 0
-    for (s, k, x), r in zip(st, ref):
-        if safe_at[s]:
-            was_safe = True
-            continue
-        r = LegReference(*r)
-        if was_safe:                                   # the controller starts a path here
-            d = path.start(k * PERIOD_S, x, r)
-            resumes += 1
-            if gap0 is None:
-                gap0, duration = float(np.abs(x - r.stroke_m).max()), d
-            was_safe = False
-        off = max(off, float(np.abs(x - path.apply(k * PERIOD_S, r).stroke_m).max()))
-    return gap0, duration, off, resumes
+    refs = sorted(((r[1], r[2]) for r in lis.refs), key=lambda r: r[0])   # stamp, (4, 6): x and 3 rates
+    rs = np.array([r[0] for r in refs])
+    states = {k: (s, x) for s, k, x in lis.states}
+    safe_at = {st: safe for _, st, safe, _ in lis.status}
+
+    def ref_at(stamp):
+        i = int(np.clip(np.searchsorted(rs, stamp), 1, len(rs) - 1))
+        i -= stamp - rs[i - 1] < rs[i] - stamp
+        return LegReference(*refs[i][1]).shifted(stamp - rs[i])
+    off, n = 0.0, 0
+    for p, nxt in zip(starts, [*starts[1:], None]):
+        held = next((states[k] for k in range(p.leg_state, p.leg_state - HELD_STATES, -1) if k in states), None)
+        assert held is not None, f'the listener has no leg state near {p.leg_state}, where a path starts'
+        path = ReentryPath(limits)
+        d = path.start(p.leg_state * PERIOD_S, held[1], ref_at(states.get(p.leg_state, held)[0]))
+        assert abs(path.gap_m - p.gap_m) <= 1e-3 and abs(d - p.duration_s) <= 0.1, \
+            f'the path rebuilt from what the listener received is not the logged one: {p}, {path.gap_m}, {d}'
+        for k in range(p.leg_state, nxt.leg_state if nxt else max(states) + 1):
+            if k not in states:
+                continue
+            stamp, x = states[k]
+            if stamp > t_end:
+                break
+            if safe_at.get(stamp, True):              # safe, or its status not received
+                continue
+            off = max(off, float(np.abs(x - path.apply(k * PERIOD_S, ref_at(stamp)).stroke_m).max()))
+            n += 1
+    return off, n
 
 
 @pytest.mark.realtime
-def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_rate_limited(tmp_path, ros_env, rclpy_context):
+def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_along_the_path(tmp_path, ros_env, rclpy_context):
     from hexapod_control.reentry import ReentryLimits
 
     limits = ReentryLimits()
@@ -355,19 +361,18 @@ def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_rate_limited(tmp_
     lis = _Listener(rclpy_context)
     restarted: list[subprocess.Popen] = []
 
-    def running(after_s: float, n: int = 250) -> bool:
-        """``n`` answers out of the safe state received after ``after_s`` (the newest first:
-        this runs after every callback, and a full scan would let the listener fall behind)."""
-        count = 0
-        for t, _, safe, _ in reversed(lis.status):
-            if t <= after_s:
-                break
-            count += not safe
-        return count >= n
 
     try:
-        spin_until(lis.ex, lambda: running(0.0, 500), 90, 'the controller running out of its safe state')
-        lines = _graph_lines(out.read_text())
+        spin_until(lis.ex, lambda: lis.answered >= 500, 90, 'the controller running out of its safe state')
+        lines = graph_lines(out.read_text())
+        # each target node under SCHED_FIFO at its priority once ready, on every thread
+        fifo = 'SCHED_FIFO not permitted' not in out.read_text()
+
+        def policy(name: str, pid: int) -> None:
+            expected = {(1, AUTO_RT_PRIORITY - NODE_PRIORITY_BELOW_PLANT[name])} if fifo else {(0, 0)}
+            assert set(thread_policies(pid)) == expected, (name, thread_policies(pid))
+        for name in NODE_PRIORITY_BELOW_PLANT:
+            policy(name, lines[name][0])
         ctl_log = logs / 'controller_node.log'
         for name in ('controller_node', 'kinematics_node', 'trajectory_node'):
             pid, line = lines[name]
@@ -377,7 +382,8 @@ def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_rate_limited(tmp_
             spin_for(lis.ex, DEAD_S)
             if name == 'controller_node':
                 # the plant's own watchdog: the held command is stale after 3 periods, u = 0
-                stale = [(t, m) for t, m in _log_lines(logs / 'plant_node.log', t_kill) if m.startswith('stale command')]
+                stale = [(t, m) for t, m in stamped_lines((logs / 'plant_node.log').read_text())
+                         if t > t_kill and m.startswith('stale command')]
                 assert stale, f'the plant never held u = 0 after the controller died\n{out.read_text()[-2000:]}'
                 age_ms = float(re.search(r'\(([0-9.]+) ms old\)', stale[0][1]).group(1))
                 print(f'\n[kill] controller_node: the plant held u = 0 at a command age of {age_ms} ms '
@@ -385,46 +391,46 @@ def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_rate_limited(tmp_
                 assert age_ms <= 1e3 * (COMMAND_TIMEOUT_PERIODS + 1) * PERIOD_S
             else:
                 # the reference stops: the controller's safe state once it is older than the timeout
-                trips = [(t, m) for t, m in _log_lines(ctl_log, t_kill)
-                         if 'valves to the safe state' in m]
+                trips = [(t, why) for t, why in watchdog_trips(ctl_log.read_text()) if t > t_kill]
                 assert trips, f'no safe state after {name} died\n{out.read_text()[-2000:]}'
-                age = re.search(r'no fresh leg_reference for ([0-9.]+) ms', trips[0][1])
-                assert age, trips[0][1]
-                print(f'[kill] {name}: safe at a reference age of {age.group(1)} ms '
+                topic, age_ms = stale_input_age_ms(trips[0][1]) or ('', math.nan)
+                assert topic == 'leg_reference', trips[0][1]
+                print(f'[kill] {name}: safe at a reference age of {age_ms} ms '
                       f'({1e3 * (trips[0][0] - t_kill):.1f} ms after the kill)')
-                assert float(age.group(1)) <= 1e3 * (REFERENCE_TIMEOUT_S + 2 * PERIOD_S)
+                assert age_ms <= 1e3 * (REFERENCE_TIMEOUT_S + 2 * PERIOD_S)
                 # every command for a sample after the trip: safe, u = 0 (its stamp: the sample's)
                 safe_cmds = [c for c in lis.cmds if c[0] > trips[0][0] + PERIOD_S]
                 assert safe_cmds and all(c[1] == 'safe' and c[2] == 0.0 for c in safe_cmds), \
                     {(c[1], c[2]) for c in safe_cmds}
             t_restart = time.time()
             restarted.append(_restart(line, logs / f'{name}.restart.log', ros_env))
-            spin_until(lis.ex, lambda: running(t_restart), 60, f'the loop back after {name} restarted')
+            answered = lis.answered
+            spin_until(lis.ex, lambda: lis.answered >= answered + 250, 60, f'the loop back after {name} restarted')
+            policy(name, restarted[-1].pid)                 # bash exec'd env, env exec'd the node
             t_resume = next(s for t, s, safe, _ in lis.status if t > t_restart and not safe)
             spin_for(lis.ex, REENTRY_WINDOW_S + 0.2)
-            gap0, duration, off, resumes = _off_the_path(lis, t_resume, limits)
-            print(f'[kill] {name} restarted: back {t_resume - t_restart:.2f} s after its start, gap {1e3 * gap0:.1f} '
-                  f'mm, closed over a {duration:.1f} s path; legs within {1e3 * off:.2f} mm of it over '
-                  f'{REENTRY_WINDOW_S} s ({resumes} resume(s) in it)')
-            # Printed, not asserted: the later restarts begin inside the last one's path, whose
-            # target is not held to the stroke (legs at an end stop: FINDINGS.md), and under load
-            # this listener drops references the rebuilt path needs (14.3 mm once, the
-            # controller's own restart, right after other graphs were killed).
-            if off > PATH_TOLERANCE_M:
-                print(f'[kill] {name}: the legs {1e3 * off:.1f} mm off the rebuilt path')
             if name == 'controller_node':
                 ctl_log = logs / 'controller_node.restart.log'
+            starts = [p for p in reentry_starts(ctl_log.read_text()) if p.t_s > t_restart]
+            assert starts, f'no re-entry path logged after {name} restarted'
+            off, n = _off_the_path(lis, starts, t_resume + REENTRY_WINDOW_S, limits)
+            legs = np.array([x for s, _, x in lis.states if t_resume <= s <= t_resume + REENTRY_WINDOW_S])
+            print(f'[kill] {name} restarted: back {t_resume - t_restart:.2f} s after its start, gap '
+                  f'{1e3 * starts[0].gap_m:.1f} mm, on a {starts[0].duration_s:.1f} s path ({len(starts)} path(s)); '
+                  f'legs within {1e3 * off:.2f} mm of it over {n} samples of {REENTRY_WINDOW_S} s, strokes '
+                  f'{1e3 * legs.min():.1f}-{1e3 * legs.max():.1f} mm')
+            assert n >= 0.5 * REENTRY_WINDOW_S / PERIOD_S, f'{n} samples of the path received'
+            assert off <= PATH_TOLERANCE_M, f'{name}: the legs {1e3 * off:.1f} mm off the re-entry path'
         # the plant: the controller's LegState watchdog
         pid = lines['plant_node'][0]
         t_kill = time.time()
         os.kill(pid, signal.SIGKILL)
         spin_for(lis.ex, 0.5)
-        trips = [(t, m) for t, m in _log_lines(ctl_log, t_kill)
-                 if 'valves to the safe state' in m]
+        trips = [(t, why) for t, why in watchdog_trips(ctl_log.read_text()) if t > t_kill]
         assert trips, f'no safe state after the plant died\n{out.read_text()[-2000:]}'
-        age = re.search(r'no fresh leg_state for ([0-9.]+) ms', trips[0][1])
-        print(f'[kill] plant_node: the controller safe at a LegState age of {age and age.group(1)} ms')
-        assert age and float(age.group(1)) <= 1e3 * (WATCHDOG_PERIODS + 1) * PERIOD_S, trips[0][1]
+        topic, age_ms = stale_input_age_ms(trips[0][1]) or ('', math.nan)
+        print(f'[kill] plant_node: the controller safe at a LegState age of {age_ms} ms')
+        assert topic == 'leg_state' and age_ms <= 1e3 * (WATCHDOG_PERIODS + 1) * PERIOD_S, trips[0][1]
         # the runner named each death and left the rest running (it ends once none of its own is left)
         for name in ('controller_node', 'kinematics_node', 'trajectory_node', 'plant_node'):
             spin_until(lis.ex, lambda: f'{name} exited early with status -9 (killed by SIGKILL)' in out.read_text(),

@@ -32,6 +32,7 @@ import pytest
 import netns
 from hexapod_ros.dds import HEARTBEAT_PERIOD_NS
 from hexapod_testing import REPO
+from hexapod_tools.run_logs import resumes, stale_input_age_ms, watchdog_trips
 
 pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
 
@@ -325,11 +326,6 @@ def _window(rows, a: float, b: float):
     return [r for r in rows if a < r[0] < b]
 
 
-TRIP = re.compile(r'\[(\d+\.\d+)\] \[controller_node\]: (?:watchdog: )?(.*?): valves to the safe state \(trip \d+\)')
-RESUMED = re.compile(r'\[(\d+\.\d+)\] \[controller_node\]: fresh data again')
-REF_AGE = re.compile(r'no fresh leg_reference for ([0-9.]+) ms')
-
-
 @pytest.mark.netns_split
 def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
     """The target's own account (the controller's log: every trip and resume, the age of
@@ -338,30 +334,31 @@ def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
     # stall stretches), and was up again from t_up
     t_cmd, t_down, t_up = split['faults']['link down 500 ms']
     log = (split['dir'] / 'target' / 'controller_node.log').read_text()
-    trips = [(float(t), why) for t, why in TRIP.findall(log)]
-    resumes = [float(t) for t in RESUMED.findall(log)]
+    trips = watchdog_trips(log)
+    resumed_at = resumes(log)
     # the reference stops at t_down at the latest: the controller trips on it once it is older
     # than the timeout, on the first sample or watchdog tick past it: within 3 periods. A trip
     # on leg_state may come first where the VM stalled the target; then the valves are safe
     # already, and the stale reference trips them again on the first fresh sample. So: safe at
     # t_down + the timeout + 3 periods, and still safe when the link comes back.
     t_safe = t_down + REFERENCE_TIMEOUT_S + 3 * PERIOD_S
-    events = sorted([(t, 'trip', why) for t, why in trips] + [(t, 'resume', '') for t in resumes])
+    events = sorted([(t, 'trip', why) for t, why in trips] + [(t, 'resume', '') for t in resumed_at])
     before = [e for e in events if e[0] <= t_safe]
     assert before and before[-1][1] == 'trip', \
         f'not in the safe state {1e3 * (t_safe - t_down):.0f} ms after the link went down: {events}'
     at_up = [e for e in events if e[0] < t_up][-1]
     assert at_up[1] == 'trip', f'out of the safe state with the link still down: {events}'
-    stalls = [(t, why) for t, why in trips if t_cmd < t < t_up and not REF_AGE.search(why)]
-    trip = next(((t, why) for t, why in trips if t_cmd < t < t_up and REF_AGE.search(why)), None)
-    age_ms = float(REF_AGE.search(trip[1]).group(1)) if trip else None
+    ages = [(t, why, stale_input_age_ms(why)) for t, why in trips if t_cmd < t < t_up]
+    stalls = [(t, why) for t, why, age in ages if not (age and age[0] == 'leg_reference')]
+    trip = next(((t, why) for t, why, age in ages if age and age[0] == 'leg_reference'), None)
+    age_ms = stale_input_age_ms(trip[1])[1] if trip else None
     if trip is not None:   # the reference's own trip, where the state's did not come first
         assert 1e3 * REFERENCE_TIMEOUT_S <= age_ms <= 1e3 * (REFERENCE_TIMEOUT_S + 3 * PERIOD_S), \
             f'safe at a reference age of {age_ms} ms'
     # then resumes by itself: the setpoints the link lost are repaired (and the later ones
     # delivered) within a heartbeat period
-    resumed = next((t for t in resumes if t > t_up), None)
-    assert resumed is not None, f'the controller did not resume after the link returned: {resumes}'
+    resumed = next((t for t in resumed_at if t > t_up), None)
+    assert resumed is not None, f'the controller did not resume after the link returned: {resumed_at}'
     resumed_s = resumed - t_up
     safe_at = before[-1][0]
     print(f'[split] link down {1e3 * (t_up - t_down):.0f} ms: safe {1e3 * (safe_at - t_down):.1f} ms after it '
