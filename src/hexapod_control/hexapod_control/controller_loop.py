@@ -224,11 +224,15 @@ class ControllerLoop:
 
     def on_reference(self, msg, stamp_ns: int, now_s: float) -> None:
         """A LegReference received at ``now_s`` (the ``perf_s`` clock); one from another
-        writer than the bound kinematics node is dropped."""
+        writer than the bound kinematics node is dropped. In realtime one outside the
+        stroke or the rate limits is refused here, counted, and the sampler keeps the
+        last valid one (shifted to each sample, until the reference timeout); in lockstep
+        its step gets the safe output."""
         if self._foreign('reference', msg, self.settings.reference_writer):
             return
         if self.realtime:
-            self.sampler.on_reference(msg, stamp_ns, now_s)
+            if not self._refused_reference(msg)[1]:
+                self.sampler.on_reference(msg, stamp_ns, now_s)
             return
         self._do(self.sequencer.on_reference(msg, msg.sequence))
 
@@ -288,6 +292,22 @@ class ControllerLoop:
         if self._throttle.due(note.kind, self._monotonic(), throttle_s):
             self.io.log(level, note.message)
 
+    def _refused_reference(self, r) -> tuple[LegReference | None, str]:
+        """``(the reference of message r, '')``, or ``(None, why)`` counted and noted when it
+        is outside the stroke or the leg rate limits (or malformed)."""
+        try:
+            ref = LegReference(r.stroke_m, r.velocity_m_s, r.acceleration_m_s2, r.jerk_m_s3)
+            why = reference_violation(ref, self._ref_bounds)
+        except (TypeError, ValueError) as exc:
+            ref, why = None, f'malformed: {exc}'
+        if not why:
+            return ref, ''
+        self.counts['rejected_references'] += 1
+        self._note(Note('reference_refused', f'leg reference {r.sequence} refused '
+                                             f'({self.counts["rejected_references"]} so far): {why}; '
+                                             + ('the last valid one held' if self.realtime else 'safe output')))
+        return None, why
+
     def _step(self, s) -> None:
         self.timer.start(self._perf_s())
         state = s.state
@@ -297,14 +317,8 @@ class ControllerLoop:
             try:
                 sensors = LegSensors(state.stroke_m, state.cap_pressure_pa, state.rod_pressure_pa,
                                      state.load_force_n, state.supply_pressure_pa)
-                r = s.reference
-                ref = LegReference(r.stroke_m, r.velocity_m_s, r.acceleration_m_s2, r.jerk_m_s3)
-                why = reference_violation(ref, self._ref_bounds)
+                ref, why = self._refused_reference(s.reference)
                 if why:
-                    self.counts['rejected_references'] += 1
-                    self._note(Note('reference_refused', f'leg reference refused '
-                                                         f'({self.counts["rejected_references"]} so far): {why}; '
-                                                         'safe output'))
                     so = self.sup.safe(f'reference refused: {why}')
                 else:
                     if s.ref_shift_s:

@@ -216,10 +216,35 @@ def test_a_reference_out_of_the_stroke_or_too_fast_gives_the_safe_output_counted
     c = io.commands[-1]
     assert c.output.safe_state and np.all(c.output.u == 0.0) and c.output.reason == f"reference refused: {what}"
     assert loop.diagnostics()["rejected_references"] == 1
-    assert io.logs[-1] == ("error", f"leg reference refused (1 so far): {what}; safe output")
+    assert io.logs[-1] == ("error", f"leg reference 0 refused (1 so far): {what}; safe output")
     loop.on_reference(_ref(1), 0, clock.perf)                 # a good one: the law again
     loop.on_state(_state(1), 0, clock.perf)
     assert not io.commands[-1].output.safe_state and np.any(io.commands[-1].output.u != 0.0)
+
+
+@pytest.mark.parametrize("field, value", [("stroke_m", 0.7), ("velocity_m_s", 1e6), ("jerk_m_s3", math.inf)])
+def test_in_realtime_a_bad_reference_is_refused_on_arrival_and_the_last_valid_one_kept(field, value):
+    """Between two samples a violating LegReference arrives after a valid one: refused and
+    counted at once, and the next sample is answered on the valid one (shifted to its
+    stamp), not with the safe output."""
+    loop, io, clock = _loop('realtime')
+    loop.on_reference(_ref(0, t_ns=clock.wall), clock.wall, clock.perf)
+    loop.on_state(_state(0, t_ns=clock.wall), clock.wall, clock.perf)
+    good = io.commands[-1]
+    assert not good.output.safe_state
+    clock.advance(T)
+    bad = _ref(1, t_ns=clock.wall)
+    row = getattr(bad, field).copy()
+    row[2] = value
+    setattr(bad, field, row)
+    loop.on_reference(bad, clock.wall, clock.perf)
+    assert loop.diagnostics()["rejected_references"] == 1
+    assert io.logs[-1][0] == "error" and io.logs[-1][1].startswith("leg reference 1 refused (1 so far): leg 2 ")
+    assert io.logs[-1][1].endswith("; the last valid one held")
+    loop.on_state(_state(1, t_ns=clock.wall), clock.wall, clock.perf)
+    c = io.commands[-1]
+    assert c.sequence == 1 and not c.output.safe_state and np.all(np.isfinite(c.output.u))
+    assert np.abs(c.output.u - good.output.u).max() < 0.5      # the same law on the same reference
 
 
 PLANT, KINEMATICS = '/plant_node', '/kinematics_node'
