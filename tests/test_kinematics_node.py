@@ -102,11 +102,16 @@ def test_references_exact_refusals_held(kin_node):
         good.append((X, rng.normal(size=6) * 0.03, rng.normal(size=6), rng.normal(size=6) * 10))   # within the leg rate limits
         send(k, _setpoint(k, *good[-1]))
     # Refused: NaN, Inf, a pose pushing the legs past the end stops, and a reachable pose
-    # with a velocity no valve can follow (`ros2 topic pub` with velocity 1e6).
-    send(20, _setpoint(20, [math.nan, 0, 1.6, 0, 0, 0]))
-    send(21, _setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0]))
-    send(22, _setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0]))
-    send(23, _setpoint(23, geom.neutral_pose, Xd=[1e6, 0, 0, 0, 0, 0]))
+    # with a velocity no valve can follow (`ros2 topic pub` with velocity 1e6); each after
+    # the quiet time, so the realtime node answers it with the held reference (one among
+    # valid setpoints goes unanswered: RefusedAnswer, and test_faults' careless user).
+    from hexapod_kinematics.reference import REFUSED_QUIET_S
+    for k, sp in ((20, _setpoint(20, [math.nan, 0, 1.6, 0, 0, 0])),
+                  (21, _setpoint(21, geom.neutral_pose, Xd=[0, math.inf, 0, 0, 0, 0])),
+                  (22, _setpoint(22, geom.neutral_pose + [0, 0, 0.4, 0, 0, 0])),
+                  (23, _setpoint(23, geom.neutral_pose, Xd=[1e6, 0, 0, 0, 0, 0]))):
+        time.sleep(2 * REFUSED_QUIET_S)
+        send(k, sp)
     rogue = _setpoint(24, geom.neutral_pose + [0.05, 0, 0, 0, 0, 0])   # reachable, not the trajectory's
     rogue.writer = ''
     h.sp_pub.publish(rogue)

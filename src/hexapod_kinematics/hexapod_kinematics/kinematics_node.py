@@ -6,9 +6,10 @@ Subscribes ``/hexapod/setpoint`` (CartesianSetpoint) and ``/hexapod/leg_state``
 (LegState); publishes ``/hexapod/leg_reference`` (LegReference, same sequence as the
 setpoint) and ``/hexapod/pose_estimate`` (geometry_msgs/PoseStamped, only when forward
 kinematics converged). Refused setpoints (NaN/Inf, unreachable, asking a leg to move
-faster than ``max_leg_*``) are logged with a throttled error, counted by kind, and the
-last valid reference is held; FK failures are counted and logged, and no pose is
-published for them. Counters go to ``/diagnostics``.
+faster than ``max_leg_*``) are logged with a throttled error, counted by kind, and
+answered with the last valid reference held (in realtime only when no valid setpoint came
+for 10 ms: :class:`.reference.RefusedAnswer`); FK failures are counted and logged, and no
+pose is published for them. Counters go to ``/diagnostics``.
 
 Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic), ``max_leg_velocity_m_s``,
 ``max_leg_acceleration_m_s2``, ``max_leg_jerk_m_s3``,
@@ -39,7 +40,7 @@ from hexapod_ros.writers import accepts, resolve_writer
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import quaternion_from_rotation, rotation_matrix
 from .node_params import KINEMATICS_PARAMS
-from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator, refusal_kind
+from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator, RefusedAnswer, refusal_kind
 from .warmup import warm_up
 
 
@@ -68,6 +69,7 @@ class KinematicsNode(Node):
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
         self.gate = gate_from_parameters(self, lockstep, topics.KINEMATICS_READY)
+        self.refused_answer = RefusedAnswer(lockstep)
         self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE,
                                                   step_qos(lockstep))
         # realtime: a shallow queue, so that a late setpoint is dropped (and counted as a
@@ -114,12 +116,19 @@ class KinematicsNode(Node):
         self.diag.increment('setpoints')
         self.diag.increment('setpoint_sequence_gaps', self.gaps.add(msg.sequence))
         res = self.refgen.update(msg.pose, msg.velocity, msg.acceleration, msg.jerk)
-        if not res.accepted:
+        now_s = time.monotonic()
+        if res.accepted:
+            self.refused_answer.accepted(now_s)
+        else:
             n = self.diag.increment('setpoints_refused')
             self.diag.increment(f'refused_{refusal_kind(res.reason)}')
             self.diag.warn(f'setpoint refused: {res.reason}')
-            self._error('refused', f'setpoint {msg.sequence} refused ({n} so far), holding last valid '
-                                   f'reference: {res.reason}')
+            answered = self.refused_answer.answer(now_s)
+            self._error('refused', f'setpoint {msg.sequence} refused ({n} so far), '
+                                   + ('holding last valid reference' if answered else
+                                      'not answered (valid setpoints keep coming)') + f': {res.reason}')
+            if not answered:
+                return
         out = LegReference()
         out.header = msg.header
         out.sequence, out.writer = msg.sequence, self.fqn

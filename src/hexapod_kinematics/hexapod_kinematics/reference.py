@@ -12,6 +12,8 @@ as plain math:
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -181,6 +183,42 @@ class LegReferenceGenerator:
             last = out[np.flatnonzero(accepted)[-1]]
             self._held = _result(last[0].copy(), last[1].copy(), _ZERO6, _ZERO6, _ZERO6, False, '')
         return out, accepted
+
+
+#: Realtime: how long after the last accepted setpoint a refused one is answered with the
+#: held reference (s): 5 periods, half the controller's 20 ms reference timeout, so that a
+#: source gone bad is held before the controller's watchdog trips.
+REFUSED_QUIET_S = 0.010
+
+
+class RefusedAnswer:
+    """Whether a refused setpoint is answered with the held reference (the last valid pose,
+    at rest).
+
+    In lockstep always: the controller answers every sequence, so each setpoint needs its
+    reference. In realtime only once no setpoint was accepted for ``quiet_s``: while valid
+    setpoints keep coming, a refused one among them (another process naming the bound
+    source) is not answered, so the controller keeps the valid reference; a source that
+    itself goes bad gets its motion held.
+
+    Parameters
+    ----------
+    lockstep : bool
+    quiet_s : float
+        Realtime: seconds without an accepted setpoint before a refused one is answered.
+    """
+
+    def __init__(self, lockstep: bool, quiet_s: float = REFUSED_QUIET_S) -> None:
+        self.lockstep, self.quiet_s = bool(lockstep), float(quiet_s)
+        self._accepted_s = -math.inf
+
+    def accepted(self, now_s: float) -> None:
+        """A setpoint was accepted at ``now_s`` (s, any monotonic clock)."""
+        self._accepted_s = now_s
+
+    def answer(self, now_s: float) -> bool:
+        """True if the setpoint refused at ``now_s`` is answered with the held reference."""
+        return self.lockstep or now_s - self._accepted_s >= self.quiet_s
 
 
 def refusal_kind(reason: str) -> str:

@@ -136,3 +136,18 @@ def test_update_many_is_update_step_by_step():
             np.testing.assert_array_equal(getattr(many._held, f), getattr(one._held, f))
     with pytest.raises(ValueError, match=r"\(n, 4, 6\)"):
         many.update_many(np.zeros((3, 6)))
+
+
+def test_a_refused_setpoint_is_answered_in_lockstep_and_in_realtime_only_after_the_quiet_time():
+    from hexapod_kinematics.reference import REFUSED_QUIET_S, RefusedAnswer
+
+    lockstep, realtime = RefusedAnswer(True), RefusedAnswer(False)
+    assert lockstep.answer(0.0) and realtime.answer(0.0)            # nothing accepted yet: held
+    for r in (lockstep, realtime):
+        r.accepted(1.0)
+    assert lockstep.answer(1.002)
+    assert not realtime.answer(1.002)                                # valid setpoints keep coming
+    assert not realtime.answer(1.0 + 0.99 * REFUSED_QUIET_S)
+    assert realtime.answer(1.0 + REFUSED_QUIET_S)                    # the source went bad: hold
+    realtime.accepted(2.0)
+    assert not realtime.answer(2.001)
