@@ -694,6 +694,19 @@ def test_invalid_startup_parameters_exit_with_reason(ros_env, arg, needle):
     assert 'Traceback' not in res.stderr
 
 
+@pytest.mark.parametrize('value', ['0', 'high'])
+def test_a_bad_sched_fifo_option_exits_with_reason(ros_env, value):
+    """hexapod_ros.spin.run, which every node's main() calls, refuses the option before
+    anything starts."""
+    import subprocess
+
+    res = subprocess.run([str(installed_executable('hexapod_control', 'controller_node')), '--sched-fifo', value,
+                          '--ros-args', '-p', 'mode:=pid'], env=ros_env, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert f"cannot start: --sched-fifo must be an integer in 1..99, got '{value}'" in res.stderr, res.stderr
+    assert 'Traceback' not in res.stderr
+
+
 def test_scenario_gains_and_run_info(controller):
     """scenario_file: the variant's gains as the offline simulator builds them; run_info."""
     import json

@@ -1,5 +1,6 @@
 """Faults of real processes: a recorder killed with SIGKILL, its bag recovered; a flood from
-a rogue writer; kill -9 of each node of a running realtime graph, and the restarts.
+a rogue writer; a careless user naming the bound writers; kill -9 of each node of a
+running realtime graph, and the restarts.
 
 The recorder (the installed ``recorder_node``) records LegStates this process publishes
 at ~500 Hz, then only a /diagnostics marker every 0.1 s, which closes the chunk the last
@@ -12,6 +13,7 @@ one, all a kill loses, held less than that.
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import pathlib
@@ -26,6 +28,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from hexapod_bringup.plan import AUTO_RT_PRIORITY
+from hexapod_kinematics import Geometry
 from hexapod_ros.sched import thread_policies
 from hexapod_testing import PERIOD_S, REPO, graph_lines, installed_executable, spin_for, spin_until, start_process
 from hexapod_tools.run_logs import reentry_starts, stale_input_age_ms, stamped_lines, watchdog_trips
@@ -140,6 +143,63 @@ def _chunk_spans_ns(mcap: pathlib.Path) -> list[int]:
     return spans
 
 
+class _Watch:
+    """The controller's statuses ``(receive time (monotonic s), safe, max |leg error| m)``
+    and the latest integer /diagnostics values of the plant, controller and kinematics
+    node (``diag[who]``), on one single-threaded executor."""
+
+    def __init__(self, context, name: str):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+
+        from hexapod_msgs.msg import ControllerStatus
+        from hexapod_ros import topics
+        from hexapod_ros.qos import VOLATILE_STEP_QOS
+
+        self.node = rclpy.create_node(name, context=context)
+        self.status, self.diag = [], {}
+        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
+                                      lambda m: self.status.append((time.monotonic(), m.safe_state,
+                                                                    float(np.abs(m.tracking_error_m).max()))),
+                                      VOLATILE_STEP_QOS)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 50)
+        self.ex = SingleThreadedExecutor(context=context)
+        self.ex.add_node(self.node)
+
+    def _on_diag(self, arr):
+        for st in arr.status:
+            for who in ('plant', 'controller', 'kinematics'):
+                if st.name.endswith(who):
+                    self.diag[who] = {kv.key: int(kv.value) for kv in st.values if kv.value.lstrip('-').isdigit()}
+
+    def window(self, t0: float, t1: float) -> tuple[float, float]:
+        """Over the statuses received in [t0, t1]: the largest leg error away from the safe
+        state (mm) and the safe-state fraction."""
+        w = [(safe, e) for t, safe, e in self.status if t0 <= t <= t1]
+        return 1e3 * max((e for safe, e in w if not safe), default=math.nan), float(np.mean([safe for safe, _ in w]))
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+def _realtime_graph(tmp_path, env) -> subprocess.Popen:
+    """NCFS on paper_sim_nominal, realtime, until SIGINT; its output in ``tmp_path``."""
+    return subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',
+                             '--scenario', 'paper_sim_nominal', '--controller', 'ncfs',
+                             '--log-dir', str(tmp_path / 'logs')], env=env, start_new_session=True,
+                            stdout=open(tmp_path / 'graph.out', 'w'), stderr=subprocess.STDOUT)
+
+
+def _end(graph: subprocess.Popen) -> None:
+    os.killpg(graph.pid, signal.SIGINT)
+    try:
+        graph.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(graph.pid, signal.SIGKILL)
+
+
 FLOOD_S = 2.0
 FLOOD_RATE_HZ = 5000.0     # 10x the loop rate
 
@@ -153,64 +213,39 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
     CartesianSetpoints (all zero). Each is refused before it is sampled, stepped or
     tracked, and counted; had the plant applied the commands the legs would run to their
     end stops (~250 mm). The timing figures under a flood are scripts/bench.sh flood's."""
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
-
-    from hexapod_msgs.msg import ControllerStatus
     from hexapod_ros import topics
-    from hexapod_ros.qos import VOLATILE_STEP_QOS
 
     sys.path.insert(0, str(REPO / 'scripts'))
     from bench_flood import FLOODER
 
-    node = rclpy.create_node('flood_test', context=rclpy_context)
-    status, diag = [], {}
-    node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
-                             lambda m: status.append((time.monotonic(), m.safe_state,
-                                                      float(np.abs(m.tracking_error_m).max()))),
-                             VOLATILE_STEP_QOS)
-
-    def on_diag(arr):
-        for st in arr.status:
-            for who in ('plant', 'controller', 'kinematics'):
-                if st.name.endswith(who):
-                    diag[who] = {kv.key: int(kv.value) for kv in st.values if kv.value.lstrip('-').isdigit()}
-    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, 50)
-    ex = SingleThreadedExecutor(context=rclpy_context)
-    ex.add_node(node)
-    graph = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime',
-                              '--scenario', 'paper_sim_nominal', '--controller', 'ncfs',
-                              '--log-dir', str(tmp_path / 'logs')], env=ros_env, start_new_session=True,
-                             stdout=open(tmp_path / 'graph.out', 'w'), stderr=subprocess.STDOUT)
+    w = _Watch(rclpy_context, 'flood_test')
+    graph = _realtime_graph(tmp_path, ros_env)
     try:
-        spin_until(ex, lambda: sum(not s for _, s, _ in status) > 500 and len(diag) == 3, 60,
+        spin_until(w.ex, lambda: sum(not s for _, s, _ in w.status) > 500 and len(w.diag) == 3, 60,
                    'the controller running out of its safe state')
-        sent = {}
         for topic, counter in ((topics.VALVE_COMMAND, ('plant', 'rejected_writer')),
                                (topics.LEG_STATE, ('controller', 'rejected_writer_states')),
                                (topics.LEG_REFERENCE, ('controller', 'rejected_writer_references')),
                                (topics.SETPOINT, ('kinematics', 'refused_writer'))):
-            before = dict(diag[counter[0]])
+            before = dict(w.diag[counter[0]])
             t0 = time.monotonic()
             flooder = subprocess.Popen([sys.executable, '-c', FLOODER, topic, str(FLOOD_RATE_HZ), str(FLOOD_S),
                                         'full'], env=ros_env, stdout=subprocess.PIPE, text=True)
             while flooder.poll() is None:
-                spin_for(ex, 0.1)
+                spin_for(w.ex, 0.1)
             words = flooder.stdout.read().split()
             assert flooder.returncode == 0 and words[:1] == ['start'] and 'end' in words, words
-            n = sent[topic] = int(words[words.index('end') + 1])
+            n = int(words[words.index('end') + 1])
             t_end = time.monotonic()
             # counts from /diagnostics (once a second): wait for the refusals to show
-            spin_until(ex, lambda: diag[counter[0]].get(counter[1], 0) > before.get(counter[1], 0), 5,
+            spin_until(w.ex, lambda: w.diag[counter[0]].get(counter[1], 0) > before.get(counter[1], 0), 5,
                        f'{counter[1]} counted')
-            spin_for(ex, 1.5)
-            after = diag[counter[0]]
+            spin_for(w.ex, 1.5)
+            after = w.diag[counter[0]]
             refused = after.get(counter[1], 0) - before.get(counter[1], 0)
-            window = [(s, e) for t, s, e in status if t0 <= t <= t_end + 1.0]
-            err_mm = 1e3 * max(e for s, e in window if not s)
+            err_mm, safe = w.window(t0, t_end + 1.0)
             print(f'[flood] {topic}: {n} sent at {n / FLOOD_S:.0f} Hz, {refused} refused as another writer\'s; '
-                  f'max leg error {err_mm:.3f} mm, safe-state fraction {np.mean([s for s, _ in window]):.4f}')
+                  f'max leg error {err_mm:.3f} mm, safe-state fraction {safe:.4f}')
             # every refusal is one of the flood's: at most what was sent (the QoS depth
             # may drop the rest before the callback); none was used
             assert 0 < refused <= n
@@ -220,13 +255,118 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
             assert err_mm < 100.0, 'the platform moved: a rogue command was applied'
         assert graph.poll() is None, 'a node of the graph ended under the flood'
     finally:
-        os.killpg(graph.pid, signal.SIGINT)
-        try:
-            graph.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(graph.pid, signal.SIGKILL)
-        ex.shutdown()
-        node.destroy_node()
+        _end(graph)
+        w.close()
+
+
+# A careless or hostile user who names the bound writer in ``writer`` (as ``ros2 topic pub``
+# can): argv topic, seconds, JSON of the message's fields. Publishes at 500 Hz, or with
+# "answer": true (ValveCommand) one command per LegState, with that state's sequence, as a
+# second controller would; prints 'start' once matched, 'end N' after.
+ROGUE = r'''
+import json, sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPolicy
+from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState, ValveCommand
+topic, seconds, fields = sys.argv[1], float(sys.argv[2]), json.loads(sys.argv[3])
+kind = {'/hexapod/valve_command': ValveCommand, '/hexapod/leg_reference': LegReference,
+        '/hexapod/setpoint': CartesianSetpoint}[topic]
+answer = fields.pop('answer', False)
+rclpy.init()
+node = rclpy.create_node('careless_user')
+qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                 durability=DurabilityPolicy.VOLATILE)
+pub = node.create_publisher(kind, topic, qos)
+msg = kind()
+for k, v in fields.items():
+    setattr(msg, k, v)
+n = 0
+def send(state=None):
+    global n
+    if state is not None:
+        msg.sequence = state.sequence
+    msg.header.stamp = node.get_clock().now().to_msg()
+    pub.publish(msg)
+    n += 1
+give_up = time.monotonic() + 10.0
+while pub.get_subscription_count() < 1 and time.monotonic() < give_up:
+    rclpy.spin_once(node, timeout_sec=0.05)
+if answer:
+    node.create_subscription(LegState, '/hexapod/leg_state', send,     # depth 1: the newest state
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+else:
+    node.create_timer(0.002, send)
+print('start', flush=True)
+end = time.monotonic() + seconds
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.01)
+print('end', n, flush=True)
+'''
+NAN = float('nan')
+U64_MAX = 2 ** 64 - 1
+#: What the issue's careless user sent, each with the bound writer's name: (case, topic,
+#: fields, (who, the counters of its refusals: the first must grow)). A NaN answer that
+#: comes later than 3 periods is refused as answering no recent state.
+CARELESS = [
+    ('a reachable setpoint at 1e6 m/s', '/hexapod/setpoint',
+     {'writer': '/trajectory_node', 'pose': Geometry().neutral_pose.tolist(), 'velocity': [1e6, 0.0, 0.0, 0.0, 0.0, 0.0]},
+     ('kinematics', ('refused_too_fast',))),
+    ('+10 V with sequence 2^64 - 1', '/hexapod/valve_command',
+     {'writer': '/controller_node', 'sequence': U64_MAX, 'input': [10.0] * 6, 'controller': 'ncfs'},
+     ('plant', ('out_of_sequence',))),
+    ('NaN answering each LegState', '/hexapod/valve_command',
+     {'writer': '/controller_node', 'input': [NAN] * 6, 'controller': 'ncfs', 'answer': True},
+     ('plant', ('rejected_nonfinite', 'out_of_sequence'))),
+    ('a LegReference at 0.7 m of the 0.5 m stroke', '/hexapod/leg_reference',
+     {'writer': '/kinematics_node', 'stroke_m': [0.7] * 6}, ('controller', ('rejected_references',))),
+    ('a LegReference at 1e6 m/s', '/hexapod/leg_reference',
+     {'writer': '/kinematics_node', 'stroke_m': [0.25] * 6, 'velocity_m_s': [1e6] * 6},
+     ('controller', ('rejected_references',))),
+]
+ROGUE_S = 1.0
+#: The largest leg error away from the safe state while a case runs (m): the loop's own
+#: error is ~0.1 mm, 1-2 mm on a re-entry path (a VM stall's); an applied +10 V moves the
+#: legs ~250 mm in 1 s, NaN commands held as u = 0 gave 30-44 mm.
+CARELESS_ERROR_MAX_M = 5e-3
+
+
+@pytest.mark.realtime
+def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_nothing(tmp_path, ros_env,
+                                                                                        rclpy_context):
+    """The issue's list against a running realtime graph, each message naming the writer
+    its reader is bound to (so only the checks behind the writer's stand): too-fast
+    setpoints, commands for no recent sample, NaN commands for every sample, references
+    outside the stroke or the rate limits. Each is refused and counted; the controller's
+    valid command and the last valid reference are kept, so tracking goes on."""
+    w = _Watch(rclpy_context, 'careless_user_test')
+    graph = _realtime_graph(tmp_path, ros_env)
+    try:
+        spin_until(w.ex, lambda: sum(not s for _, s, _ in w.status) > 500 and len(w.diag) == 3, 60,
+                   'the controller running out of its safe state')
+        for case, topic, fields, (who, counters) in CARELESS:
+            before = dict(w.diag[who])
+            t0 = time.monotonic()
+            rogue = subprocess.Popen([sys.executable, '-c', ROGUE, topic, str(ROGUE_S), json.dumps(fields)],
+                                     env=ros_env, stdout=subprocess.PIPE, text=True)
+            while rogue.poll() is None:
+                spin_for(w.ex, 0.1)
+            words = rogue.stdout.read().split()
+            assert rogue.returncode == 0 and words[:1] == ['start'] and 'end' in words, words
+            n = int(words[words.index('end') + 1])
+            t_end = time.monotonic()
+            first = counters[0]
+            spin_until(w.ex, lambda: w.diag[who].get(first, 0) > before.get(first, 0), 5, f'{first} counted')
+            spin_for(w.ex, 1.5)
+            refused = {c: w.diag[who].get(c, 0) - before.get(c, 0) for c in counters}
+            err_mm, safe = w.window(t0, t_end + 1.0)
+            print(f'[careless] {case}: {n} sent, refused ({who}) {refused}; max leg error '
+                  f'{err_mm:.3f} mm, safe-state fraction {safe:.4f}')
+            assert refused[first] > 0 and sum(refused.values()) <= n
+            assert err_mm <= 1e3 * CARELESS_ERROR_MAX_M, f'{case}: the platform moved'
+        assert graph.poll() is None, 'a node of the graph ended'
+    finally:
+        _end(graph)
+        w.close()
 
 
 # --- kill -9 of each node of a running realtime graph, and the restarts ----------------
