@@ -126,6 +126,43 @@ def test_realtime_reference_starts_with_the_plants_clock(harness, ros_env, tmp_p
         assert stop_process(proc) == 0
 
 
+@pytest.mark.realtime
+def test_realtime_leg_state_reader_opens_only_once_its_setpoint_readers_matched(harness, ros_env, tmp_path):
+    """The plant's start gate counts the trajectory's LegState reader: that reader opens only
+    once the rest of the start condition held (here a second setpoint reader), so the
+    plant's clock cannot start before the reference can; the start's log line says when."""
+    from hexapod_msgs.msg import CartesianSetpoint, LegState
+    from hexapod_ros import topics
+    from hexapod_ros.qos import STEP_QOS, VOLATILE_STEP_QOS
+
+    node, ex, got, info, clock_pub = harness
+    ls_pub = node.create_publisher(LegState, topics.LEG_STATE, STEP_QOS)
+    log = tmp_path / 'trajectory_node.log'
+    proc = start_process([str(installed_executable('hexapod_kinematics', 'trajectory_node')),
+                          '--ros-args', '-p', 'trajectory.type:=paper_sim', '-p', 'start_when_published:=none',
+                          '-p', 'wait_for_subscribers:=2'], ros_env, log)
+    try:
+        spin_until(ex, lambda: node.sub.get_publisher_count() > 0, 20, 'trajectory_node')
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.01)
+        assert ls_pub.get_subscription_count() == 0, 'LegState reader open with one of two setpoint readers'
+        second = node.create_subscription(CartesianSetpoint, topics.SETPOINT, lambda m: None, VOLATILE_STEP_QOS)
+        spin_until(ex, lambda: ls_pub.get_subscription_count() > 0, 20, "the trajectory's LegState reader")
+        assert got == []
+        ls_pub.publish(LegState(sequence=0))
+        spin_until(ex, lambda: len(got) > 20, 20, 'setpoints after the first LegState')
+        assert got[0].sequence == 0
+        node.destroy_subscription(second)
+    finally:
+        assert stop_process(proc) == 0
+    text = log.read_text()
+    assert 'realtime start: waiting for 2 setpoint reader(s)' in text
+    line = next(x for x in text.splitlines() if 't = 0 ' in x)
+    assert '2 setpoint reader(s) at' in line and "the plant's first LegState at" in line, line
+    print(line)
+
+
 def test_bad_trajectory_spec_refused_with_reason(ros_env, tmp_path):
     import subprocess
 

@@ -3,7 +3,8 @@
 * :func:`load_trajectory_spec`: the trajectory spec from a scenario file, a YAML text or
   a type and ramp, in that order of precedence.
 * :class:`StartCondition`: realtime, what must hold before setpoint 0 is published
-  (subscribers matched, a controller publishing, the plant's clock running).
+  (subscribers matched, a controller publishing, the plant's clock running);
+  :class:`StartWait`: when each part of it first held.
 * :class:`SetpointSchedule`: the sequence numbers k to publish and their trajectory time,
   ahead of ``/clock`` in lockstep, on the steady clock from the start in realtime, and the
   end of a timed run (``duration_s``).
@@ -19,7 +20,7 @@ import yaml
 
 from .scenario import Scenario, load_scenario
 
-__all__ = ['load_trajectory_spec', 'StartCondition', 'SetpointSchedule']
+__all__ = ['load_trajectory_spec', 'StartCondition', 'StartWait', 'SetpointSchedule']
 
 
 def load_trajectory_spec(scenario_file: str, spec_yaml: str, traj_type: str,
@@ -82,11 +83,61 @@ class StartCondition:
 
     def met(self, subscribers: int, leg_state_seen: bool, publishers: int) -> bool:
         """Start now?  ``publishers``: of ``publisher_topic`` (ignored when it is None)."""
-        if subscribers < self.subscribers:
-            return False
-        if self.leg_state and not leg_state_seen:
-            return False
-        return self.publisher_topic is None or publishers > 0
+        return self.met_but_leg_state(subscribers, publishers) and (leg_state_seen or not self.leg_state)
+
+    def met_but_leg_state(self, subscribers: int, publishers: int) -> bool:
+        """Everything but the LegState holds: the node may now listen for the plant's clock."""
+        return subscribers >= self.subscribers and (self.publisher_topic is None or publishers > 0)
+
+
+class StartWait:
+    """Realtime: when each part of a :class:`StartCondition` first held, for the start's log.
+
+    The node asks :meth:`update` on each tick before the start; it opens its LegState
+    reader only once :attr:`listening` (the rest of the condition held), so the plant,
+    whose start gate counts that reader, starts its clock only when the reference can
+    start on its first LegState.
+
+    Parameters
+    ----------
+    condition : StartCondition
+    now_s : float
+        Steady time (s) the wait starts.
+    """
+
+    def __init__(self, condition: StartCondition, now_s: float):
+        self.condition = condition
+        self.since_s = float(now_s)
+        self.listening = not condition.leg_state
+        self.first_s: dict[str, float] = {}
+
+    def _parts(self, subscribers: int, leg_state_seen: bool, publishers: int) -> dict[str, bool]:
+        c = self.condition
+        parts = {f'{c.subscribers} setpoint reader(s)': subscribers >= c.subscribers}
+        if c.publisher_topic is not None:
+            parts[f'a writer of {c.publisher_topic}'] = publishers > 0
+        if c.leg_state:
+            parts["the plant's first LegState"] = leg_state_seen
+        return parts
+
+    def update(self, now_s: float, subscribers: int, leg_state_seen: bool, publishers: int) -> bool:
+        """Start now?  Records the first time each part held (see :meth:`summary`)."""
+        for name, held in self._parts(subscribers, leg_state_seen, publishers).items():
+            if held:
+                self.first_s.setdefault(name, now_s - self.since_s)
+        c = self.condition
+        self.listening = self.listening or c.met_but_leg_state(subscribers, publishers)
+        return c.met(subscribers, leg_state_seen, publishers)
+
+    def missing(self) -> list[str]:
+        """The parts that have not held yet."""
+        return [name for name in self._parts(0, False, 0) if name not in self.first_s]
+
+    def summary(self, now_s: float) -> str:
+        """``t = 0 S s after the first tick: PART at T s, ...`` (each part's first time, in
+        the order they held), the line the node logs at its start."""
+        held = ', '.join(f'{name} at {t:.3f} s' for name, t in sorted(self.first_s.items(), key=lambda i: i[1]))
+        return f't = 0 {now_s - self.since_s:.3f} s after the first tick: {held}'
 
 
 class SetpointSchedule:

@@ -9,7 +9,9 @@ Clock modes (read-only parameter ``clock_mode``):
 * ``realtime``: a wall-clock timer at ``control_period_s``; k counts timer ticks from
   the first at which ``wait_for_subscribers`` subscribers are matched, the topic
   ``start_when_published`` (the valve commands) has a publisher and, with
-  ``start_on_leg_state`` (default), a LegState has arrived (docs/REALTIME.md: why).  The
+  ``start_on_leg_state`` (default), a LegState has arrived (docs/REALTIME.md: why); its
+  LegState reader opens only once the rest held, so the plant's start gate, which counts
+  it, holds the clock until then.  The start's log line says when each part held.  The
   trajectory runs on the steady clock from that tick; ``header.stamp`` is the wall-clock
   time of the tick, so a consumer can align it with a measurement on the same clock.
 * ``lockstep``: driven by ``/clock`` (run with ``use_sim_time:=true``): setpoint k is at
@@ -37,6 +39,7 @@ from hexapod_msgs.msg import CartesianSetpoint, LegState
 from hexapod_ros import topics
 from hexapod_ros.counts import WritersEnded
 from hexapod_ros.gate import gate_from_parameters
+from hexapod_ros.log import Throttle
 from hexapod_ros.params import declare
 from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.run_end import RunEnd
@@ -44,7 +47,7 @@ from hexapod_ros.spin import run
 from hexapod_ros.stamps import set_stamp
 
 from .node_params import TRAJECTORY_PARAMS
-from .setpoint_source import SetpointSchedule, StartCondition, load_trajectory_spec
+from .setpoint_source import SetpointSchedule, StartCondition, StartWait, load_trajectory_spec
 from .trajectories import make_trajectory
 from .warmup import warm_up
 
@@ -79,10 +82,9 @@ class TrajectoryNode(Node):
         self.schedule = SetpointSchedule(self.period_s, self.duration_s, self.preview)
         self._leg_state_seen = False
         self._leg_state_sub = None
+        self.wait = None
+        self._waiting_note = Throttle()
         if self.mode == 'realtime':
-            if self.start.leg_state:
-                self._leg_state_sub = self.create_subscription(
-                    LegState, topics.LEG_STATE, self._on_leg_state, REALTIME_INPUT_QOS)
             self.create_timer(self.period_s, self._on_timer)
         else:
             if not self.get_parameter('use_sim_time').value:
@@ -119,18 +121,30 @@ class TrajectoryNode(Node):
         self._leg_state_seen = True
 
     def _ready(self) -> bool:
+        now_s = time.monotonic()
+        if self.wait is None:
+            self.wait = StartWait(self.start, now_s)
         topic = self.start.publisher_topic
-        return self.start.met(self.pub.get_subscription_count(), self._leg_state_seen,
-                              self.count_publishers(topic) if topic else 0)
+        met = self.wait.update(now_s, self.pub.get_subscription_count(), self._leg_state_seen,
+                               self.count_publishers(topic) if topic else 0)
+        if self.wait.listening and self.start.leg_state and self._leg_state_sub is None:
+            # only now: the plant's start gate counts this reader, so its clock waits for the rest
+            self._leg_state_sub = self.create_subscription(
+                LegState, topics.LEG_STATE, self._on_leg_state, REALTIME_INPUT_QOS)
+        if not met and now_s - self.wait.since_s >= 1.0 and self._waiting_note.due('waiting', now_s, 5.0):
+            self.get_logger().info(f'realtime start: waiting for {", ".join(self.wait.missing())}')
+        return met
 
     def _on_timer(self) -> None:
         step = self.schedule.realtime_tick(time.monotonic(), self._ready)
         if step is None:
             return
-        if step[0] == 0 and self._leg_state_sub is not None:
-            # needed only to start (destroyed here, not in its own callback)
-            self.destroy_subscription(self._leg_state_sub)
-            self._leg_state_sub = None
+        if step[0] == 0:
+            self.get_logger().info(self.wait.summary(self.schedule.t0_s))
+            if self._leg_state_sub is not None:
+                # needed only to start (destroyed here, not in its own callback)
+                self.destroy_subscription(self._leg_state_sub)
+                self._leg_state_sub = None
         self._publish(*step)
 
     def _on_clock(self, msg: Clock) -> None:

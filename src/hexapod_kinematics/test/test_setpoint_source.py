@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from hexapod_kinematics.setpoint_source import (SetpointSchedule, StartCondition,
+from hexapod_kinematics.setpoint_source import (SetpointSchedule, StartCondition, StartWait,
                                                 load_trajectory_spec)
 from hexapod_kinematics.scenario import ScenarioError
 
@@ -91,6 +91,27 @@ def test_start_condition():
     assert cond.met(2, True, 1)
     free = StartCondition.from_parameters(0, 'none', False)
     assert free.publisher_topic is None and free.met(0, False, 0)
+
+
+def test_the_leg_state_is_listened_for_only_once_the_rest_held_and_the_start_says_when_each_did():
+    """The plant's gate counts the LegState reader: opened last, the clock waits for the
+    readers and the controller the reference's t = 0 needs."""
+    wait = StartWait(StartCondition(2, '/hexapod/valve_command', True), now_s=100.0)
+    assert not wait.listening
+    assert not wait.update(100.002, 1, False, 1)           # one of the two readers
+    assert not wait.listening
+    assert wait.missing() == ['2 setpoint reader(s)', "the plant's first LegState"]
+    assert not wait.update(101.900, 2, False, 1)           # the recorder's reader, late
+    assert wait.listening
+    assert wait.update(101.910, 2, True, 1)
+    assert wait.missing() == []
+    assert wait.summary(101.910) == (
+        "t = 0 1.910 s after the first tick: a writer of /hexapod/valve_command at 0.002 s, "
+        "2 setpoint reader(s) at 1.900 s, the plant's first LegState at 1.910 s")
+    assert not StartWait(StartCondition(1, None, True), 0.0).update(0.0, 0, True, 0)
+    free = StartWait(StartCondition(0, None, False), 5.0)
+    assert free.listening and free.update(5.0, 0, False, 0)
+    assert free.summary(5.0) == 't = 0 0.000 s after the first tick: 0 setpoint reader(s) at 0.000 s'
 
 
 def test_trajectory_spec_precedence(tmp_path):
