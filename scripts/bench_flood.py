@@ -33,7 +33,8 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'scripts'))
-from bench_graph import WARMUP_S, _child_env, _cpu_cores, _session_cpu, stop_graph  # noqa: E402
+from bench_graph import WARMUP_S, _child_env, _cpu_cores, _session_cpu  # noqa: E402
+from hexapod_bringup.graph import end_session  # noqa: E402
 
 SCENARIO = 'paper_sim_nominal'
 
@@ -213,7 +214,7 @@ def flood_run(domain: int, topic: str, rate_hz: float, flood_s: float, window_s:
             flooder.kill()
         ctx.try_shutdown()
         if proc is not None:
-            stop_graph(proc)
+            end_session(proc)
     rows = np.array(status)
     offline = _offline_error(rows[:, 4].max() * 0.002 + 0.01)
     out = {'topic': topic, 'rate_hz': rate_hz, 'flood_s': flood_s,

@@ -38,6 +38,8 @@ import time
 
 import numpy as np
 
+from hexapod_bringup.graph import end_session
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -257,15 +259,6 @@ def _cpu_cores(before: dict, after: dict, wall_s: float) -> dict:
 # ---------------------------------------------------------------------------------
 # The graph
 # ---------------------------------------------------------------------------------
-def stop_graph(proc: subprocess.Popen) -> None:
-    """SIGINT to graph.sh's session (every node), SIGKILL if it has not ended in 30 s."""
-    os.killpg(proc.pid, signal.SIGINT)
-    try:
-        proc.wait(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-
-
 def graph_lockstep(domain: int, duration_s: float, workdir: pathlib.Path) -> dict:
     env = _child_env(domain)
     t0 = time.perf_counter()
@@ -462,7 +455,7 @@ def graph_realtime(domain: int, duration_s: float, workdir: pathlib.Path, contro
                 j.kill()
         ctx.try_shutdown()
         if proc is not None:
-            stop_graph(proc)
+            end_session(proc)
     a = np.array(status)
     err = np.abs(a[:, 0] - 0.002)
     return {'steps': int(len(a)), 'period_error_p50_ms': 1e3 * float(np.percentile(err, 50)),

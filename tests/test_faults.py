@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from hexapod_bringup.graph import end_session
 from hexapod_bringup.plan import AUTO_RT_PRIORITY
 from hexapod_kinematics import Geometry
 from hexapod_ros.sched import thread_policies
@@ -44,7 +45,6 @@ def _counts(bag: pathlib.Path) -> dict[str, int]:
 
 
 def test_recorder_sigkill_then_recover_loses_at_most_one_chunk(tmp_path, ros_env, rclpy_context):
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
@@ -192,12 +192,15 @@ def _realtime_graph(tmp_path, env) -> subprocess.Popen:
                             stdout=open(tmp_path / 'graph.out', 'w'), stderr=subprocess.STDOUT)
 
 
-def _end(graph: subprocess.Popen) -> None:
-    os.killpg(graph.pid, signal.SIGINT)
-    try:
-        graph.wait(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(graph.pid, signal.SIGKILL)
+def _run_writer(w: _Watch, argv: list[str], env) -> int:
+    """Run a writer script (``python -c argv[0] argv[1:]``) to its end while ``w`` keeps
+    listening; the number of messages it says it sent ("start ... end N")."""
+    proc = subprocess.Popen([sys.executable, '-c', *argv], env=env, stdout=subprocess.PIPE, text=True)
+    while proc.poll() is None:
+        spin_for(w.ex, 0.1)
+    words = proc.stdout.read().split()
+    assert proc.returncode == 0 and words[:1] == ['start'] and 'end' in words, words
+    return int(words[words.index('end') + 1])
 
 
 FLOOD_S = 2.0
@@ -229,13 +232,7 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
                                (topics.SETPOINT, ('kinematics', 'refused_writer'))):
             before = dict(w.diag[counter[0]])
             t0 = time.monotonic()
-            flooder = subprocess.Popen([sys.executable, '-c', FLOODER, topic, str(FLOOD_RATE_HZ), str(FLOOD_S),
-                                        'full'], env=ros_env, stdout=subprocess.PIPE, text=True)
-            while flooder.poll() is None:
-                spin_for(w.ex, 0.1)
-            words = flooder.stdout.read().split()
-            assert flooder.returncode == 0 and words[:1] == ['start'] and 'end' in words, words
-            n = int(words[words.index('end') + 1])
+            n = _run_writer(w, [FLOODER, topic, str(FLOOD_RATE_HZ), str(FLOOD_S), 'full'], ros_env)
             t_end = time.monotonic()
             # counts from /diagnostics (once a second): wait for the refusals to show
             spin_until(w.ex, lambda: w.diag[counter[0]].get(counter[1], 0) > before.get(counter[1], 0), 5,
@@ -255,7 +252,7 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
             assert err_mm < 100.0, 'the platform moved: a rogue command was applied'
         assert graph.poll() is None, 'a node of the graph ended under the flood'
     finally:
-        _end(graph)
+        end_session(graph)
         w.close()
 
 
@@ -346,13 +343,7 @@ def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_no
         for case, topic, fields, (who, counters) in CARELESS:
             before = dict(w.diag[who])
             t0 = time.monotonic()
-            rogue = subprocess.Popen([sys.executable, '-c', ROGUE, topic, str(ROGUE_S), json.dumps(fields)],
-                                     env=ros_env, stdout=subprocess.PIPE, text=True)
-            while rogue.poll() is None:
-                spin_for(w.ex, 0.1)
-            words = rogue.stdout.read().split()
-            assert rogue.returncode == 0 and words[:1] == ['start'] and 'end' in words, words
-            n = int(words[words.index('end') + 1])
+            n = _run_writer(w, [ROGUE, topic, str(ROGUE_S), json.dumps(fields)], ros_env)
             t_end = time.monotonic()
             first = counters[0]
             spin_until(w.ex, lambda: w.diag[who].get(first, 0) > before.get(first, 0), 5, f'{first} counted')
@@ -365,7 +356,7 @@ def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_no
             assert err_mm <= 1e3 * CARELESS_ERROR_MAX_M, f'{case}: the platform moved'
         assert graph.poll() is None, 'a node of the graph ended'
     finally:
-        _end(graph)
+        end_session(graph)
         w.close()
 
 
@@ -542,7 +533,10 @@ def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_along_the_path(tm
                 print(f'[kill] {name}: safe at a reference age of {age_ms} ms '
                       f'({1e3 * (trips[0][0] - t_kill):.1f} ms after the kill)')
                 assert age_ms <= 1e3 * (REFERENCE_TIMEOUT_S + 2 * PERIOD_S)
-                # every command for a sample after the trip: safe, u = 0 (its stamp: the sample's)
+                # every command for a sample after the trip: safe, u = 0 (its stamp: the sample's);
+                # a listener that a VM stall left behind catches up (the loop stays safe till the restart)
+                spin_until(lis.ex, lambda: lis.cmds and lis.cmds[-1][0] > trips[0][0] + PERIOD_S, 10,
+                           'a ValveCommand for a sample after the trip')
                 safe_cmds = [c for c in lis.cmds if c[0] > trips[0][0] + PERIOD_S]
                 assert safe_cmds and all(c[1] == 'safe' and c[2] == 0.0 for c in safe_cmds), \
                     {(c[1], c[2]) for c in safe_cmds}
@@ -586,11 +580,5 @@ def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_along_the_path(tm
                        5, f'the runner naming {name}')
     finally:
         for p in [graph, *restarted]:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-        for p in [graph, *restarted]:
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
+            end_session(p)
         lis.close()

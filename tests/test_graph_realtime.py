@@ -22,6 +22,7 @@ import time
 import numpy as np
 import pytest
 
+from hexapod_bringup.graph import end_session
 from hexapod_testing import (ERROR_VS_LOCKSTEP_MAX, PERIOD_S, RATE_TOLERANCE, REPO, error_vs_lockstep, settled,
                              spin_for, spin_until)
 
@@ -223,10 +224,6 @@ def test_realtime_graph_tracks_switches_and_recovers(rclpy_context, ros_env, tmp
         assert graph.poll() is None, 'the graph died'
     finally:
         lis.close()
-        try:
-            os.killpg(graph.pid, signal.SIGINT)
-            graph.wait(timeout=30)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            os.killpg(graph.pid, signal.SIGKILL)
+        end_session(graph)
     for f in logs.glob('*.log'):
         assert 'Traceback' not in f.read_text(), f'{f.name} raised:\n{f.read_text()[-3000:]}'

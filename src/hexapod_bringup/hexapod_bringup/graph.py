@@ -207,6 +207,21 @@ def log_tail(path: pathlib.Path, lines: int = TAIL_LINES) -> list[str]:
         return []
 
 
+def end_session(proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
+    """End a graph started in its own session (``start_new_session``): SIGINT to the
+    session, as a terminal's Ctrl-C, then SIGKILL if it has not ended in ``timeout_s``."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    except ProcessLookupError:
+        pass
+
+
 _libc = ctypes.CDLL(None, use_errno=True)
 _PR_SET_PDEATHSIG = 1
 

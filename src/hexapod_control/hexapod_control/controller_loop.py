@@ -292,12 +292,13 @@ class ControllerLoop:
         if self._throttle.due(note.kind, self._monotonic(), throttle_s):
             self.io.log(level, note.message)
 
-    def _refused_reference(self, r) -> tuple[LegReference | None, str]:
+    def _refused_reference(self, r, check: bool = True) -> tuple[LegReference | None, str]:
         """``(the reference of message r, '')``, or ``(None, why)`` counted and noted when it
-        is outside the stroke or the leg rate limits (or malformed)."""
+        is outside the stroke or the leg rate limits (or malformed); ``check=False``: a
+        message already checked on arrival."""
         try:
             ref = LegReference(r.stroke_m, r.velocity_m_s, r.acceleration_m_s2, r.jerk_m_s3)
-            why = reference_violation(ref, self._ref_bounds)
+            why = reference_violation(ref, self._ref_bounds) if check else ''
         except (TypeError, ValueError) as exc:
             ref, why = None, f'malformed: {exc}'
         if not why:
@@ -317,7 +318,8 @@ class ControllerLoop:
             try:
                 sensors = LegSensors(state.stroke_m, state.cap_pressure_pa, state.rod_pressure_pa,
                                      state.load_force_n, state.supply_pressure_pa)
-                ref, why = self._refused_reference(s.reference)
+                # realtime: only references that passed the check on arrival are sampled
+                ref, why = self._refused_reference(s.reference, check=not self.realtime)
                 if why:
                     so = self.sup.safe(f'reference refused: {why}')
                 else:
