@@ -22,9 +22,10 @@ else
   # the realtime tests alone, so that no other test takes the CPU their timing needs.
   # The two-namespace split (netns_split) is left out: its bounds hold only on a good run
   # of this VM (docs/REALTIME.md); `scripts/test.sh -m netns_split` runs it.
-  python -m pytest -n 2 -m "not realtime"
+  # --durations: the slowest tests of each phase, where the suite's time goes
+  python -m pytest -n 2 -m "not realtime" --durations=15
   rc=$?
-  python -m pytest -m "realtime and not netns_split"
+  python -m pytest -m "realtime and not netns_split" --durations=10
   rc2=$?
   [[ $rc == 0 ]] && rc=$rc2
 fi
