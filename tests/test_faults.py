@@ -320,6 +320,9 @@ CARELESS = [
      {'writer': '/kinematics_node', 'stroke_m': [0.25] * 6, 'velocity_m_s': [1e6] * 6},
      ('controller', ('rejected_references',))),
 ]
+#: Counters the graph's own traffic can raise too: a command of the controller that a VM
+#: stall made late answers no recent state (out of sequence) as the rogue's do.
+SHARED_COUNTERS = {'out_of_sequence'}
 ROGUE_S = 1.0
 #: The largest leg error away from the safe state while a case runs (m): the loop's own
 #: error is ~0.1 mm, 1-2 mm on a re-entry path (a VM stall's); an applied +10 V moves the
@@ -352,7 +355,8 @@ def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_no
             err_mm, safe = w.window(t0, t_end + 1.0)
             print(f'[careless] {case}: {n} sent, refused ({who}) {refused}; max leg error '
                   f'{err_mm:.3f} mm, safe-state fraction {safe:.4f}')
-            assert refused[first] > 0 and sum(refused.values()) <= n
+            # counted, and never more often than sent (where only the rogue's can be counted)
+            assert refused[first] > 0 and sum(v for c, v in refused.items() if c not in SHARED_COUNTERS) <= n
             assert err_mm <= 1e3 * CARELESS_ERROR_MAX_M, f'{case}: the platform moved'
         assert graph.poll() is None, 'a node of the graph ended'
     finally:
