@@ -14,7 +14,13 @@ It stands in for ``tc qdisc ... netem delay 5ms`` / ``loss 5%`` on kernels witho
 ``sch_netem``.  UDP checksums of IPv4 frames are set to 0 ("not computed", RFC 768):
 frames sent by a local socket on a veth carry a checksum left for the hardware to fill
 (checksum offload), which the receiving stack would otherwise refuse.  Counts go to
-standard error at the end (EOF on standard input or SIGTERM).
+standard error at the end (EOF on standard input or SIGTERM), with how late a held frame
+left at the most (``late_max_ms``, past its due time).
+
+The relay is the cable, not a host: where permitted it runs under SCHED_FIFO at
+``RELAY_PRIORITY``, above every node of the graph (the graph's highest is 50), so the
+nodes' load on either side does not queue frames behind a starved relay (a normal-policy
+relay beside two FIFO graphs held frames tens of ms: 5 ms of delay became 30-52 ms).
 """
 from __future__ import annotations
 
@@ -27,6 +33,7 @@ import socket
 import sys
 import time
 
+RELAY_PRIORITY = 60
 ETH_P_ALL = 0x0003
 PACKET_OUTGOING = 4
 ETH_HEADER = 14
@@ -60,6 +67,7 @@ class Relay:
         self.rng = random.Random(seed)
         self.queue: collections.deque = collections.deque()   # (due, out socket, frame); due in order
         self.counts = collections.Counter()
+        self.late_max_s = 0.0
 
     def set(self, line: str) -> str:
         word, *rest = line.split()
@@ -107,7 +115,8 @@ class Relay:
         while True:
             now = time.monotonic()
             while self.queue and self.queue[0][0] <= now:
-                _, out, frame = self.queue.popleft()
+                due, out, frame = self.queue.popleft()
+                self.late_max_s = max(self.late_max_s, now - due)
                 self._send(out, frame)
             timeout = max(0.0, self.queue[0][0] - now) if self.queue else None
             ready, _, _ = select.select(fds, [], [], timeout)
@@ -130,11 +139,17 @@ def main() -> int:
     dev1, dev2 = sys.argv[1:3]
     relay = Relay(dev1, dev2)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
-    print('ok ready', flush=True)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(RELAY_PRIORITY))
+        policy = f'SCHED_FIFO {RELAY_PRIORITY}'
+    except PermissionError:
+        policy = 'normal policy (SCHED_FIFO not permitted)'
+    print(f'ok ready ({policy})', flush=True)
     try:
         relay.run(sys.stdin)
     finally:
-        print(f'[link_relay] {dict(relay.counts)}', file=sys.stderr, flush=True)
+        print(f'[link_relay] {dict(relay.counts)}, late_max_ms {1e3 * relay.late_max_s:.2f}, {policy}',
+              file=sys.stderr, flush=True)
     return 0
 
 
