@@ -19,13 +19,12 @@ if [[ $# -gt 0 ]]; then
   rc=$?
 else
   # Two phases: everything but the realtime tests on both cores (pytest-xdist), then
-  # the realtime tests alone, so that no other test takes the CPU their timing needs.
-  # The two-namespace split (netns_split) is left out: its bounds hold only on a good run
-  # of this VM (docs/REALTIME.md); `scripts/test.sh -m netns_split` runs it.
+  # the realtime tests alone, so that no other test takes the CPU their timing needs;
+  # the two-namespace split among them (as root; it skips with its reason elsewhere).
   # --durations: the slowest tests of each phase, where the suite's time goes
   python -m pytest -n 2 -m "not realtime" --durations=15
   rc=$?
-  python -m pytest -m "realtime and not netns_split" --durations=10
+  python -m pytest -m realtime --durations=10
   rc2=$?
   [[ $rc == 0 ]] && rc=$rc2
 fi
