@@ -55,6 +55,10 @@ def load_trajectory_spec(scenario_file: str, spec_yaml: str, traj_type: str,
     return {'type': traj_type, 'ramp_s': ramp_s}, None
 
 
+#: The name of :class:`StartCondition`'s LegState part (the node listens for it last).
+LEG_STATE_PART = "the plant's first LegState"
+
+
 @dataclasses.dataclass(frozen=True)
 class StartCondition:
     """Realtime: what must hold before t = 0 (setpoint 0).
@@ -81,13 +85,19 @@ class StartCondition:
                    None if start_when_published == 'none' else start_when_published,
                    bool(start_on_leg_state))
 
-    def met(self, subscribers: int, leg_state_seen: bool, publishers: int) -> bool:
-        """Start now?  ``publishers``: of ``publisher_topic`` (ignored when it is None)."""
-        return self.met_but_leg_state(subscribers, publishers) and (leg_state_seen or not self.leg_state)
+    def parts(self, subscribers: int, leg_state_seen: bool, publishers: int) -> dict[str, bool]:
+        """Each part of the condition that applies, by name, and whether it holds now
+        (``publishers``: of ``publisher_topic``; :data:`LEG_STATE_PART` last)."""
+        parts = {f'{self.subscribers} setpoint reader(s)': subscribers >= self.subscribers}
+        if self.publisher_topic is not None:
+            parts[f'a writer of {self.publisher_topic}'] = publishers > 0
+        if self.leg_state:
+            parts[LEG_STATE_PART] = leg_state_seen
+        return parts
 
-    def met_but_leg_state(self, subscribers: int, publishers: int) -> bool:
-        """Everything but the LegState holds: the node may now listen for the plant's clock."""
-        return subscribers >= self.subscribers and (self.publisher_topic is None or publishers > 0)
+    def met(self, subscribers: int, leg_state_seen: bool, publishers: int) -> bool:
+        """Start now?  Every part holds."""
+        return all(self.parts(subscribers, leg_state_seen, publishers).values())
 
 
 class StartWait:
@@ -111,27 +121,18 @@ class StartWait:
         self.listening = not condition.leg_state
         self.first_s: dict[str, float] = {}
 
-    def _parts(self, subscribers: int, leg_state_seen: bool, publishers: int) -> dict[str, bool]:
-        c = self.condition
-        parts = {f'{c.subscribers} setpoint reader(s)': subscribers >= c.subscribers}
-        if c.publisher_topic is not None:
-            parts[f'a writer of {c.publisher_topic}'] = publishers > 0
-        if c.leg_state:
-            parts["the plant's first LegState"] = leg_state_seen
-        return parts
-
     def update(self, now_s: float, subscribers: int, leg_state_seen: bool, publishers: int) -> bool:
         """Start now?  Records the first time each part held (see :meth:`summary`)."""
-        for name, held in self._parts(subscribers, leg_state_seen, publishers).items():
+        parts = self.condition.parts(subscribers, leg_state_seen, publishers)
+        for name, held in parts.items():
             if held:
                 self.first_s.setdefault(name, now_s - self.since_s)
-        c = self.condition
-        self.listening = self.listening or c.met_but_leg_state(subscribers, publishers)
-        return c.met(subscribers, leg_state_seen, publishers)
+        self.listening = self.listening or all(held for name, held in parts.items() if name != LEG_STATE_PART)
+        return all(parts.values())
 
     def missing(self) -> list[str]:
         """The parts that have not held yet."""
-        return [name for name in self._parts(0, False, 0) if name not in self.first_s]
+        return [name for name in self.condition.parts(0, False, 0) if name not in self.first_s]
 
     def summary(self, now_s: float) -> str:
         """``t = 0 S s after the first tick: PART at T s, ...`` (each part's first time, in
