@@ -1,6 +1,6 @@
 """kinematics_node: Cartesian setpoints -> leg references; leg states -> pose estimate.
 
-Target side of the graph. Wiring only; the math is in :mod:`.reference`.
+Target side of the graph. Wiring only; the logic is :class:`.kinematics_loop.KinematicsLoop`.
 
 Subscribes ``/hexapod/setpoint`` (CartesianSetpoint) and ``/hexapod/leg_state``
 (LegState); publishes ``/hexapod/leg_reference`` (LegReference, same sequence as the
@@ -28,19 +28,18 @@ from rclpy.node import Node
 
 from hexapod_msgs.msg import CartesianSetpoint, LegReference, LegState
 from hexapod_ros import diagnostics, topics
-from hexapod_ros.counts import SequenceGaps
 from hexapod_ros.gate import gate_from_parameters
-from hexapod_ros.log import Throttle
 from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
-from hexapod_ros.writers import accepts, resolve_writer
+from hexapod_ros.writers import resolve_writer
 
 from .geometry import DEFAULT_PARAMS, Geometry
 from .kinematics import quaternion_from_rotation, rotation_matrix
+from .kinematics_loop import KinematicsLoop
 from .node_params import KINEMATICS_PARAMS
-from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator, RefusedAnswer, refusal_kind
+from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator
 from .warmup import warm_up
 
 
@@ -56,27 +55,21 @@ class KinematicsNode(Node):
         p = {name: declare(self, name, default, text, read_only=True, **kw) for name, default, text, kw in KINEMATICS_PARAMS}
         self.publish_pose = p['publish_pose_estimate']
         limits = LegRateLimits(p['max_leg_velocity_m_s'], p['max_leg_acceleration_m_s2'], p['max_leg_jerk_m_s3'])
-        self.setpoint_writer = resolve_writer(p['setpoint_writer'], self.get_namespace())
-        self.refgen = LegReferenceGenerator(self.geom, margin, limits)
-        self.fk = PoseEstimator(self.geom, p['fk.tol_m'], p['fk.max_iter'])
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._apply)
-
-        self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics')
-        for key in ('setpoints', 'setpoints_refused', 'refused_nonfinite', 'refused_unreachable',
-                    'refused_too_fast', 'refused_writer', 'setpoint_sequence_gaps', 'fk_solves', 'fk_failures'):
-            self.diag.set(key, 0)
         # Lockstep graphs run on the plant's /clock (use_sim_time); otherwise realtime.
         lockstep = bool(self.get_parameter('use_sim_time').value)
+        self.loop = KinematicsLoop(LegReferenceGenerator(self.geom, margin, limits),
+                                   PoseEstimator(self.geom, p['fk.tol_m'], p['fk.max_iter']),
+                                   resolve_writer(p['setpoint_writer'], self.get_namespace()), lockstep)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self.diag = diagnostics.DiagnosticsReporter(self, 'kinematics', values=lambda: self.loop.counts)
         self.gate = gate_from_parameters(self, lockstep, topics.KINEMATICS_READY)
-        self.refused_answer = RefusedAnswer(lockstep)
         self.ref_pub = self.gate.create_publisher(LegReference, topics.LEG_REFERENCE,
                                                   step_qos(lockstep))
         # realtime: a shallow queue, so that a late setpoint is dropped (and counted as a
         # sequence gap), never answered behind a backlog (a flood from another writer)
         self.gate.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint,
                                       step_input_qos(lockstep))
-        self.gaps, self.throttle = SequenceGaps(), Throttle()
         if self.publish_pose:
             self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE,
                                                        step_qos(lockstep))
@@ -99,36 +92,20 @@ class KinematicsNode(Node):
     def _apply(self, params):
         for p in params:
             if p.name == 'stroke_margin_m':
-                self.refgen.set_margin(p.value)
+                self.loop.refgen.set_margin(p.value)
 
-    def _error(self, kind: str, message: str) -> None:
-        """Log an error at most once a second per kind (cheap under a flood: :class:`Throttle`)."""
-        if self.throttle.due(kind, time.monotonic(), 1.0):
-            self.get_logger().error(message)
+    def _log(self, notes) -> None:
+        for note in notes:   # throttled by the loop
+            self.get_logger().error(note.message)
+            self.diag.warn(note.message)
 
     def _on_setpoint(self, msg: CartesianSetpoint):
-        if not accepts(self.setpoint_writer, msg.writer):   # not answered: another writer's sequence
-            n = self.diag.increment('refused_writer')
-            self.diag.warn(f'setpoint from {msg.writer!r} dropped')
-            self._error('writer', f'setpoint {msg.sequence} from {msg.writer or "an unnamed writer"!r}, not '
-                                  f'{self.setpoint_writer!r}: dropped ({n} so far)')
+        res, notes = self.loop.on_setpoint(msg.writer, msg.sequence, msg.pose, msg.velocity, msg.acceleration,
+                                           msg.jerk, time.monotonic())
+        if notes:
+            self._log(notes)
+        if res is None:
             return
-        self.diag.increment('setpoints')
-        self.diag.increment('setpoint_sequence_gaps', self.gaps.add(msg.sequence))
-        res = self.refgen.update(msg.pose, msg.velocity, msg.acceleration, msg.jerk)
-        now_s = time.monotonic()
-        if res.accepted:
-            self.refused_answer.accepted(now_s)
-        else:
-            n = self.diag.increment('setpoints_refused')
-            self.diag.increment(f'refused_{refusal_kind(res.reason)}')
-            self.diag.warn(f'setpoint refused: {res.reason}')
-            answered = self.refused_answer.answer(now_s)
-            self._error('refused', f'setpoint {msg.sequence} refused ({n} so far), '
-                                   + ('holding last valid reference' if answered else
-                                      'not answered (valid setpoints keep coming)') + f': {res.reason}')
-            if not answered:
-                return
         out = LegReference()
         out.header = msg.header
         out.sequence, out.writer = msg.sequence, self.fqn
@@ -140,12 +117,10 @@ class KinematicsNode(Node):
         self.ref_pub.publish(out)
 
     def _on_leg_state(self, msg: LegState):
-        self.diag.increment('fk_solves')
-        res = self.fk.update(msg.stroke_m)
-        if not res.success:
-            n = self.diag.increment('fk_failures')
-            self.diag.warn(f'forward kinematics failed: {res.message}')
-            self._error('fk', f'FK failed for leg state {msg.sequence} ({n} so far): {res.message}')
+        res, notes = self.loop.on_leg_state(msg.sequence, msg.stroke_m, time.monotonic())
+        if notes:
+            self._log(notes)
+        if res is None:
             return
         X = res.pose
         out = PoseStamped()

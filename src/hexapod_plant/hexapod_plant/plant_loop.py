@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexapod_ros.log import Throttle
+from hexapod_ros.log import Note, Throttle
 from hexapod_ros.writers import accepts
 
 from .command_hold import CommandHold, validate_command
@@ -35,16 +35,6 @@ PUBLISHED_KEPT = 1000  # publish times kept for the command latency
 
 
 THROTTLE_S = 1.0       # at most one note per this many seconds of each problem kind
-
-
-class Note(NamedTuple):
-    """Something to log: ``kind`` names the event; ``level`` is ``info``, ``warning`` or
-    ``error``. A problem's notes are throttled per kind (:data:`THROTTLE_S`), so one kind
-    cannot hide another; the counts are exact."""
-
-    kind: str
-    message: str
-    level: str = 'info'
 
 
 class Decision(NamedTuple):

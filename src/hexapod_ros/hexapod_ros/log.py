@@ -3,6 +3,17 @@ classes' notes), and a per-kind throttle cheap enough for a per-message path."""
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
+
+
+class Note(NamedTuple):
+    """Something a loop class asks its node to log: ``kind`` names the event; ``level`` is
+    ``info``, ``warning`` or ``error``. A problem's notes are throttled per kind (so one
+    kind cannot hide another); the counts beside them are exact."""
+
+    kind: str
+    message: str
+    level: str = 'info'
 
 
 def log_at(logger, level: str, message: str) -> None:
