@@ -22,6 +22,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -143,10 +144,30 @@ def _chunk_spans_ns(mcap: pathlib.Path) -> list[int]:
     return spans
 
 
+#: How long after a break of the loop (a safe state, or a step more than the watchdog's
+#: periods after the one before: the graph's own stall on this VM) its tracking is not
+#: judged: ten times the 50 ms blend into the law at a resume (config/controller_node.yaml).
+SETTLE_S = 0.5
+
+
+@dataclass(frozen=True)
+class Window:
+    """The controller's statuses over a stretch of a run. ``err_mm``: the largest leg error
+    away from the safe state (mm); ``err_intact_mm``: the same over the statuses at least
+    ``SETTLE_S`` after any break of the loop (a VM stall here has left 4-5 mm behind it on
+    the way back, the loop's own error is ~0.1 mm); ``safe_fraction``; ``intact_fraction``:
+    the share of the statuses that are judged."""
+
+    err_mm: float
+    err_intact_mm: float
+    safe_fraction: float
+    intact_fraction: float
+
+
 class _Watch:
-    """The controller's statuses ``(receive time (monotonic s), safe, max |leg error| m)``
-    and the latest integer /diagnostics values of the plant, controller and kinematics
-    node (``diag[who]``), on one single-threaded executor."""
+    """The controller's statuses ``(receive time (monotonic s), safe, max |leg error| m,
+    measured period s)`` and the latest integer /diagnostics values of the plant,
+    controller and kinematics node (``diag[who]``), on one single-threaded executor."""
 
     def __init__(self, context, name: str):
         import rclpy
@@ -161,7 +182,8 @@ class _Watch:
         self.status, self.diag = [], {}
         self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
                                       lambda m: self.status.append((time.monotonic(), m.safe_state,
-                                                                    float(np.abs(m.tracking_error_m).max()))),
+                                                                    float(np.abs(m.tracking_error_m).max()),
+                                                                    float(m.period_s))),
                                       VOLATILE_STEP_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, 50)
         self.ex = SingleThreadedExecutor(context=context)
@@ -173,11 +195,15 @@ class _Watch:
                 if st.name.endswith(who):
                     self.diag[who] = {kv.key: int(kv.value) for kv in st.values if kv.value.lstrip('-').isdigit()}
 
-    def window(self, t0: float, t1: float) -> tuple[float, float]:
-        """Over the statuses received in [t0, t1]: the largest leg error away from the safe
-        state (mm) and the safe-state fraction."""
-        w = [(safe, e) for t, safe, e in self.status if t0 <= t <= t1]
-        return 1e3 * max((e for safe, e in w if not safe), default=math.nan), float(np.mean([safe for safe, _ in w]))
+    def window(self, t0: float, t1: float) -> Window:
+        """The statuses received in [t0, t1], judged as :class:`Window` says."""
+        w = [s for s in self.status if t0 <= s[0] <= t1]
+        broken = [t for t, safe, _, period_s in self.status if safe or period_s > WATCHDOG_PERIODS * PERIOD_S]
+        intact = [not any(0.0 <= t - b <= SETTLE_S for b in broken) for t, *_ in w]
+        moving = [(e, ok) for (_, safe, e, _), ok in zip(w, intact) if not safe]
+        return Window(err_mm=1e3 * max((e for e, _ in moving), default=math.nan),
+                      err_intact_mm=1e3 * max((e for e, ok in moving if ok), default=math.nan),
+                      safe_fraction=float(np.mean([s[1] for s in w])), intact_fraction=float(np.mean(intact)))
 
     def close(self):
         self.ex.shutdown()
@@ -208,6 +234,7 @@ FLOOD_RATE_HZ = 5000.0     # 10x the loop rate
 
 
 @pytest.mark.realtime
+@pytest.mark.realtime_graph
 def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_env, rclpy_context):
     """The realtime graph under a flood on each of its four inputs in turn from a writer
     that is not the bound one, as ``ros2 topic pub -r`` would send them (``writer``
@@ -224,7 +251,7 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
     w = _Watch(rclpy_context, 'flood_test')
     graph = _realtime_graph(tmp_path, ros_env)
     try:
-        spin_until(w.ex, lambda: sum(not s for _, s, _ in w.status) > 500 and len(w.diag) == 3, 60,
+        spin_until(w.ex, lambda: sum(not s[1] for s in w.status) > 500 and len(w.diag) == 3, 60,
                    'the controller running out of its safe state')
         for topic, counter in ((topics.VALVE_COMMAND, ('plant', 'rejected_writer')),
                                (topics.LEG_STATE, ('controller', 'rejected_writer_states')),
@@ -240,16 +267,16 @@ def test_flood_from_a_rogue_writer_moves_nothing_and_is_counted(tmp_path, ros_en
             spin_for(w.ex, 1.5)
             after = w.diag[counter[0]]
             refused = after.get(counter[1], 0) - before.get(counter[1], 0)
-            err_mm, safe = w.window(t0, t_end + 1.0)
+            win = w.window(t0, t_end + 1.0)
             print(f'[flood] {topic}: {n} sent at {n / FLOOD_S:.0f} Hz, {refused} refused as another writer\'s; '
-                  f'max leg error {err_mm:.3f} mm, safe-state fraction {safe:.4f}')
+                  f'max leg error {win.err_mm:.3f} mm, safe-state fraction {win.safe_fraction:.4f}')
             # every refusal is one of the flood's: at most what was sent (the QoS depth
             # may drop the rest before the callback); none was used
             assert 0 < refused <= n
             for k in ('rejected_nonfinite', 'rejected_out_of_range', 'rejected_inputs', 'rejected_references',
                       'refused_nonfinite', 'refused_unreachable', 'refused_too_fast'):
                 assert after.get(k, 0) == before.get(k, 0), f'{k}: a rogue message got past the writer check'
-            assert err_mm < 100.0, 'the platform moved: a rogue command was applied'
+            assert win.err_mm < 100.0, 'the platform moved: a rogue command was applied'
         assert graph.poll() is None, 'a node of the graph ended under the flood'
     finally:
         end_session(graph)
@@ -324,13 +351,17 @@ CARELESS = [
 #: stall made late answers no recent state (out of sequence) as the rogue's do.
 SHARED_COUNTERS = {'out_of_sequence'}
 ROGUE_S = 1.0
-#: The largest leg error away from the safe state while a case runs (m): the loop's own
-#: error is ~0.1 mm, 1-2 mm on a re-entry path (a VM stall's); an applied +10 V moves the
-#: legs ~250 mm in 1 s, NaN commands held as u = 0 gave 30-44 mm.
+#: The largest leg error judged while a case runs (m; :class:`Window`): the loop's own
+#: error is ~0.1 mm; an applied +10 V moves the legs ~250 mm in 1 s, NaN commands held as
+#: u = 0 gave 30-44 mm, a reference beyond the stroke 116-139 mm.
 CARELESS_ERROR_MAX_M = 5e-3
+#: The least share of a case's statuses that must be judged: one VM stall leaves out
+#: SETTLE_S of a window of 3-4 s; a rogue that kept breaking the loop leaves out most.
+CARELESS_INTACT_MIN = 0.5
 
 
 @pytest.mark.realtime
+@pytest.mark.realtime_graph
 def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_nothing(tmp_path, ros_env,
                                                                                         rclpy_context):
     """The issue's list against a running realtime graph, each message naming the writer
@@ -341,7 +372,7 @@ def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_no
     w = _Watch(rclpy_context, 'careless_user_test')
     graph = _realtime_graph(tmp_path, ros_env)
     try:
-        spin_until(w.ex, lambda: sum(not s for _, s, _ in w.status) > 500 and len(w.diag) == 3, 60,
+        spin_until(w.ex, lambda: sum(not s[1] for s in w.status) > 500 and len(w.diag) == 3, 60,
                    'the controller running out of its safe state')
         for case, topic, fields, (who, counters) in CARELESS:
             before = dict(w.diag[who])
@@ -352,12 +383,17 @@ def test_a_careless_user_naming_the_bound_writer_is_refused_counted_and_moves_no
             spin_until(w.ex, lambda: w.diag[who].get(first, 0) > before.get(first, 0), 5, f'{first} counted')
             spin_for(w.ex, 1.5)
             refused = {c: w.diag[who].get(c, 0) - before.get(c, 0) for c in counters}
-            err_mm, safe = w.window(t0, t_end + 1.0)
+            win = w.window(t0, t_end + 1.0)
             print(f'[careless] {case}: {n} sent, refused ({who}) {refused}; max leg error '
-                  f'{err_mm:.3f} mm, safe-state fraction {safe:.4f}')
+                  f'{win.err_intact_mm:.3f} mm judged ({win.intact_fraction:.3f} of the statuses; '
+                  f'{win.err_mm:.3f} mm with the rest), safe-state fraction {win.safe_fraction:.4f}')
             # counted, and never more often than sent (where only the rogue's can be counted)
             assert refused[first] > 0 and sum(v for c, v in refused.items() if c not in SHARED_COUNTERS) <= n
-            assert err_mm <= 1e3 * CARELESS_ERROR_MAX_M, f'{case}: the platform moved'
+            # a rogue that broke the loop would leave little to judge; one that moved the
+            # platform would show in what is judged
+            assert win.intact_fraction >= CARELESS_INTACT_MIN, f'{case}: the loop broke for most of the case'
+            assert win.err_intact_mm <= 1e3 * CARELESS_ERROR_MAX_M, f'{case}: the platform moved'
+            assert win.err_mm < 100.0, f'{case}: the platform moved'
         assert graph.poll() is None, 'a node of the graph ended'
     finally:
         end_session(graph)
@@ -487,6 +523,7 @@ def _off_the_path(lis: _Listener, starts, t_end: float, limits) -> tuple[float, 
 
 
 @pytest.mark.realtime
+@pytest.mark.realtime_graph
 def test_kill_9_of_each_node_goes_safe_and_a_restart_re_enters_along_the_path(tmp_path, ros_env, rclpy_context):
     from hexapod_control.reentry import ReentryLimits
 
