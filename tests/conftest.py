@@ -69,3 +69,32 @@ def rclpy_context(ros_domain_id):
     rclpy.init(context=ctx, domain_id=ros_domain_id)
     yield ctx
     ctx.try_shutdown()
+
+
+_CAPACITY = []    # the session's one measurement (rt_capacity.Capacity), made when first needed
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """A ``realtime_graph`` test skips, before its fixtures start anything, where this machine
+    cannot hold the realtime graph within the kernel's real-time budget (:mod:`rt_capacity`)."""
+    if item.get_closest_marker('realtime_graph') is None:
+        return
+    if not _CAPACITY:
+        import rt_capacity
+        from hexapod_ros.dds import localhost_env
+
+        domain, fh = _claim_domain_id()
+        try:
+            env = localhost_env(os.environ, _PROFILE)
+            env.update(ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+            log_dir = pathlib.Path(tempfile.mkdtemp(prefix='rt_capacity_'))
+            _CAPACITY.append(rt_capacity.measure(env, log_dir))
+        finally:
+            fh.close()
+        cap = _CAPACITY[0]
+        item.config.get_terminal_writer().line(
+            f'\n[rt_capacity] the realtime_graph tests {"run" if cap.holds else "skip"}: {cap.figures}')
+    if not _CAPACITY[0].holds:
+        pytest.skip(_CAPACITY[0].reason)
+

@@ -26,7 +26,7 @@ from hexapod_bringup.graph import end_session
 from hexapod_testing import (ERROR_VS_LOCKSTEP_MAX, PERIOD_S, RATE_TOLERANCE, REPO, error_vs_lockstep, settled,
                              spin_for, spin_until)
 
-pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
+pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime, pytest.mark.realtime_graph]
 
 # The graph starts with NCFS, the paper's law (with its sample-to-command delay
 # compensated, realtime.delay_compensation), and switches to the PID. The blend into a

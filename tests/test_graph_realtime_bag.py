@@ -17,7 +17,7 @@ import pytest
 
 from hexapod_testing import ERROR_VS_LOCKSTEP_MAX, bag_sequences, run_graph
 
-pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime]
+pytestmark = [pytest.mark.dds, pytest.mark.system, pytest.mark.realtime, pytest.mark.realtime_graph]
 
 DURATION_S = 3.0
 

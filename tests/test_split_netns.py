@@ -279,6 +279,7 @@ def test_a_graph_with_default_settings_is_not_seen_from_the_other_namespace(one_
 
 
 @pytest.mark.netns_split
+@pytest.mark.realtime_graph
 def test_the_split_holds_the_loop_and_tracks_beside_one_namespace(figures):
     """The plant's published periods (its own count), the sample-to-command offset it
     measured, and tracking before any fault; the figures are printed by ``figures``."""
@@ -306,6 +307,7 @@ def test_the_host_ends_with_the_target(split):
 
 
 @pytest.mark.netns_split
+@pytest.mark.realtime_graph
 def test_the_bag_on_the_host_says_what_it_missed(figures):
     f = figures['split']
     assert f['complete'] is not None, f['completeness']
@@ -327,6 +329,7 @@ def _window(rows, a: float, b: float):
 
 
 @pytest.mark.netns_split
+@pytest.mark.realtime_graph
 def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
     """The target's own account (the controller's log: every trip and resume, the age of
     the reference at the trip) and, where the host's bag holds them, the outage's samples."""
@@ -377,6 +380,7 @@ def test_link_down_the_valves_go_safe_and_the_loop_resumes(split, figures):
 
 
 @pytest.mark.netns_split
+@pytest.mark.realtime_graph
 @pytest.mark.parametrize('fault', ['delay 5 ms', 'loss 5 %'])
 def test_delay_and_loss_keep_the_loop(split, figures, fault):
     _, t_on, t_off = split['faults'][fault]

@@ -1,0 +1,153 @@
+"""Whether this machine can hold the realtime graph within the kernel's real-time CPU budget.
+
+The graph's nodes run under SCHED_FIFO. Linux lets real-time tasks use at most
+``sched_rt_runtime_us`` of every ``sched_rt_period_us`` on each CPU (950 ms of 1 s by
+default); past that it throttles them all for the rest of the period, ~50 ms in which
+no sample is taken and no command sent (the watchdog trips, the plant holds its valves).
+A machine whose graph needs about that budget throttles it every second, and no timing
+figure of the tests means anything there.
+
+:func:`measure` starts the realtime graph as the tests do (NCFS on paper_sim_nominal, no
+recorder), waits for the plant's clock, and samples the CPU time of its real-time
+processes second by second (``/proc``) and, where the scheduler's debug file is readable
+(debugfs, root), whether the kernel throttled them (``rt_throttled`` of each CPU, read
+every 0.1 s). The tests marked ``realtime_graph`` skip, with these figures, when the kernel
+was seen throttling, or (no debug file) when the busiest second used more than the
+budget (``ncpu * runtime / period``); they run otherwise, and when nothing could be
+measured (no real-time processes: the kernel then throttles nothing).
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+import subprocess
+import time
+from dataclasses import dataclass
+
+from hexapod_testing import REPO
+
+#: After the plant's clock started: seconds left to settle, then the seconds sampled.
+SETTLE_S = 1.0
+SAMPLE_S = 5
+POLL_S = 0.1
+SCHED_DEBUG = pathlib.Path('/sys/kernel/debug/sched/debug')
+CLOCK_START = re.compile(r'\[plant_node\]: realtime: all participants present, starting the clock')
+
+
+def rt_budget_cores() -> float:
+    """CPUs' worth of time real-time tasks may use (``inf``: no limit set)."""
+    runtime = int(pathlib.Path('/proc/sys/kernel/sched_rt_runtime_us').read_text())
+    period = int(pathlib.Path('/proc/sys/kernel/sched_rt_period_us').read_text())
+    return float('inf') if runtime < 0 else (os.cpu_count() or 1) * runtime / period
+
+
+@dataclass(frozen=True)
+class Capacity:
+    """The realtime graph's real-time CPU use per second (cores) against the budget; ``why``
+    says what could not be measured ('' when measured)."""
+
+    per_second_cores: tuple[float, ...]
+    budget_cores: float
+    why: str = ''
+    throttled_polls: int | None = None    # polls that found a CPU throttled (None: not readable)
+    polls: int = 0
+
+    @property
+    def holds(self) -> bool:
+        if self.why:
+            return True
+        if self.throttled_polls is not None:
+            return self.throttled_polls == 0
+        return max(self.per_second_cores) <= self.budget_cores
+
+    @property
+    def figures(self) -> str:
+        if self.why:
+            return f'the real-time load was not measured ({self.why})'
+        per_s = ', '.join(f'{c:.2f}' for c in self.per_second_cores)
+        seen = ('' if self.throttled_polls is None else
+                f'; the kernel throttled them at {self.throttled_polls} of {self.polls} polls')
+        return (f'the realtime graph\'s real-time processes used {per_s} cores in consecutive seconds, '
+                f'the kernel lets them use {self.budget_cores:.2f} (sched_rt_runtime_us){seen}')
+
+    @property
+    def reason(self) -> str:
+        """Why the ``realtime_graph`` tests skip."""
+        return f'this machine cannot hold the realtime graph: {self.figures} (tests/rt_capacity.py)'
+
+
+def _rt_pids(domain: str) -> list[int]:
+    """The SCHED_FIFO/RR processes started with ``ROS_DOMAIN_ID=domain``."""
+    out = []
+    for d in pathlib.Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if f'ROS_DOMAIN_ID={domain}'.encode() not in (d / 'environ').read_bytes().split(b'\0'):
+                continue
+            if os.sched_getscheduler(int(d.name)) in (os.SCHED_FIFO, os.SCHED_RR):
+                out.append(int(d.name))
+        except OSError:
+            continue
+    return out
+
+
+def throttled_cpus() -> int | None:
+    """How many CPUs' real-time queues the kernel throttles now (None: no debug file)."""
+    try:
+        text = SCHED_DEBUG.read_text()
+    except OSError:
+        return None
+    return sum(1 for line in text.splitlines() if line.strip().startswith('.rt_throttled') and
+               line.split(':')[1].strip() != '0')
+
+
+def _cpu_ticks(pids: list[int]) -> int:
+    total = 0
+    for pid in pids:
+        try:
+            fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])     # utime, stime
+    return total
+
+
+def measure(env: dict[str, str], log_dir: pathlib.Path) -> Capacity:
+    """Run the realtime graph in ``env`` (its own ROS_DOMAIN_ID) and measure it."""
+    from hexapod_bringup.graph import end_session
+
+    budget = rt_budget_cores()
+    log_dir.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime', '--scenario',
+                             'paper_sim_nominal', '--controller', 'ncfs', '--quiet', '--log-dir', str(log_dir)],
+                            env=env, start_new_session=True, stdout=open(log_dir / 'graph.out', 'w'),
+                            stderr=subprocess.STDOUT)
+    try:
+        plant_log = log_dir / 'plant_node.log'
+        deadline = time.monotonic() + 120.0
+        while not (plant_log.exists() and CLOCK_START.search(plant_log.read_text())):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                return Capacity((), budget, 'the graph did not start its clock')
+            time.sleep(0.2)
+        time.sleep(SETTLE_S)
+        pids = _rt_pids(env['ROS_DOMAIN_ID'])
+        if not pids:
+            return Capacity((), budget, 'no real-time processes')
+        tick = os.sysconf('SC_CLK_TCK')
+        per_second, throttled, polls = [], (0 if throttled_cpus() is not None else None), 0
+        t0, c0 = time.monotonic(), _cpu_ticks(pids)
+        for _ in range(SAMPLE_S):
+            end = t0 + 1.0
+            while time.monotonic() < end:
+                time.sleep(min(POLL_S, max(0.0, end - time.monotonic())))
+                if throttled is not None:
+                    polls += 1
+                    throttled += bool(throttled_cpus())
+            t1, c1 = time.monotonic(), _cpu_ticks(pids)
+            per_second.append((c1 - c0) / tick / (t1 - t0))
+            t0, c0 = t1, c1
+        return Capacity(tuple(per_second), budget, throttled_polls=throttled, polls=polls)
+    finally:
+        end_session(proc)
