@@ -9,12 +9,18 @@ figure of the tests means anything there.
 
 :func:`measure` starts the realtime graph as the tests do (NCFS on paper_sim_nominal, no
 recorder), waits for the plant's clock, and samples the CPU time of its real-time
-processes second by second (``/proc``) and, where the scheduler's debug file is readable
-(debugfs, root), whether the kernel throttled them (``rt_throttled`` of each CPU, read
-every 0.1 s). The tests marked ``realtime_graph`` skip, with these figures, when the kernel
-was seen throttling, or (no debug file) when the busiest second used more than the
-budget (``ncpu * runtime / period``); they run otherwise, and when nothing could be
-measured (no real-time processes: the kernel then throttles nothing).
+processes second by second (``/proc``). Meanwhile a probe on each CPU (pinned, so it
+cannot move to another), under SCHED_FIFO 99 above every node, sleeps ``PROBE_SLEEP_S``
+at a time and records how late it wakes: nothing of the graph can delay it, but the
+kernel's throttling of that CPU's real-time queue holds it as well, for tens of ms.
+Where the scheduler's debug file is readable (debugfs mounted, root), its
+``rt_throttled`` flags are read every 0.1 s too. The tests marked ``realtime_graph`` skip,
+with these figures, when a probe woke more than ``PROBE_LATE_S`` late, a throttled CPU
+was seen, or the graph's mean real-time load was above ``RT_LOAD_MAX`` of the budget
+(``ncpu * runtime / period``): throttling comes and goes with the load's peaks, so a
+few seconds without it do not show that the next minutes will have none. They run
+otherwise, and when nothing could be measured (no real-time processes: the kernel then
+throttles nothing).
 """
 from __future__ import annotations
 
@@ -22,6 +28,7 @@ import os
 import pathlib
 import re
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 
@@ -30,7 +37,34 @@ from hexapod_testing import REPO
 #: After the plant's clock started: seconds left to settle, then the seconds sampled.
 SETTLE_S = 1.0
 SAMPLE_S = 5
+#: The largest mean real-time load, as a fraction of the budget, that leaves room for the
+#: load's peaks: its seconds spread by +-4 % here, and the budget holds per CPU, where the
+#: load is not split evenly. The earlier machine ran the graph at 0.83 of it (1.58 cores)
+#: and passed 479 of 480 realtime tests; this one at 0.97 (1.85) failed 7 of 30.
+RT_LOAD_MAX = 0.9
 POLL_S = 0.1
+#: A wake-up of the top-priority probe this late means the real-time class was held
+#: (throttled, or the whole VM stalled): the controller's reference timeout, 10x this
+#: machine's worst wake-up jitter idle (1.4 ms).
+PROBE_LATE_S = 0.020
+#: The probes' sleep: short beside a throttled stretch (~50 ms), long enough that their
+#: wake-ups do not change the load they watch (at 1 ms the graph used 0.2 cores less).
+PROBE_SLEEP_S = 0.010
+PROBE = r"""
+import os, sys, time
+try:
+    os.sched_setaffinity(0, {int(sys.argv[3])})
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(99))
+except OSError:
+    print('none'); raise SystemExit
+end = time.monotonic() + float(sys.argv[1]); late = []
+t = time.monotonic()
+while t < end:
+    time.sleep(float(sys.argv[4]))
+    t_next, t = t + float(sys.argv[4]), time.monotonic()
+    late.append(t - t_next)
+print(max(late), sum(x > float(sys.argv[2]) for x in late), len(late))
+"""
 SCHED_DEBUG = pathlib.Path('/sys/kernel/debug/sched/debug')
 CLOCK_START = re.compile(r'\[plant_node\]: realtime: all participants present, starting the clock')
 
@@ -52,24 +86,29 @@ class Capacity:
     why: str = ''
     throttled_polls: int | None = None    # polls that found a CPU throttled (None: not readable)
     polls: int = 0
+    probe: tuple[float, int, int] | None = None   # the probes: latest wake (s), wakes over PROBE_LATE_S, wakes
 
     @property
     def holds(self) -> bool:
         if self.why:
             return True
-        if self.throttled_polls is not None:
-            return self.throttled_polls == 0
-        return max(self.per_second_cores) <= self.budget_cores
+        mean = sum(self.per_second_cores) / len(self.per_second_cores)
+        throttled = bool(self.throttled_polls) or bool(self.probe and self.probe[1])
+        return mean <= RT_LOAD_MAX * self.budget_cores and not throttled
 
     @property
     def figures(self) -> str:
         if self.why:
             return f'the real-time load was not measured ({self.why})'
         per_s = ', '.join(f'{c:.2f}' for c in self.per_second_cores)
-        seen = ('' if self.throttled_polls is None else
-                f'; the kernel throttled them at {self.throttled_polls} of {self.polls} polls')
+        seen = ('' if self.probe is None else
+                f'; SCHED_FIFO 99 probes, one per CPU, woke up to {1e3 * self.probe[0]:.1f} ms late, '
+                f'{self.probe[1]} of {self.probe[2]} wakes over {1e3 * PROBE_LATE_S:.0f} ms')
+        seen += ('' if self.throttled_polls is None else
+                 f'; the kernel throttled them at {self.throttled_polls} of {self.polls} polls')
         return (f'the realtime graph\'s real-time processes used {per_s} cores in consecutive seconds, '
-                f'the kernel lets them use {self.budget_cores:.2f} (sched_rt_runtime_us){seen}')
+                f'the kernel lets them use {self.budget_cores:.2f} (sched_rt_runtime_us), the tests want at most '
+                f'{RT_LOAD_MAX:.0%} of it on average{seen}')
 
     @property
     def reason(self) -> str:
@@ -136,6 +175,9 @@ def measure(env: dict[str, str], log_dir: pathlib.Path) -> Capacity:
         if not pids:
             return Capacity((), budget, 'no real-time processes')
         tick = os.sysconf('SC_CLK_TCK')
+        probes = [subprocess.Popen([sys.executable, '-c', PROBE, str(SAMPLE_S), str(PROBE_LATE_S), str(cpu),
+                                    str(PROBE_SLEEP_S)],
+                                   stdout=subprocess.PIPE, text=True) for cpu in sorted(os.sched_getaffinity(0))]
         per_second, throttled, polls = [], (0 if throttled_cpus() is not None else None), 0
         t0, c0 = time.monotonic(), _cpu_ticks(pids)
         for _ in range(SAMPLE_S):
@@ -148,6 +190,9 @@ def measure(env: dict[str, str], log_dir: pathlib.Path) -> Capacity:
             t1, c1 = time.monotonic(), _cpu_ticks(pids)
             per_second.append((c1 - c0) / tick / (t1 - t0))
             t0, c0 = t1, c1
-        return Capacity(tuple(per_second), budget, throttled_polls=throttled, polls=polls)
+        found = [p.communicate(timeout=30)[0].split() for p in probes]
+        found = [(float(w[0]), int(w[1]), int(w[2])) for w in found if len(w) == 3]
+        seen = (max(f[0] for f in found), sum(f[1] for f in found), sum(f[2] for f in found)) if found else None
+        return Capacity(tuple(per_second), budget, throttled_polls=throttled, polls=polls, probe=seen)
     finally:
         end_session(proc)
