@@ -257,9 +257,9 @@ def test_ctrl_c_of_the_driver_keeps_what_finished_and_resume_runs_only_the_rest(
     path = _write(tmp_path, dict(_smoke_data(), duration_s=30.0), name="smoke_30s.yaml")
     study = load_study(path)
     out = tmp_path / "out"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(REPO / "src" / p) for p in ("hexapod_tools", "hexapod_control", "hexapod_plant", "hexapod_kinematics",
-                                         "hexapod_ros")] + [os.environ.get("PYTHONPATH", "")]))
+    # the driver imports what this process does (the installed packages under scripts/test.sh,
+    # whose compiled kernels setup.sh cached; the sources' own cache would be compiled here)
+    env = dict(os.environ)
     cmd = [sys.executable, "-m", "hexapod_tools.study_run", str(path), "--workers", "1", "--out", str(out),
            "--no-figures", "--quiet"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
