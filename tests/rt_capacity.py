@@ -36,12 +36,13 @@ from hexapod_testing import REPO
 
 #: After the plant's clock started: seconds left to settle, then the seconds sampled.
 SETTLE_S = 1.0
-SAMPLE_S = 5
+SAMPLE_S = 8
 #: The largest mean real-time load, as a fraction of the budget, that leaves room for the
-#: load's peaks: its seconds spread by +-4 % here, and the budget holds per CPU, where the
-#: load is not split evenly. The earlier machine ran the graph at 0.83 of it (1.58 cores)
-#: and passed 479 of 480 realtime tests; this one at 0.97 (1.85) failed 7 of 30.
-RT_LOAD_MAX = 0.9
+#: load's peaks: its seconds spread by up to +-8 % here, and the budget holds per CPU,
+#: where the load is not split evenly. The earlier machine ran the graph at 0.83 of it
+#: (1.58 cores) and passed 479 of 480 realtime tests; this one, at 0.93-0.97 of it in
+#: 5 s samples (1.76-1.84 cores), failed 7 of 30.
+RT_LOAD_MAX = 0.87
 POLL_S = 0.1
 #: A wake-up of the top-priority probe this late means the real-time class was held
 #: (throttled, or the whole VM stalled): the controller's reference timeout, 10x this
