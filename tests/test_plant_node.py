@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from hexapod_testing import installed_executable, spin_for, spin_until, start_process, stop_process
+from hexapod_testing import PERIOD_S, installed_executable, spin_for, spin_until, start_process, stop_process
 
 pytestmark = [pytest.mark.dds, pytest.mark.system]
 
@@ -158,9 +158,14 @@ def test_realtime_stale_command_gives_safe_state(rig, ros_env, tmp_path):
         rig.spin_until(lambda: len(rig.states) > 50, 30, 'realtime states')
         rig.spin_until(lambda: rig.cmd_pub.get_subscription_count() > 0, 10, 'command subscription')
         # Another writer's command (a sequence no state had) is dropped and counted; one
-        # answer to the newest state, then silence: after 3 periods it is stale, u = 0.
+        # answer to the plant's current state, then silence: after 3 periods it is stale,
+        # u = 0. The current state from the newest received one's wall-clock stamp, a period
+        # back: this listener may be behind the plant by more than the 3 periods the plant
+        # accepts an answer for.
         rig.cmd_pub.publish(_command(2 ** 64 - 1, np.full(6, 10.0)))
-        rig.cmd_pub.publish(_command(rig.states[-1].sequence, np.full(6, 1.0)))
+        s = rig.states[-1]
+        behind = int((time.time() - (s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec)) / PERIOD_S)
+        rig.cmd_pub.publish(_command(s.sequence + max(0, behind - 1), np.full(6, 1.0)))
         rig.spin_until(lambda: int(rig.counters().get('stale_steps', '0')) > 10, 10, 'stale steps')
         rig.spin_until(lambda: int(rig.counters().get('out_of_sequence', '0')) >= 1, 5, 'the dropped command')
         assert proc.poll() is None
