@@ -243,7 +243,10 @@ def test_ctrl_c_ends_the_graph_in_every_phase(phase, ros_env, tmp_path):
         _end(proc)
     text = out.read_text()
     print(f'{phase}: {len(pids)} node(s) started, the graph ended {took_s:.2f} s after Ctrl-C')
-    assert proc.returncode == 130, text
+    # 130: the runner's own exit; -SIGINT: the Ctrl-C came while the interpreter was still
+    # compiling the runner (no .pyc where PYTHONDONTWRITEBYTECODE is set), before any of its
+    # code ran, and it ended as an unhandled KeyboardInterrupt does: a shell shows 130 for both
+    assert proc.returncode in (130, -signal.SIGINT), text
     assert took_s < CTRL_C_BOUND_S, text
     assert 'killing' not in text, text
     assert [n for n, pid in _pids(text).items() if _alive(pid)] == [], text
