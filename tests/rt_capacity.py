@@ -38,11 +38,12 @@ from hexapod_testing import REPO
 SETTLE_S = 1.0
 SAMPLE_S = 8
 #: The largest mean real-time load, as a fraction of the budget, that leaves room for the
-#: load's peaks: its seconds spread by up to +-8 % here, and the budget holds per CPU,
-#: where the load is not split evenly. The earlier machine ran the graph at 0.83 of it
-#: (1.58 cores) and passed 479 of 480 realtime tests; this one, at 0.93-0.97 of it in
-#: 5 s samples (1.76-1.84 cores), failed 7 of 30.
-RT_LOAD_MAX = 0.87
+#: load's peaks: from one run to the next its mean moved by 15 % here (1.66-1.91 cores)
+#: and its seconds by 10 %, and the budget holds per CPU, where the load is not split
+#: evenly. This machine failed graph tests after a measured run below 87 % of the budget;
+#: the earlier machine ran the graph at 83 % and passed 479 of 480 realtime tests (it
+#: would skip them now).
+RT_LOAD_MAX = 0.8
 POLL_S = 0.1
 #: A wake-up of the top-priority probe this late means the real-time class was held
 #: (throttled, or the whole VM stalled): the controller's reference timeout, 10x this

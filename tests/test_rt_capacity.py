@@ -7,7 +7,8 @@ BUDGET = 1.9
 
 
 @pytest.mark.parametrize('per_second, polls, probe, holds', [
-    ((1.58, 1.60, 1.55), None, (0.0015, 0, 996), True),            # the earlier machine's load
+    ((1.40, 1.45, 1.42), None, (0.0015, 0, 996), True),
+    ((1.58, 1.60, 1.55), None, (0.0015, 0, 996), False),           # the earlier machine's load
     ((1.72, 1.70, 1.71), None, None, 1.71 <= RT_LOAD_MAX * BUDGET),  # at the margin, no signal
     ((1.85, 1.82, 1.88), None, (0.0016, 0, 996), False),            # this machine: nothing seen, too loaded
     ((1.20, 1.25, 1.30), 3, None, False),                           # the kernel seen throttling
