@@ -89,13 +89,14 @@ class Capacity:
     throttled_polls: int | None = None    # polls that found a CPU throttled (None: not readable)
     polls: int = 0
     probe: tuple[float, int, int] | None = None   # the probes: latest wake (s), wakes over PROBE_LATE_S, wakes
+    trips: int = 0                                 # the measured graph's own watchdog trips
 
     @property
     def holds(self) -> bool:
         if self.why:
             return True
         mean = sum(self.per_second_cores) / len(self.per_second_cores)
-        throttled = bool(self.throttled_polls) or bool(self.probe and self.probe[1])
+        throttled = bool(self.throttled_polls) or bool(self.probe and self.probe[1]) or self.trips > 0
         return mean <= RT_LOAD_MAX * self.budget_cores and not throttled
 
     @property
@@ -106,6 +107,7 @@ class Capacity:
         seen = ('' if self.probe is None else
                 f'; SCHED_FIFO 99 probes, one per CPU, woke up to {1e3 * self.probe[0]:.1f} ms late, '
                 f'{self.probe[1]} of {self.probe[2]} wakes over {1e3 * PROBE_LATE_S:.0f} ms')
+        seen += f'; the graph\'s watchdog tripped {self.trips} time(s)'
         seen += ('' if self.throttled_polls is None else
                  f'; the kernel throttled them at {self.throttled_polls} of {self.polls} polls')
         return (f'the realtime graph\'s real-time processes used {per_s} cores in consecutive seconds, '
@@ -195,6 +197,8 @@ def measure(env: dict[str, str], log_dir: pathlib.Path) -> Capacity:
         found = [p.communicate(timeout=30)[0].split() for p in probes]
         found = [(float(w[0]), int(w[1]), int(w[2])) for w in found if len(w) == 3]
         seen = (max(f[0] for f in found), sum(f[1] for f in found), sum(f[2] for f in found)) if found else None
-        return Capacity(tuple(per_second), budget, throttled_polls=throttled, polls=polls, probe=seen)
+        ctrl_log = log_dir / 'controller_node.log'
+        trips = ctrl_log.read_text().count(': valves to the safe state (trip') if ctrl_log.exists() else 0
+        return Capacity(tuple(per_second), budget, throttled_polls=throttled, polls=polls, probe=seen, trips=trips)
     finally:
         end_session(proc)
