@@ -33,6 +33,7 @@ import time
 from dataclasses import dataclass
 
 from hexapod_testing import REPO
+from hexapod_tools.run_logs import watchdog_trips
 
 #: After the plant's clock started: seconds left to settle, then the seconds sampled.
 SETTLE_S = 1.0
@@ -198,7 +199,7 @@ def measure(env: dict[str, str], log_dir: pathlib.Path) -> Capacity:
         found = [(float(w[0]), int(w[1]), int(w[2])) for w in found if len(w) == 3]
         seen = (max(f[0] for f in found), sum(f[1] for f in found), sum(f[2] for f in found)) if found else None
         ctrl_log = log_dir / 'controller_node.log'
-        trips = ctrl_log.read_text().count(': valves to the safe state (trip') if ctrl_log.exists() else 0
+        trips = len(watchdog_trips(ctrl_log.read_text())) if ctrl_log.exists() else 0
         return Capacity(tuple(per_second), budget, throttled_polls=throttled, polls=polls, probe=seen, trips=trips)
     finally:
         end_session(proc)
