@@ -93,7 +93,7 @@ def run_once(executor: str, seconds: float, domain: int, tmp: pathlib.Path) -> d
         log.close()
     from rosbags.highlevel import AnyReader
 
-    from hexapod_tools.typestore import hexapod_typestore
+    from hexapod_ros.typestore import hexapod_typestore
 
     with AnyReader([bag], default_typestore=hexapod_typestore()) as reader:
         recorded = sum(c.msgcount for c in reader.connections if c.topic in TOPICS)

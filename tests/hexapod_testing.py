@@ -64,7 +64,7 @@ def bag_sequences(bag) -> dict[str, list[int]]:
     """The ``sequence`` of every message on each per-step topic of a bag, in bag order."""
     from rosbags.highlevel import AnyReader
 
-    from hexapod_tools.typestore import hexapod_typestore
+    from hexapod_ros.typestore import hexapod_typestore
 
     out = {t: [] for t in STEP_TOPICS}
     with AnyReader([bag], default_typestore=hexapod_typestore()) as reader:

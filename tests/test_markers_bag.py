@@ -31,7 +31,7 @@ def test_lockstep_bag_has_markers_of_the_true_pose(ros_env, tmp_path):
     from rosbags.highlevel import AnyReader
 
     from hexapod_kinematics import Geometry, inverse_kinematics, rotation_matrix
-    from hexapod_tools.typestore import hexapod_typestore
+    from hexapod_ros.typestore import hexapod_typestore
 
     bag = tmp_path / 'bag'
     run, logs = run_graph(['--mode', 'lockstep', '--scenario', 'paper_sim_nominal', '--controller', 'pid',

@@ -196,7 +196,7 @@ def _read(bag) -> dict:
     LegState (stamp, sequence, command offset) and the plant's diagnostics from a bag."""
     from rosbags.highlevel import AnyReader
 
-    from hexapod_tools.typestore import hexapod_typestore
+    from hexapod_ros.typestore import hexapod_typestore
 
     out = {'status': [], 'command': [], 'state': [], 'plant_diag': []}
     with AnyReader([bag], default_typestore=hexapod_typestore()) as reader:

@@ -28,7 +28,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys.store import Typestore
 
-from .typestore import hexapod_typestore
+from hexapod_ros.typestore import hexapod_typestore
 
 __all__ = ['BagWriter', 'make_qos', 'qos_time', 'normalize_type', 'INFINITE_NS', 'MAX_CHUNK_S']
 

@@ -30,7 +30,7 @@ from hexapod_ros.topics import RECORDER_READY
 from .bag_writer import make_qos, normalize_type
 from .recording import (DEFAULT_TOPICS, DEFAULT_TRANSIENT_LOCAL, Recording, RecordingPlan,
                         StopSignal, spin_then_drain)
-from .typestore import hexapod_typestore
+from hexapod_ros.typestore import hexapod_typestore
 
 #: (name, default, description) of the parameters, all read-only; the names are
 #: RecordingPlan.from_parameters' keywords ([''] is an empty string array)

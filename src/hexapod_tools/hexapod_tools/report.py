@@ -176,7 +176,7 @@ _SAFE_REPEAT = {'/hexapod/valve_command': lambda m: m.controller == 'safe',
 def _open_reader(path: pathlib.Path):
     from rosbags.highlevel import AnyReader, AnyReaderError
 
-    from .typestore import hexapod_typestore
+    from hexapod_ros.typestore import hexapod_typestore
 
     store = hexapod_typestore()
     try:

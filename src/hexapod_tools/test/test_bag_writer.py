@@ -10,7 +10,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from hexapod_tools.bag_writer import BagWriter, make_qos
-from hexapod_tools.typestore import HEXAPOD_TYPES, find_msg_dir, hexapod_typestore
+from hexapod_ros.typestore import HEXAPOD_TYPES, find_msg_dir, hexapod_typestore
 
 
 def _yaml(path):

@@ -264,7 +264,7 @@ def test_recorded_graph_run_reports_same_metrics(tmp_path, ros_env, rclpy_contex
     from hexapod_tools.results import compute_metrics
     from hexapod_tools.report import RUN_INFO_TOPIC, STEP_TOPICS, main
     from hexapod_tools.record_bag import step_messages
-    from hexapod_tools.typestore import hexapod_typestore
+    from hexapod_ros.typestore import hexapod_typestore
 
     rec = record_factory(n=250, onset=0.2, seed=17, controller='ncfs', scenario='dds')
     store = hexapod_typestore()

@@ -14,7 +14,7 @@ from rosbags.interfaces import QosDurability, QosReliability
 from hexapod_tools.bag_writer import make_qos
 from hexapod_tools.recording import (DEFAULT_TOPICS, Recording, RecordingPlan, StopSignal,
                                      default_bag_name, spin_then_drain)
-from hexapod_tools.typestore import hexapod_typestore
+from hexapod_ros.typestore import hexapod_typestore
 
 NOW = datetime.datetime(2025, 3, 4, 5, 6, 7, tzinfo=datetime.timezone.utc)
 
