@@ -197,3 +197,34 @@ def test_pose_estimate_and_fk_failure_reported(kin_node):
     np.testing.assert_allclose(R, rotation_matrix(X[3:]), atol=1e-9)
     assert proc.poll() is None
     assert 'FK failed' in log.read_text()
+
+
+def test_pose_estimate_only_while_it_has_a_reader(kin_node):
+    """Realtime: the node takes leg states only while /hexapod/pose_estimate has a reader,
+    and picks them up again within a few of its demand checks."""
+    from geometry_msgs.msg import PoseStamped
+    from hexapod_kinematics import Geometry, inverse_kinematics
+    from hexapod_kinematics.kinematics_node import POSE_DEMAND_CHECK_S
+    from hexapod_msgs.msg import LegState
+    from hexapod_ros import topics
+    from hexapod_ros.qos import VOLATILE_STEP_QOS
+
+    h, proc, log = kin_node
+    geom = Geometry()
+    state = LegState(sequence=1)
+    state.stroke_m = inverse_kinematics(geom, geom.neutral_pose) - geom.q0_m
+    slack_s = 10 * POSE_DEMAND_CHECK_S + 2.0          # the check's period, and DDS unmatching
+    h.node.destroy_subscription(h.subs.pop())         # the harness's pose reader
+    h.wait(lambda: h.ls_pub.get_subscription_count() == 0, slack_s, 'the node to drop its leg states')
+    h.ls_pub.publish(state)
+    n_poses = len(h.poses)
+    h.subs.append(h.node.create_subscription(PoseStamped, topics.POSE_ESTIMATE, h.poses.append,
+                                             VOLATILE_STEP_QOS))
+    h.wait(lambda: h.ls_pub.get_subscription_count() == 1, slack_s, 'the node to take leg states again')
+    time.sleep(0.3)
+    assert len(h.poses) == n_poses, 'a leg state sent while nobody read the pose was answered'
+    h.ls_pub.publish(state)
+    h.wait(lambda: len(h.poses) == n_poses + 1, what='the pose of a leg state sent after the reader came back')
+    text = log.read_text()
+    assert 'pose estimate paused' in text and text.count('has a reader: estimating the pose') == 2
+    assert proc.poll() is None

@@ -63,6 +63,12 @@ class _Rig:
         self.node.destroy_node()
 
 
+def _wire_command(seq, u):
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(_command(seq, u))
+
+
 def _command(seq, u, writer='/controller_node'):
     from hexapod_msgs.msg import ValveCommand
 
@@ -107,6 +113,9 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
             if k == 40:   # in range, the awaited sequence, not the bound controller: dropped
                 rig.cmd_pub.publish(_command(k, np.full(6, 9.0), writer='/rogue'))
                 rig.cmd_pub.publish(_command(k, np.full(6, -9.0), writer=''))
+            if k == 45:   # bytes that are no ValveCommand (a raw writer): dropped, counted
+                rig.cmd_pub.publish(b'junk')
+                rig.cmd_pub.publish(bytes(_wire_command(k, np.full(6, 9.0)))[:40])
             rig.cmd_pub.publish(_command(k, us[k]))
             rig.spin_until(lambda: len(rig.states) == k + 2, 10, f'step {k + 1}')
         time.sleep(0.3)
@@ -132,6 +141,7 @@ def test_lockstep_one_step_per_command_bad_ones_counted(rig, ros_env, tmp_path):
         assert c['out_of_sequence'] == '2'
         assert c['rejected_nonfinite'] == '1' and c['rejected_out_of_range'] == '1'
         assert c['rejected_writer'] == '2' and c['commands'] == str(n_cmd + 2)
+        assert c['rejected_undecodable'] == '2'
         assert c['steps'] == str(n_cmd)
         # /diagnostics said WARN with the problem while it was recent, and is OK again after
         # problems.HOLD_S without one (one refusal must not leave the plant WARN for good)

@@ -333,16 +333,17 @@ def plan(options: GraphOptions, *, root: pathlib.Path, rt_priority: int = 0) -> 
         mode,
         lockstep_required_subscribers={LEG_STATE: 2 + e, LEG_REFERENCE: 1 + e, SETPOINT: 1 + e + v, CLOCK: 3 + e,
                                        PLANT_TRUTH: e + v},
-        # the controller, the kinematics node and the trajectory node (its t = 0 is its first
-        # LegState: matched late, the reference starts late and the first samples go
-        # unanswered), and a recorder, so that a bag starts with the run
-        realtime_required_subscribers={LEG_STATE: 3 + e, PLANT_TRUTH: e, LEG_REFERENCE: 1 + e},
+        # the controller and the trajectory node (its t = 0 is its first LegState: matched
+        # late, the reference starts late and the first samples go unanswered), and a
+        # recorder, so that a bag starts with the run, with the kinematics node's pose
+        # estimate (in realtime it takes leg states only while the pose has a reader)
+        realtime_required_subscribers={LEG_STATE: 2 + 2 * e, PLANT_TRUTH: e, LEG_REFERENCE: 1 + e},
         expected_subscribers={LEG_STATE: 2 + e, PLANT_TRUTH: e, CLOCK: 3 + e} if lockstep else None,
         wait_for_ready=None if lockstep else (
             '/hexapod/controller/ready', '/hexapod/kinematics/ready', *(('/hexapod/recorder/ready',) if e else ())))
     kin_gates = Gates(
         mode, expected_subscribers={LEG_REFERENCE: 1 + e, POSE_ESTIMATE: e},
-        expected_publishers=None if lockstep else {SETPOINT: 1, LEG_STATE: 1})
+        expected_publishers=None if lockstep else {SETPOINT: 1})
     ctrl_gates = Gates(
         mode, expected_subscribers={VALVE_COMMAND: 1 + e, CONTROLLER_STATUS: e},
         expected_publishers=None if lockstep else {LEG_STATE: 1, LEG_REFERENCE: 1})

@@ -52,7 +52,7 @@ def test_lockstep_gates_without_recorder():
             'lockstep.required_subscribers':
                 "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:2','/clock:3',"
                 "'/hexapod/plant/truth:1']",
-            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
             'lockstep.expected_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/clock:3']"},
         'kinematics_node': {
             'lockstep.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']"},
@@ -91,11 +91,11 @@ def test_realtime_gates_without_recorder():
             'lockstep.required_subscribers':
                 "['/hexapod/leg_state:2','/hexapod/leg_reference:1','/hexapod/setpoint:1','/clock:3',"
                 "'/hexapod/plant/truth:0']",
-            'realtime.required_subscribers': "['/hexapod/leg_state:3','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
+            'realtime.required_subscribers': "['/hexapod/leg_state:2','/hexapod/plant/truth:0','/hexapod/leg_reference:1']",
             'realtime.wait_for_ready': "['/hexapod/controller/ready','/hexapod/kinematics/ready']"},
         'kinematics_node': {
             'realtime.expected_subscribers': "['/hexapod/leg_reference:1','/hexapod/pose_estimate:0']",
-            'realtime.expected_publishers': "['/hexapod/setpoint:1','/hexapod/leg_state:1']"},
+            'realtime.expected_publishers': "['/hexapod/setpoint:1']"},
         'controller_node': {
             'realtime.expected_subscribers': "['/hexapod/valve_command:1','/hexapod/controller/status:0']",
             'realtime.expected_publishers': "['/hexapod/leg_state:1','/hexapod/leg_reference:1']"},
@@ -115,7 +115,7 @@ def test_realtime_gates_with_recorder():
                 "['/hexapod/controller/ready','/hexapod/kinematics/ready','/hexapod/recorder/ready']"},
         'kinematics_node': {
             'realtime.expected_subscribers': "['/hexapod/leg_reference:2','/hexapod/pose_estimate:1']",
-            'realtime.expected_publishers': "['/hexapod/setpoint:1','/hexapod/leg_state:1']"},
+            'realtime.expected_publishers': "['/hexapod/setpoint:1']"},
         'controller_node': {
             'realtime.expected_subscribers': "['/hexapod/valve_command:2','/hexapod/controller/status:1']",
             'realtime.expected_publishers': "['/hexapod/leg_state:1','/hexapod/leg_reference:1']"},

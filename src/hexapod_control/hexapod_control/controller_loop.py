@@ -190,7 +190,7 @@ class ControllerLoop:
         self.delay_compensation = bool(delay_compensation)
         self.counts = dict(safe_steps=0, rejected_inputs=0, rejected_references=0, rejected_writer_states=0,
                            rejected_writer_references=0, mode_switches=0, gain_updates=0,
-                           reentry_paths=0)   # steps: the timer's
+                           reentry_paths=0, rejected_undecodable=0)   # steps: the timer's
         self.safe_reason = ''
         self._perf_s, self._wall_ns, self._monotonic = perf_s, wall_ns, monotonic_s
         self._ref_bounds = reference_bounds(settings.stroke_m, settings.reference_limits)
@@ -207,6 +207,11 @@ class ControllerLoop:
                                           f'{msg.writer or "an unnamed writer"!r}, not {bound!r}: dropped '
                                           f'({n} so far)'))
         return True
+
+    def on_undecodable(self, topic: str, reason: str) -> None:
+        """Bytes on input ``topic`` that are not its message (``reason``): dropped, counted."""
+        n = self.counts['rejected_undecodable'] = self.counts['rejected_undecodable'] + 1
+        self._note(Note('undecodable', f'undecodable message on {topic} dropped ({n} so far): {reason}'))
 
     def on_state(self, msg, stamp_ns: int, now_s: float) -> None:
         """A LegState received at ``now_s`` (the ``perf_s`` clock); ``stamp_ns``: its

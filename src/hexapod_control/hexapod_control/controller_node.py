@@ -32,6 +32,7 @@ from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
+from hexapod_ros.wire import HeaderSample, Reader, Stamp, wire
 
 from .controller_loop import ControllerLoop, ControllerParameters, LoopSettings, theta_bounds
 from .mode_switch import MODES, Supervisor, build_controllers
@@ -40,6 +41,9 @@ from .node_config import (DYNAMIC_SECTIONS, LOOP_PARAMETERS, SECTIONS, build_sec
 from .params import ControllerConfig
 from .reentry import ReentryLimits
 from .warmup import warm_up
+
+VALVE_COMMAND, CONTROLLER_STATUS = wire(ValveCommand), wire(ControllerStatus)
+
 
 class ControllerNode(Node):
     def __init__(self):
@@ -85,10 +89,11 @@ class ControllerNode(Node):
         self.cmd_pub = self.gate.create_publisher(ValveCommand, topics.VALVE_COMMAND, step_qos(lockstep))
         self.status_pub = self.gate.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, step_qos(lockstep))
         in_qos = step_input_qos(lockstep)   # realtime: no history replay
-        self.gate.create_subscription(LegState, topics.LEG_STATE, lambda m: self.loop.on_state(
-            m, stamp_ns(m.header.stamp), time.perf_counter()), in_qos)
-        self.gate.create_subscription(LegReferenceMsg, topics.LEG_REFERENCE, lambda m: self.loop.on_reference(
-            m, stamp_ns(m.header.stamp), time.perf_counter()), in_qos)
+        for msg_type, topic, on in ((LegState, topics.LEG_STATE, self.loop.on_state),
+                                    (LegReferenceMsg, topics.LEG_REFERENCE, self.loop.on_reference)):
+            self.gate.create_subscription(msg_type, topic, Reader(
+                msg_type, lambda m, on=on: on(m, stamp_ns(m.header.stamp), time.perf_counter()),
+                lambda exc, n, topic=topic: self.loop.on_undecodable(topic, str(exc))), in_qos, raw=True)
         if not lockstep:
             self.create_timer(self.period_s, self.loop.on_tick)
         self.run_info_pub = self.create_publisher(String, topics.RUN_INFO, LATCHED_QOS)
@@ -114,22 +119,24 @@ class ControllerNode(Node):
 
     # --- the loop's LoopIO --------------------------------------------------------
     def command(self, step) -> None:
-        cmd = ValveCommand()   # a new one: a closed MatchGate queues the object itself
-        cmd.header.stamp = self.get_clock().now().to_msg() if step.stamp is None else step.stamp
-        cmd.sequence, cmd.input, cmd.controller = step.sequence, step.output.u, step.output.controller
-        cmd.writer = self.fqn
-        self._stamp = cmd.header.stamp
-        self.cmd_pub.publish(cmd)
+        stamp = (Stamp(*divmod(self.get_clock().now().nanoseconds, 1_000_000_000))
+                 if step.stamp is None else step.stamp)
+        self._stamp = stamp
+        self.cmd_pub.publish(VALVE_COMMAND.encode(
+            header=HeaderSample(stamp, ''), sequence=step.sequence, writer=self.fqn, input=step.output.u,
+            controller=step.output.controller))
 
     def status(self, step, timing, overruns: int) -> None:
-        so, out, st = step.output, step.output.output, ControllerStatus()
-        st.header.stamp, st.sequence, st.mode, st.safe_state = self._stamp, step.sequence, so.mode, so.safe_state
-        st.message, st.tracking_error_m, st.sliding_variable = step.message, out.e, out.s
-        st.parameter_estimates = np.ascontiguousarray(out.theta_hat, dtype=float).reshape(24)
-        st.load_force_used_n = out.load_force_used_n
-        st.period_s = 0.0 if math.isnan(timing.period_s) else timing.period_s
-        st.compute_time_s, st.overruns = timing.compute_time_s, overruns
-        self.status_pub.publish(st)
+        if self.clock_mode == 'realtime' and not self.status_pub.get_subscription_count():
+            return   # a volatile writer with no reader matched would send nothing
+        so, out = step.output, step.output.output
+        self.status_pub.publish(CONTROLLER_STATUS.encode(
+            header=HeaderSample(self._stamp, ''), sequence=step.sequence, mode=so.mode, safe_state=so.safe_state,
+            message=step.message, tracking_error_m=out.e, sliding_variable=out.s,
+            parameter_estimates=np.ascontiguousarray(out.theta_hat, dtype=float).reshape(24),
+            load_force_used_n=out.load_force_used_n,
+            period_s=0.0 if math.isnan(timing.period_s) else timing.period_s,
+            compute_time_s=timing.compute_time_s, overruns=overruns))
 
     def log(self, level: str, message: str) -> None:
         log_at(self.get_logger(), level, message)

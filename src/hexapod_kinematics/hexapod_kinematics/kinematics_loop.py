@@ -21,7 +21,7 @@ from .kinematics import FKResult
 from .reference import LegReferenceGenerator, LegReferenceResult, PoseEstimator, RefusedAnswer, refusal_kind
 
 COUNTERS = ('setpoints', 'setpoints_refused', 'refused_nonfinite', 'refused_unreachable', 'refused_too_fast',
-            'refused_writer', 'setpoint_sequence_gaps', 'fk_solves', 'fk_failures')
+            'refused_writer', 'setpoint_sequence_gaps', 'fk_solves', 'fk_failures', 'undecodable')
 THROTTLE_S = 1.0       # at most one note per this many seconds of each problem kind
 
 
@@ -62,6 +62,12 @@ class KinematicsLoop:
 
     def _problem(self, kind: str, message: str, now_s: float) -> tuple[Note, ...]:
         return (Note(kind, message, 'error'),) if self._throttle.due(kind, now_s, THROTTLE_S) else ()
+
+    def on_undecodable(self, topic: str, reason: str, now_s: float) -> Answer:
+        """Bytes on input ``topic`` that are not its message (``reason``): dropped, counted."""
+        n = self._count('undecodable')
+        return Answer(notes=self._problem('undecodable', f'undecodable message on {topic} dropped '
+                                                         f'({n} so far): {reason}', now_s))
 
     def on_setpoint(self, writer: str, sequence: int, pose, velocity, acceleration, jerk,
                     now_s: float) -> Answer:

@@ -5,7 +5,8 @@ Target side of the graph. Wiring only; the logic is :class:`.kinematics_loop.Kin
 Subscribes ``/hexapod/setpoint`` (CartesianSetpoint) and ``/hexapod/leg_state``
 (LegState); publishes ``/hexapod/leg_reference`` (LegReference, same sequence as the
 setpoint) and ``/hexapod/pose_estimate`` (geometry_msgs/PoseStamped, only when forward
-kinematics converged). Refused setpoints (NaN/Inf, unreachable, asking a leg to move
+kinematics converged). In realtime the leg states are taken only while the pose estimate
+has a reader (looked at every ``POSE_DEMAND_CHECK_S``). Refused setpoints (NaN/Inf, unreachable, asking a leg to move
 faster than ``max_leg_*``) are logged with a throttled error, counted by kind, and
 answered with the last valid reference held (in realtime only when no valid setpoint came
 for 10 ms: :class:`.reference.RefusedAnswer`); FK failures are counted and logged, and no
@@ -33,6 +34,7 @@ from hexapod_ros.params import accept, declare, declare_group, reject
 from hexapod_ros.qos import step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
+from hexapod_ros.wire import HeaderSample, Point, Pose, Quaternion, Reader, wire
 from hexapod_ros.writers import resolve_writer
 
 from .geometry import DEFAULT_PARAMS, Geometry
@@ -41,6 +43,10 @@ from .kinematics_loop import KinematicsLoop
 from .node_params import KINEMATICS_PARAMS
 from .reference import LegRateLimits, LegReferenceGenerator, PoseEstimator
 from .warmup import warm_up
+
+LEG_REFERENCE, POSE_STAMPED = wire(LegReference), wire(PoseStamped)
+#: Realtime: how often the node looks whether the pose estimate has a reader (s).
+POSE_DEMAND_CHECK_S = 0.25
 
 
 class KinematicsNode(Node):
@@ -68,13 +74,17 @@ class KinematicsNode(Node):
                                                   step_qos(lockstep))
         # realtime: a shallow queue, so that a late setpoint is dropped (and counted as a
         # sequence gap), never answered behind a backlog (a flood from another writer)
-        self.gate.create_subscription(CartesianSetpoint, topics.SETPOINT, self._on_setpoint,
-                                      step_input_qos(lockstep))
+        self.gate.create_subscription(CartesianSetpoint, topics.SETPOINT, self._reader(
+            CartesianSetpoint, topics.SETPOINT, self._on_setpoint), step_input_qos(lockstep), raw=True)
+        self._state_sub = None
         if self.publish_pose:
             self.pose_pub = self.gate.create_publisher(PoseStamped, topics.POSE_ESTIMATE,
                                                        step_qos(lockstep))
-            self.gate.create_subscription(LegState, topics.LEG_STATE, self._on_leg_state,
-                                          step_input_qos(lockstep))
+            if lockstep:   # every step's pose, as the lockstep gates count this reader
+                self._state_sub = self.gate.create_subscription(LegState, topics.LEG_STATE, self._reader(
+                    LegState, topics.LEG_STATE, self._on_leg_state), step_input_qos(lockstep), raw=True)
+            else:          # on demand: a LegState taken each period costs CPU the loop needs
+                self.create_timer(POSE_DEMAND_CHECK_S, self._pose_on_demand)
         self.run_end = RunEnd(self, self.gate)   # hexapod_ros.spin.run finishes it
         self.get_logger().info(
             f'q0 = {self.geom.q0_m:.4f} m, stroke {self.geom.stroke_m} m, margin {margin} m')
@@ -99,38 +109,45 @@ class KinematicsNode(Node):
             self.get_logger().error(note.message)
             self.diag.warn(note.message)
 
-    def _on_setpoint(self, msg: CartesianSetpoint):
+    def _pose_on_demand(self) -> None:
+        """Realtime: take leg states (and solve the pose) only while the pose has a reader."""
+        wanted = self.pose_pub.get_subscription_count() > 0
+        if wanted and self._state_sub is None:
+            self._state_sub = self.create_subscription(LegState, topics.LEG_STATE, self._reader(
+                LegState, topics.LEG_STATE, self._on_leg_state), step_input_qos(False), raw=True)
+            self.get_logger().info(f'{topics.POSE_ESTIMATE} has a reader: estimating the pose')
+        elif not wanted and self._state_sub is not None:
+            self.destroy_subscription(self._state_sub)
+            self._state_sub = None
+            self.get_logger().info(f'{topics.POSE_ESTIMATE} has no reader: pose estimate paused')
+
+    def _reader(self, msg_type, topic: str, on) -> Reader:
+        return Reader(msg_type, on, lambda exc, n: self._log(self.loop.on_undecodable(topic, str(exc),
+                                                                                        time.monotonic()).notes))
+
+    def _on_setpoint(self, msg):
         res, notes = self.loop.on_setpoint(msg.writer, msg.sequence, msg.pose, msg.velocity, msg.acceleration,
                                            msg.jerk, time.monotonic())
         if notes:
             self._log(notes)
         if res is None:
             return
-        out = LegReference()
-        out.header = msg.header
-        out.sequence, out.writer = msg.sequence, self.fqn
-        out.length_m = res.length_m
-        out.stroke_m = res.stroke_m
-        out.velocity_m_s = res.velocity_m_s
-        out.acceleration_m_s2 = res.acceleration_m_s2
-        out.jerk_m_s3 = res.jerk_m_s3
-        self.ref_pub.publish(out)
+        self.ref_pub.publish(LEG_REFERENCE.encode(
+            header=msg.header, sequence=msg.sequence, writer=self.fqn, length_m=res.length_m,
+            stroke_m=res.stroke_m, velocity_m_s=res.velocity_m_s, acceleration_m_s2=res.acceleration_m_s2,
+            jerk_m_s3=res.jerk_m_s3))
 
-    def _on_leg_state(self, msg: LegState):
+    def _on_leg_state(self, msg):
         res, notes = self.loop.on_leg_state(msg.sequence, msg.stroke_m, time.monotonic())
         if notes:
             self._log(notes)
         if res is None:
             return
         X = res.pose
-        out = PoseStamped()
-        out.header.stamp = msg.header.stamp
-        out.header.frame_id = 'base'
-        out.pose.position.x, out.pose.position.y, out.pose.position.z = (float(v) for v in X[:3])
         qx, qy, qz, qw = quaternion_from_rotation(rotation_matrix(X[3:]))
-        out.pose.orientation.x, out.pose.orientation.y = qx, qy
-        out.pose.orientation.z, out.pose.orientation.w = qz, qw
-        self.pose_pub.publish(out)
+        self.pose_pub.publish(POSE_STAMPED.encode(
+            header=HeaderSample(msg.header.stamp, 'base'),
+            pose=Pose(Point(float(X[0]), float(X[1]), float(X[2])), Quaternion(qx, qy, qz, qw))))
 
 
 def main(args=None):

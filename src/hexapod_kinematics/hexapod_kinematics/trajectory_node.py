@@ -44,12 +44,15 @@ from hexapod_ros.params import declare
 from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
-from hexapod_ros.stamps import set_stamp
+from hexapod_ros.stamps import sec_nanosec
+from hexapod_ros.wire import HeaderSample, Stamp, wire
 
 from .node_params import TRAJECTORY_PARAMS
 from .setpoint_source import SetpointSchedule, StartCondition, StartWait, load_trajectory_spec
 from .trajectories import make_trajectory
 from .warmup import warm_up
+
+SETPOINT = wire(CartesianSetpoint)
 
 class TrajectoryNode(Node):
     def __init__(self):
@@ -94,17 +97,14 @@ class TrajectoryNode(Node):
 
     def _publish(self, k: int, t: float | None = None) -> None:
         """Setpoint k at trajectory time t (s); default k * period, stamped with it."""
-        msg = CartesianSetpoint()
         if t is None:
             t = self.schedule.time_of(k)
-            set_stamp(msg.header.stamp, t)
+            stamp = Stamp(*sec_nanosec(t))
         else:
-            msg.header.stamp = self.get_clock().now().to_msg()
+            stamp = Stamp(*divmod(self.get_clock().now().nanoseconds, 1_000_000_000))
         X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
-        msg.header.frame_id = 'base'
-        msg.sequence, msg.writer = k, self.fqn
-        msg.pose, msg.velocity, msg.acceleration, msg.jerk = X, Xd, Xdd, Xddd
-        self.pub.publish(msg)
+        self.pub.publish(SETPOINT.encode(header=HeaderSample(stamp, 'base'), sequence=k, writer=self.fqn,
+                                         pose=X, velocity=Xd, acceleration=Xdd, jerk=Xddd))
 
     def _on_run_info(self, msg: String) -> None:
         if self.end_with.on_run_info(msg.data) and self.end_with.all_ended and not self._ending:

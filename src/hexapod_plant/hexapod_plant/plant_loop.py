@@ -28,7 +28,8 @@ from .command_hold import CommandHold, validate_command
 from .realtime_clock import RealtimeClock
 
 CLOCK_MODES = ('realtime', 'lockstep')
-COUNTERS = ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range', 'rejected_writer', 'stale_steps',
+COUNTERS = ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range', 'rejected_writer',
+            'rejected_undecodable', 'stale_steps',
             'out_of_sequence', 'step_overruns', 'caught_up_periods', 'lost_periods')
 WINDOW = 500           # samples per percentile window of the timing statistics
 PUBLISHED_KEPT = 1000  # publish times kept for the command latency
@@ -189,6 +190,15 @@ class PlantLoop:
         self._refused('writer', f'command {sequence} from {writer or "an unnamed writer"!r}, not the bound '
                                 f'controller {self.config.command_writer!r}: dropped', now_s, notes, held)
         return True
+
+    def on_undecodable(self, reason: str, now_s: float) -> Decision:
+        """Bytes on the command topic that are not a ValveCommand (``reason``): dropped and
+        counted, whatever the command held before does stays."""
+        notes: list[Note] = []
+        self.counts['rejected_undecodable'] += 1
+        self._refused('undecodable', f'undecodable command refused ({reason})', now_s, notes,
+                      held='the last command holds')
+        return Decision(notes=tuple(notes))
 
     def _refused(self, kind: str, what: str, now_s: float, notes: list,
                  held: str = 'valves held at u = 0 for this period') -> None:

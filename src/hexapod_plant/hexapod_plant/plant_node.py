@@ -26,7 +26,8 @@ from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
-from hexapod_ros.stamps import set_stamp
+from hexapod_ros.stamps import sec_nanosec, set_stamp
+from hexapod_ros.wire import Reader, Stamp
 from hexapod_ros.writers import resolve_writer
 
 from . import messages
@@ -72,9 +73,11 @@ class PlantNode(Node):
                                                      'disturbance_onset_s': disturbance_onset_s(section)})
         # realtime: never apply a replayed history of old commands (VOLATILE)
         self.cmd_sub = self.create_subscription(
-            ValveCommand, topics.VALVE_COMMAND,
-            lambda msg: self._do(self.loop.on_command(msg.sequence, msg.input, self._now_s(), msg.writer)),
-            step_input_qos(lockstep))
+            ValveCommand, topics.VALVE_COMMAND, Reader(
+                ValveCommand, lambda msg: self._do(self.loop.on_command(msg.sequence, msg.input, self._now_s(),
+                                                                        msg.writer)),
+                lambda exc, n: self._do(self.loop.on_undecodable(str(exc), self._now_s()))),
+            step_input_qos(lockstep), raw=True)
         if lockstep or self.start_gate.needed:
             self._gate_timer = self.create_timer(0.02, self._check_gate, clock=self.steady)
         else:
@@ -127,18 +130,20 @@ class PlantNode(Node):
 
     def _publish(self) -> None:
         k = self.loop.k
-        msg, t_s = messages.leg_state(k, self.plant.measure(), self.q0, self.fqn), k * self.period_s
+        t_s = k * self.period_s
         if self.lockstep:
             c = Clock()
             set_stamp(c.clock, t_s)
             self.clock_pub.publish(c)
-            set_stamp(msg.header.stamp, t_s)
+            stamp = Stamp(*sec_nanosec(t_s))
         else:   # the wall-clock stamp and the period origin of the command hold: one instant
-            msg.header.stamp = self.get_clock().now().to_msg()
-        msg.command_offset_s = self.loop.published(self._now_s())
-        self.state_pub.publish(msg)
-        if self.truth_pub is not None:
-            self.truth_pub.publish(messages.plant_truth(msg.header, k, self.plant.truth()))
+            stamp = Stamp(*divmod(self.get_clock().now().nanoseconds, 1_000_000_000))
+        data, header = messages.leg_state(k, self.plant.measure(), self.q0, self.fqn, stamp,
+                                          self.loop.published(self._now_s()))
+        self.state_pub.publish(data)
+        # realtime writers are volatile: with no reader matched nothing would be sent
+        if self.truth_pub is not None and (self.lockstep or self.truth_pub.get_subscription_count()):
+            self.truth_pub.publish(messages.plant_truth(header, k, self.plant.truth()))
 
     def _shutdown(self) -> None:
         """The end of a timed run: counts into run_info, last samples acknowledged, exit."""
