@@ -29,7 +29,7 @@ from .realtime_clock import RealtimeClock
 
 CLOCK_MODES = ('realtime', 'lockstep')
 COUNTERS = ('steps', 'commands', 'rejected_nonfinite', 'rejected_out_of_range', 'rejected_writer',
-            'rejected_undecodable', 'stale_steps',
+            'rejected_undecodable', 'late_commands', 'stale_steps',
             'out_of_sequence', 'step_overruns', 'caught_up_periods', 'lost_periods')
 WINDOW = 500           # samples per percentile window of the timing statistics
 PUBLISHED_KEPT = 1000  # publish times kept for the command latency
@@ -290,11 +290,15 @@ class RealtimeLoop(PlantLoop):
         if refused:
             return Decision(notes=tuple(notes))
         offset_s = self.hold.command(u, now_s)
-        self._offsets.add(offset_s, self.timing)
         # measured from the stamp of the sample it answers, the latest one (the
-        # controller's delay compensation reads it from the next LegState)
+        # controller's delay compensation reads it from the next LegState); one that
+        # answers an older state came after the next tick: counted, its offset from this
+        # period's start is not its sample's
         if sequence == self.k:
+            self._offsets.add(offset_s, self.timing)
             self._command_offset_s = offset_s
+        else:
+            self.counts['late_commands'] += 1
         return Decision(notes=tuple(notes))
 
     def on_tick(self, now_s: float) -> Decision:

@@ -240,16 +240,20 @@ def test_realtime_command_offset_goes_with_the_next_state_once():
     assert loop.published(T) == -1.0                  # once
     loop.on_command(0, _u(1), T + 0.0004)             # an answer to an older state: no offset
     assert loop.published(T) == -1.0
+    assert loop.counts['late_commands'] == 1
 
 
 def test_realtime_offset_window():
     _, loop = _realtime()
     loop.published(0.0)
     for k in range(500):
+        if k % 2:   # an answer to the state before, after this period's start: not an offset of 0.1 ms
+            loop.on_command(k - 1, _u(0), k * T + 0.0001)
         loop.on_command(k, _u(0), k * T + (0.0006 if k < 250 else 0.0008))
         _tick(loop, (k + 1) * T)
     assert loop.timing['command_offset_p50_ms'] == pytest.approx(0.7)
     assert loop.timing['command_offset_max_ms'] == 0.8
+    assert loop.counts['late_commands'] == 250
 
 
 def test_realtime_late_tick_catches_up_and_publishes_once():
