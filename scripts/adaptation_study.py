@@ -22,7 +22,6 @@ Runs from source (no colcon build needed).
 """
 import argparse
 import json
-import math
 import pathlib
 import sys
 

@@ -88,7 +88,7 @@ def test_a_setpoint_asking_a_leg_to_move_too_fast_is_refused_and_the_last_held(r
     rates[row - 1] = np.array([1e6, 0, 0, 0, 0, 0])
     r = gen.update(X, *rates)
     assert not r.accepted and refusal_kind(r.reason) == "too_fast"
-    assert r.reason.startswith(f"too fast: leg(s) ") and f"{name}" in r.reason
+    assert r.reason.startswith("too fast: leg(s) ") and f"{name}" in r.reason
     assert f"beyond +-{getattr(limits, field):g} {unit}" in r.reason
     np.testing.assert_array_equal(r.stroke_m, good.stroke_m)
     assert not np.any(r.velocity_m_s) and not np.any(r.acceleration_m_s2) and not np.any(r.jerk_m_s3)

@@ -80,7 +80,8 @@ def test_lockstep_refused_commands_step_with_zeros_and_are_counted():
     d_big = loop.on_command(2, [0, 0, 50.0, 0, 0, 0], 0.0)
     d_inf = loop.on_command(3, [0, 0, 0, 0, 0, -math.inf], 0.0)
     loop.on_command(4, _u(-10.0), 0.0)                # |u| = u_max: accepted
-    assert d_nan.publish and d_big.publish and loop.k == 5
+    assert d_nan.publish and d_big.publish and d_inf.publish and loop.k == 5
+    assert not d_inf.notes   # a second non-finite one within THROTTLE_S: counted, not noted again
     for i in (1, 2, 3):
         np.testing.assert_array_equal(plant.periods[i], np.zeros(6))
     np.testing.assert_array_equal(plant.periods[4], _u(-10.0))

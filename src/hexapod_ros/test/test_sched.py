@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from hexapod_ros.sched import enter_fifo, fifo_priority, thread_policies
+from hexapod_ros.sched import fifo_priority, thread_policies
 
 
 @pytest.mark.parametrize('argv, n', [

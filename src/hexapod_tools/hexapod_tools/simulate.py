@@ -30,7 +30,7 @@ import os
 import pathlib
 import sys
 import time
-from typing import Any, Callable, Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 

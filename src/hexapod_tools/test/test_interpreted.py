@@ -6,7 +6,6 @@ the two differ only by the round-off of the math library's transcendental functi
 """
 import json
 import os
-import pathlib
 import subprocess
 import sys
 

@@ -12,7 +12,6 @@ from rosbags.rosbag2.storage_mcap import McapReader
 
 from hexapod_tools.bag_writer import BagWriter, make_qos
 from hexapod_tools.recover import RecoverError, main, recover
-from hexapod_ros.typestore import hexapod_typestore
 
 PERIOD_NS = 2_000_000     # 500 Hz
 T0_NS = 1_700_000_000 * 10**9

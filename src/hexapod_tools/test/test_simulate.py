@@ -304,7 +304,6 @@ def test_the_loops_samples_are_what_the_constructors_build():
 def test_chunks_and_hooks_see_the_step_by_step_loop(monkeypatch):
     # references computed a chunk at a time equal LegReferenceGenerator.update per step
     # (what the lockstep graph's kinematics node does); any chunk length gives one record
-    import hexapod_kinematics as hk
     import hexapod_tools.simulate as sim
     from hexapod_kinematics.reference import LegReferenceGenerator
     sc = load_scenario("paper_circle")
