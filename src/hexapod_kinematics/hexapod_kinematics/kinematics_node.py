@@ -6,11 +6,11 @@ Subscribes ``/hexapod/setpoint`` (CartesianSetpoint) and ``/hexapod/leg_state``
 (LegState); publishes ``/hexapod/leg_reference`` (LegReference, same sequence as the
 setpoint) and ``/hexapod/pose_estimate`` (geometry_msgs/PoseStamped, only when forward
 kinematics converged). In realtime the leg states are taken only while the pose estimate
-has a reader (looked at every ``POSE_DEMAND_CHECK_S``). Refused setpoints (NaN/Inf, unreachable, asking a leg to move
-faster than ``max_leg_*``) are logged with a throttled error, counted by kind, and
-answered with the last valid reference held (in realtime only when no valid setpoint came
-for 10 ms: :class:`.reference.RefusedAnswer`); FK failures are counted and logged, and no
-pose is published for them. Counters go to ``/diagnostics``.
+has a reader (looked at every ``POSE_DEMAND_CHECK_S``). Refused setpoints (NaN/Inf,
+unreachable, asking a leg to move faster than ``max_leg_*``) are logged with a throttled
+error, counted by kind, and answered with the last valid reference held (in realtime only
+when no valid setpoint came for 10 ms: :class:`.reference.RefusedAnswer`); FK failures are
+counted and logged, and no pose is published for them. Counters go to ``/diagnostics``.
 
 Parameters: ``geometry.*`` (read-only), ``stroke_margin_m`` (dynamic), ``max_leg_velocity_m_s``,
 ``max_leg_acceleration_m_s2``, ``max_leg_jerk_m_s3``,

@@ -54,6 +54,7 @@ from .warmup import warm_up
 
 SETPOINT = wire(CartesianSetpoint)
 
+
 class TrajectoryNode(Node):
     def __init__(self):
         super().__init__('trajectory_node')
