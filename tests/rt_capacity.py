@@ -7,8 +7,9 @@ no sample is taken and no command sent (the watchdog trips, the plant holds its 
 A machine whose graph needs about that budget throttles it every second, and no timing
 figure of the tests means anything there.
 
-:func:`measure` starts the realtime graph as the tests do (NCFS on paper_sim_nominal, no
-recorder), waits for the plant's clock, and samples the CPU time of its real-time
+:func:`measure` starts the realtime graph as the heaviest of the tests do (NCFS on
+paper_sim_nominal, with a recorder, whose readers cost the real-time writers one more
+send each per period), waits for the plant's clock, and samples the CPU time of its real-time
 processes second by second (``/proc``). Meanwhile a probe on each CPU (pinned, so it
 cannot move to another), under SCHED_FIFO 99 above every node, sleeps ``PROBE_SLEEP_S``
 at a time and records how late it wakes: nothing of the graph can delay it, but the
@@ -164,8 +165,11 @@ def measure(env: dict[str, str], log_dir: pathlib.Path) -> Capacity:
 
     budget = rt_budget_cores()
     log_dir.mkdir(parents=True, exist_ok=True)
+    # with a recorder, as the heaviest gated tests run it (the bag test, the split's host):
+    # each of its readers is one more send per period for the real-time writers
     proc = subprocess.Popen(['bash', str(REPO / 'scripts' / 'graph.sh'), '--mode', 'realtime', '--scenario',
-                             'paper_sim_nominal', '--controller', 'ncfs', '--quiet', '--log-dir', str(log_dir)],
+                             'paper_sim_nominal', '--controller', 'ncfs', '--quiet', '--log-dir', str(log_dir),
+                             '--bag', str(log_dir / 'bag')],
                             env=env, start_new_session=True, stdout=open(log_dir / 'graph.out', 'w'),
                             stderr=subprocess.STDOUT)
     try:
