@@ -32,7 +32,7 @@ from hexapod_ros.qos import LATCHED_QOS, step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
 from hexapod_ros.stamps import stamp_ns
-from hexapod_ros.wire import HeaderSample, Reader, Stamp, wire
+from hexapod_ros.wire import HeaderSample, Reader, stamp_now, wire
 
 from .controller_loop import ControllerLoop, ControllerParameters, LoopSettings, theta_bounds
 from .mode_switch import MODES, Supervisor, build_controllers
@@ -119,8 +119,7 @@ class ControllerNode(Node):
 
     # --- the loop's LoopIO --------------------------------------------------------
     def command(self, step) -> None:
-        stamp = (Stamp(*divmod(self.get_clock().now().nanoseconds, 1_000_000_000))
-                 if step.stamp is None else step.stamp)
+        stamp = stamp_now(self.get_clock()) if step.stamp is None else step.stamp
         self._stamp = stamp
         self.cmd_pub.publish(VALVE_COMMAND.encode(
             header=HeaderSample(stamp, ''), sequence=step.sequence, writer=self.fqn, input=step.output.u,

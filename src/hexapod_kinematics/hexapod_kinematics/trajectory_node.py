@@ -44,8 +44,7 @@ from hexapod_ros.params import declare
 from hexapod_ros.qos import LATCHED_QOS, REALTIME_INPUT_QOS, STEP_QOS, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
-from hexapod_ros.stamps import sec_nanosec
-from hexapod_ros.wire import HeaderSample, Stamp, wire
+from hexapod_ros.wire import HeaderSample, stamp_at, stamp_now, wire
 
 from .node_params import TRAJECTORY_PARAMS
 from .setpoint_source import SetpointSchedule, StartCondition, StartWait, load_trajectory_spec
@@ -100,9 +99,9 @@ class TrajectoryNode(Node):
         """Setpoint k at trajectory time t (s); default k * period, stamped with it."""
         if t is None:
             t = self.schedule.time_of(k)
-            stamp = Stamp(*sec_nanosec(t))
+            stamp = stamp_at(t)
         else:
-            stamp = Stamp(*divmod(self.get_clock().now().nanoseconds, 1_000_000_000))
+            stamp = stamp_now(self.get_clock())
         X, Xd, Xdd, Xddd = self.trajectory.evaluate(t)
         self.pub.publish(SETPOINT.encode(header=HeaderSample(stamp, 'base'), sequence=k, writer=self.fqn,
                                          pose=X, velocity=Xd, acceleration=Xdd, jerk=Xddd))

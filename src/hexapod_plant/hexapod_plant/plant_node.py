@@ -26,8 +26,8 @@ from hexapod_ros.params import declare, declare_group
 from hexapod_ros.qos import LATCHED_QOS, STEP_QOS, step_input_qos, step_qos
 from hexapod_ros.run_end import RunEnd
 from hexapod_ros.spin import run
-from hexapod_ros.stamps import sec_nanosec, set_stamp
-from hexapod_ros.wire import Reader, Stamp
+from hexapod_ros.stamps import set_stamp
+from hexapod_ros.wire import Reader, stamp_at, stamp_now
 from hexapod_ros.writers import resolve_writer
 
 from . import messages
@@ -135,9 +135,9 @@ class PlantNode(Node):
             c = Clock()
             set_stamp(c.clock, t_s)
             self.clock_pub.publish(c)
-            stamp = Stamp(*sec_nanosec(t_s))
+            stamp = stamp_at(t_s)
         else:   # the wall-clock stamp and the period origin of the command hold: one instant
-            stamp = Stamp(*divmod(self.get_clock().now().nanoseconds, 1_000_000_000))
+            stamp = stamp_now(self.get_clock())
         data, header = messages.leg_state(k, self.plant.measure(), self.q0, self.fqn, stamp,
                                           self.loop.published(self._now_s()))
         self.state_pub.publish(data)

@@ -19,6 +19,7 @@ import struct
 
 from rosbags.serde import SerdeError
 
+from .stamps import sec_nanosec
 from .typestore import hexapod_typestore
 
 #: The one type store of the process (parsing the .msg files takes ~0.2 s: done once).
@@ -112,3 +113,13 @@ HeaderSample = STORE.types['std_msgs/msg/Header']
 Pose = STORE.types['geometry_msgs/msg/Pose']
 Point = STORE.types['geometry_msgs/msg/Point']
 Quaternion = STORE.types['geometry_msgs/msg/Quaternion']
+
+
+def stamp_at(t_s: float):
+    """A :data:`Stamp` of ``t_s`` (s, >= 0; :func:`hexapod_ros.stamps.sec_nanosec`)."""
+    return Stamp(*sec_nanosec(t_s))
+
+
+def stamp_now(clock):
+    """A :data:`Stamp` of an rclpy ``clock``'s present time (without building an rclpy Time message)."""
+    return Stamp(*divmod(clock.now().nanoseconds, 1_000_000_000))

@@ -11,7 +11,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from geometry_msgs.msg import PoseStamped
 from hexapod_msgs.msg import (CartesianSetpoint, ControllerStatus, LegReference, LegState, PlantTruth,
                               ValveCommand)
-from hexapod_ros.wire import HeaderSample, Reader, Stamp, WireError, wire
+from hexapod_ros.wire import HeaderSample, Reader, Stamp, WireError, stamp_at, stamp_now, wire
 
 TYPES = (LegState, LegReference, CartesianSetpoint, ValveCommand, ControllerStatus, PlantTruth, PoseStamped)
 #: Strings of every length mod 8 (each shifts the alignment of what follows), and non-ASCII.
@@ -172,3 +172,17 @@ def test_floats_round_trip_bit_for_bit():
     assert w.decode(serialize_message(m)).pose.tobytes() == v.tobytes()
     kw = _kwargs(m)
     assert deserialize_message(w.encode(**kw), CartesianSetpoint).pose.tobytes() == v.tobytes()
+
+
+def test_stamps_of_a_step_time_and_of_a_clock():
+    assert stamp_at(3.25) == Stamp(3, 250_000_000)
+    assert stamp_at(1.9999999999) == Stamp(1, 999_999_999)      # never a nanosec of 1e9
+
+    class _Now:
+        nanoseconds = 5_000_000_123
+
+    class _Clock:
+        def now(self):
+            return _Now()
+
+    assert stamp_now(_Clock()) == Stamp(5, 123)
